@@ -1,0 +1,146 @@
+"""The one registry of key expressions: every topic, its message type, rate and publisher.
+
+A key is `<namespace>/<relative key>`. The namespace defaults to `venus/<pitch>` (`venus/pitch0`)
+and is set per deployment or per team with `--namespace` (or `VENUS_NAMESPACE`). Relative keys
+may hold `{placeholders}` (a robot id, a camera id, a service name), filled in by `Topic.key`.
+Services take every key from here; none types a key string.
+"""
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass, field
+
+from schemas import messages as m
+
+DEFAULT_PITCH = "pitch0"
+DEFAULT_NAMESPACE = f"venus/{DEFAULT_PITCH}"
+NAMESPACE_ENV = "VENUS_NAMESPACE"
+
+_SEGMENT = re.compile(r"^[a-z0-9_\-.]+$")
+_PLACEHOLDER = re.compile(r"\{([a-z_]+)\}")
+
+
+def default_namespace() -> str:
+    return os.environ.get(NAMESPACE_ENV) or DEFAULT_NAMESPACE
+
+
+def check_namespace(ns: str) -> str:
+    """A namespace is one or more plain key segments, e.g. `venus/pitch1` or `lab/team3`."""
+    ns = ns.strip("/")
+    parts = ns.split("/")
+    if not ns or not all(_SEGMENT.match(p) for p in parts):
+        raise ValueError(f"bad namespace {ns!r}: use lowercase segments like 'venus/pitch0'")
+    return ns
+
+
+def check_segment(value: str, what: str) -> str:
+    if not _SEGMENT.match(value):
+        raise ValueError(f"bad {what} {value!r}: a key segment of [a-z0-9_-.]")
+    return value
+
+
+@dataclass(frozen=True)
+class Topic:
+    name: str  # the registry name, also usable on the command line (`venus topic echo world`)
+    rel: str  # key relative to the namespace, with {placeholders}
+    type: type[m.Message]
+    rate_hz: float  # nominal rate; 0 for sporadic (events, settings)
+    publisher: str  # who publishes it
+    doc: str
+    latest_only: bool = True  # state (keep the newest) rather than events (keep every one)
+    params: tuple[str, ...] = field(init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "params", tuple(_PLACEHOLDER.findall(self.rel)))
+
+    def key(self, namespace: str, **params: str) -> str:
+        """The concrete key, e.g. `WORLD.key(ns)` or `ROBOT_CMD.key(ns, robot='blue-pink')`."""
+        missing = set(self.params) - params.keys()
+        if missing:
+            raise KeyError(f"topic {self.name} needs {sorted(missing)}")
+        values = {k: check_segment(str(v), k) for k, v in params.items()}
+        return f"{check_namespace(namespace)}/{self.rel.format(**values)}"
+
+    def pattern(self, namespace: str, **params: str) -> str:
+        """A key expression for every instance: unfilled placeholders become `*`."""
+        values = {p: params.get(p, "*") for p in self.params}
+        return f"{check_namespace(namespace)}/{self.rel.format(**values)}"
+
+    def stale_after_s(self, periods: float = 5.0) -> float:
+        """How old the newest sample may be before the input counts as stale."""
+        return periods / self.rate_hz if self.rate_hz > 0 else float("inf")
+
+    def match(self, namespace: str, key: str) -> dict[str, str] | None:
+        """The placeholder values if `key` is an instance of this topic, else None."""
+        parts = []
+        for i, chunk in enumerate(_PLACEHOLDER.split(self.rel)):
+            parts.append(f"(?P<{chunk}>[^/]+)" if i % 2 else re.escape(chunk))
+        regex = "^" + re.escape(check_namespace(namespace) + "/") + "".join(parts) + "$"
+        found = re.match(regex, key)
+        return found.groupdict() if found else None
+
+
+CAMERA_FRAME = Topic("camera_frame", "camera/{camera}/frame", m.CameraFrame, 30.0, "sim, camera",
+                     "raw frames for vision (JPEG), from the simulator's renderer or a camera")
+WORLD = Topic("world", "world", m.WorldState, 30.0, "vision",
+              "the ball and four robots in pitch coordinates, every frame")
+FEED = Topic("feed", "vision/feed", m.CameraFrame, 10.0, "vision",
+             "annotated JPEG for monitors: spots circled, robots numbered, ghosts in blue")
+VISION_CONTROL = Topic("vision_control", "vision/control", m.VisionControl, 0.0, "strategy, operator",
+                       "undistort flag, thresholds", latest_only=False)
+TRUTH = Topic("truth", "sim/truth", m.GroundTruth, 30.0, "sim",
+              "the simulator's exact poses, for accuracy checks")
+REFEREE = Topic("referee", "referee", m.Referee, 10.0, "sim, referee",
+                "score, match time and phase")
+ROBOT_CMD = Topic("robot_cmd", "robot/{robot}/cmd", m.MotionCommand, 30.0, "strategy, teleop",
+                  "motion commands for one robot; the gateway arbitrates by priority and lease",
+                  latest_only=False)
+ROBOT_STATUS = Topic("robot_status", "robot/{robot}/status", m.RobotStatus, 10.0, "arduino_gateway",
+                     "link, counters, motor powers, ball sensor and who is in control")
+STRATEGY_STATUS = Topic("strategy_status", "strategy/{robot}/status", m.StrategyStatus, 10.0,
+                        "strategy", "state name, potential and action of one robot's strategy")
+FIELD_MAP = Topic("field_map", "fieldmap/{robot}", m.FieldMap, 2.0, "fieldmap",
+                  "potential and force over the pitch for one robot's current state")
+HEARTBEAT = Topic("heartbeat", "heartbeat/{service}/{instance}", m.Heartbeat, 1.0, "every service",
+                  "liveness and counters (received, dropped, errors) of one service instance")
+
+TOPICS: tuple[Topic, ...] = (
+    CAMERA_FRAME, WORLD, FEED, VISION_CONTROL, TRUTH, REFEREE,
+    ROBOT_CMD, ROBOT_STATUS, STRATEGY_STATUS, FIELD_MAP, HEARTBEAT,
+)
+
+# Liveliness tokens are not messages: one per running service instance.
+ALIVE_REL = "alive/{service}/{instance}"
+
+
+def alive_key(namespace: str, service: str, instance: str) -> str:
+    return f"{check_namespace(namespace)}/{ALIVE_REL.format(service=check_segment(service, 'service'), instance=check_segment(instance, 'instance'))}"
+
+
+def alive_pattern(namespace: str) -> str:
+    return f"{check_namespace(namespace)}/alive/*/*"
+
+
+def by_name(name: str) -> Topic:
+    for t in TOPICS:
+        if t.name == name:
+            return t
+    raise KeyError(name)
+
+
+def resolve(namespace: str, key_or_name: str) -> tuple[Topic, str, dict[str, str]] | None:
+    """A registry name (`world`), a relative key (`robot/blue-pink/cmd`) or a full key -> topic.
+
+    Returns (topic, key expression, placeholder values), or None when nothing matches.
+    A name whose topic has placeholders resolves to the pattern over all its instances.
+    """
+    for t in TOPICS:
+        if key_or_name == t.name:
+            return t, t.pattern(namespace), {}
+    for candidate in (key_or_name, f"{check_namespace(namespace)}/{key_or_name.strip('/')}"):
+        for t in TOPICS:
+            params = t.match(namespace, candidate)
+            if params is not None:
+                return t, candidate, params
+    return None

@@ -1,0 +1,398 @@
+"""The bus layer every Venus service uses: sessions from flags, typed publishers and subscribers.
+
+A service's main is meant to read like a zenoh-python example::
+
+    parser = argparse.ArgumentParser()
+    bus.add_session_arguments(parser)
+    args = parser.parse_args()
+    with bus.Node("vision", bus.SessionOptions.from_args(args)) as node:
+        world = node.publisher(keys.WORLD)
+        frames = node.latest(keys.CAMERA_FRAME, camera="cam0")
+        while node.running:
+            ...
+
+What it guarantees:
+- multicast scouting is off unless asked for, and every endpoint is explicit;
+- a payload that does not decode or validate is logged (once per key per few seconds), counted
+  and dropped: it never reaches the service's code and never raises into it;
+- an exception in a service's callback is logged and counted, and the subscription goes on;
+- "latest only" subscriptions for state (a ring channel of one), freshness from the registry;
+- one liveliness token per running instance, and a heartbeat with the counters;
+- the session is closed on the way out of the `with` block (SIGINT and SIGTERM end the block
+  cleanly from the main thread), so no process hangs at exit.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import signal
+import socket
+import threading
+import time
+from collections import defaultdict
+from dataclasses import dataclass, field
+from typing import Callable, Generic, TypeVar
+
+import zenoh
+
+from schemas import codec, keys
+from schemas.keys import Topic
+from schemas.messages import Heartbeat, Message, now_ns
+from venus.logs import RateLimitedLog
+
+log = logging.getLogger("venus.bus")
+
+M = TypeVar("M", bound=Message)
+
+DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
+HEARTBEAT_PERIOD_S = 1.0 / keys.HEARTBEAT.rate_hz
+
+
+# --------------------------------------------------------------------------- configuration
+
+
+@dataclass
+class SessionOptions:
+    """How to join the bus; built from command-line flags or given directly (tests, tools)."""
+
+    mode: str = "peer"
+    connect: list[str] = field(default_factory=list)
+    listen: list[str] = field(default_factory=list)
+    namespace: str = field(default_factory=keys.default_namespace)
+    config_file: str | None = None
+    scouting: bool = False
+
+    @classmethod
+    def from_args(cls, args: argparse.Namespace) -> "SessionOptions":
+        return cls(
+            mode=args.mode,
+            connect=list(args.connect or []),
+            listen=list(args.listen or []),
+            namespace=keys.check_namespace(args.namespace),
+            config_file=args.config,
+            scouting=args.scouting,
+        )
+
+    def to_argv(self) -> list[str]:
+        """The same options as flags, to hand to a child process."""
+        argv = ["--mode", self.mode, "--namespace", self.namespace]
+        for ep in self.connect:
+            argv += ["--connect", ep]
+        for ep in self.listen:
+            argv += ["--listen", ep]
+        if self.config_file:
+            argv += ["--config", self.config_file]
+        if self.scouting:
+            argv.append("--scouting")
+        return argv
+
+    def zenoh_config(self) -> zenoh.Config:
+        """A zenoh.Config: the file first (if any), then the flags on top of it."""
+        conf = zenoh.Config.from_file(self.config_file) if self.config_file else zenoh.Config()
+        if self.mode not in ("peer", "client", "router"):
+            raise ValueError(f"mode must be peer, client or router, not {self.mode!r}")
+        conf.insert_json5("mode", json.dumps(self.mode))
+        connect = self.connect
+        listen = self.listen
+        if not connect and not listen and not self.config_file:
+            # The default deployment: a router on this machine, services around it.
+            if self.mode == "router":
+                listen = [DEFAULT_ROUTER]
+            else:
+                connect = [DEFAULT_ROUTER]
+        if connect:
+            conf.insert_json5("connect/endpoints", json.dumps(connect))
+        if listen:
+            conf.insert_json5("listen/endpoints", json.dumps(listen))
+        elif self.mode == "peer" and not self.config_file:
+            # A peer listens on every interface by default; keep it on loopback unless told.
+            conf.insert_json5("listen/endpoints", json.dumps(["tcp/127.0.0.1:0"]))
+        if self.mode != "client":
+            conf.insert_json5("connect/retry", json.dumps({"period_init_ms": 200, "period_max_ms": 1000}))
+        conf.insert_json5("scouting/multicast/enabled", json.dumps(self.scouting))
+        return conf
+
+
+def add_session_arguments(parser: argparse.ArgumentParser) -> None:
+    """The flags every service and tool takes to join the bus."""
+    g = parser.add_argument_group("bus (Zenoh session)")
+    g.add_argument("--mode", choices=("peer", "client", "router"), default="peer",
+                   help="Zenoh mode (default: peer)")
+    g.add_argument("--connect", "-e", action="append", metavar="ENDPOINT",
+                   help=f"endpoint to connect to, repeatable (default: {DEFAULT_ROUTER}, the local router)")
+    g.add_argument("--listen", "-l", action="append", metavar="ENDPOINT",
+                   help="endpoint to listen on, repeatable (default: tcp/127.0.0.1:0 for peers)")
+    g.add_argument("--namespace", default=keys.default_namespace(),
+                   help=f"key namespace (default: ${keys.NAMESPACE_ENV} or {keys.DEFAULT_NAMESPACE})")
+    g.add_argument("--config", metavar="FILE", help="a Zenoh JSON5 config file; flags override it")
+    g.add_argument("--scouting", action="store_true", help="turn multicast scouting on (off by default)")
+
+
+# --------------------------------------------------------------------------- counters
+
+
+class Counters:
+    """received / dropped / errors per topic instance, thread-safe, published with the heartbeat."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._counts: dict[str, int] = defaultdict(int)
+
+    def add(self, name: str, n: int = 1) -> None:
+        with self._lock:
+            self._counts[name] += n
+
+    def get(self, name: str) -> int:
+        with self._lock:
+            return self._counts.get(name, 0)
+
+    def snapshot(self) -> dict[str, int]:
+        with self._lock:
+            return dict(self._counts)
+
+    def totals(self) -> dict[str, int]:
+        """received, dropped and errors summed over every key."""
+        out = {"received": 0, "dropped": 0, "errors": 0}
+        for name, n in self.snapshot().items():
+            kind = name.rsplit(".", 1)[-1]
+            if kind in out:
+                out[kind] += n
+        return out
+
+
+# --------------------------------------------------------------------------- publishers and subscribers
+
+
+class Publisher(Generic[M]):
+    def __init__(self, node: "Node", topic: Topic, key: str) -> None:
+        self.topic = topic
+        self.key = key
+        self._node = node
+        self._pub = node.session.declare_publisher(key)
+
+    def put(self, msg: M) -> None:
+        if not isinstance(msg, self.topic.type):
+            raise TypeError(f"{self.key} carries {self.topic.type.__name__}, not {type(msg).__name__}")
+        self._pub.put(codec.encode(msg))
+        self._node.counters.add(f"{self.topic.name}.sent")
+
+    def undeclare(self) -> None:
+        self._pub.undeclare()
+
+
+class _Decoding:
+    """Decode one sample for a topic; count and rate-limit-log what fails."""
+
+    def __init__(self, node: "Node", topic: Topic) -> None:
+        self.node = node
+        self.topic = topic
+
+    def decode(self, sample: zenoh.Sample) -> M | None:
+        key = str(sample.key_expr)
+        self.node.counters.add(f"{self.topic.name}.received")
+        try:
+            return codec.decode(sample.payload.to_bytes(), self.topic.type)
+        except codec.DecodeError as exc:
+            self.node.counters.add(f"{self.topic.name}.dropped")
+            self.node.ratelog.warning(f"decode:{key}", "dropped a bad payload on %s: %s", key, exc)
+            return None
+
+
+class Subscription(_Decoding):
+    """Every sample, decoded, handed to `callback(msg, key)` on Zenoh's thread."""
+
+    def __init__(self, node: "Node", topic: Topic, key_expr: str, callback: Callable[[M, str], None]) -> None:
+        super().__init__(node, topic)
+        self.key_expr = key_expr
+        self._callback = callback
+        self._sub = node.session.declare_subscriber(key_expr, self._on_sample)
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        msg = self.decode(sample)
+        if msg is None:
+            return
+        key = str(sample.key_expr)
+        try:
+            self._callback(msg, key)
+        except Exception as exc:  # a service bug on one message must not kill the subscription
+            self.node.counters.add(f"{self.topic.name}.errors")
+            self.node.ratelog.warning(f"callback:{key}", "callback for %s failed: %r", key, exc)
+            log.debug("callback traceback", exc_info=True)
+
+    def undeclare(self) -> None:
+        self._sub.undeclare()
+
+
+class Latest(_Decoding, Generic[M]):
+    """The newest sample of a state topic (a ring channel of one), with its freshness.
+
+    `poll()` drains the ring and returns the newest valid message (or the one held before).
+    The receive time is taken when a poll first sees a sample, so a service that polls at
+    least at the topic's rate measures ages to within one of its own periods.
+    """
+
+    def __init__(self, node: "Node", topic: Topic, key_expr: str, stale_periods: float = 5.0) -> None:
+        super().__init__(node, topic)
+        self.key_expr = key_expr
+        self.stale_after_s = topic.stale_after_s(stale_periods)
+        self.msg: M | None = None
+        self.key: str | None = None
+        self.recv_mono: float | None = None
+        self._sub = node.session.declare_subscriber(key_expr, zenoh.handlers.RingChannel(1))
+
+    def poll(self) -> M | None:
+        sample = self._sub.try_recv()
+        if sample is not None:
+            msg = self.decode(sample)
+            if msg is not None:
+                self.msg, self.key, self.recv_mono = msg, str(sample.key_expr), time.monotonic()
+        return self.msg
+
+    def wait(self, timeout_s: float) -> M | None:
+        """Poll until a new message arrives or `timeout_s` passes; returns it or None."""
+        deadline = time.monotonic() + timeout_s
+        before = self.recv_mono
+        while True:
+            self.poll()
+            if self.recv_mono != before:
+                return self.msg
+            if time.monotonic() >= deadline or not self.node.running:
+                return None
+            time.sleep(0.0005)
+
+    @property
+    def age_s(self) -> float:
+        return float("inf") if self.recv_mono is None else time.monotonic() - self.recv_mono
+
+    @property
+    def fresh(self) -> bool:
+        """A message has arrived within a few nominal periods and says it is valid."""
+        return self.msg is not None and self.msg.valid and self.age_s <= self.stale_after_s
+
+    def undeclare(self) -> None:
+        self._sub.undeclare()
+
+
+# --------------------------------------------------------------------------- the node
+
+
+class Node:
+    """One running service instance: its session, liveliness token, heartbeat and counters."""
+
+    def __init__(self, service: str, options: SessionOptions | None = None, instance: str | None = None,
+                 heartbeat: bool = True, handle_signals: bool = True) -> None:
+        self.service = keys.check_segment(service, "service")
+        self.instance = keys.check_segment(instance or f"{socket.gethostname().lower()}-{os.getpid()}", "instance")
+        self.options = options or SessionOptions()
+        self.namespace = keys.check_namespace(self.options.namespace)
+        self.counters = Counters()
+        self.log = logging.getLogger(f"venus.{service}")
+        self.ratelog = RateLimitedLog(self.log)
+        self.session: zenoh.Session | None = None
+        self._stop = threading.Event()
+        self._heartbeat_enabled = heartbeat
+        self._handle_signals = handle_signals
+        self._old_handlers: dict[int, object] = {}
+        self._declared: list[object] = []
+        self._threads: list[threading.Thread] = []
+        self._started = time.monotonic()
+        self._token = None
+
+    # -- lifecycle
+    def __enter__(self) -> "Node":
+        if self._handle_signals and threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._old_handlers[sig] = signal.signal(sig, self._on_signal)
+        self.session = zenoh.open(self.options.zenoh_config())
+        self._token = self.session.liveliness().declare_token(
+            keys.alive_key(self.namespace, self.service, self.instance))
+        if self._heartbeat_enabled:
+            self._heartbeat_pub = self.publisher(keys.HEARTBEAT, service=self.service, instance=self.instance)
+            self.spawn(self._heartbeat_loop, name="heartbeat")
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self._stop.set()
+        for t in self._threads:
+            t.join(timeout=2.0)
+        if self.session is not None:
+            for d in reversed(self._declared):
+                try:
+                    d.undeclare()
+                except Exception:  # already gone with a broken session: nothing to undo
+                    pass
+            if self._token is not None:
+                self._token.undeclare()
+            self.session.close()
+            self.session = None
+        for sig, handler in self._old_handlers.items():
+            signal.signal(sig, handler)
+        self._old_handlers.clear()
+
+    def _on_signal(self, signum: int, frame: object) -> None:
+        self.log.info("%s: stopping", signal.Signals(signum).name)
+        self._stop.set()
+
+    @property
+    def running(self) -> bool:
+        return not self._stop.is_set()
+
+    def stop(self) -> None:
+        self._stop.set()
+
+    def sleep(self, seconds: float) -> bool:
+        """Sleep unless asked to stop; returns False once stopping."""
+        return not self._stop.wait(seconds)
+
+    def wait(self) -> None:
+        """Block the main thread until SIGINT/SIGTERM or `stop()`."""
+        while not self._stop.wait(0.2):
+            pass
+
+    def spawn(self, target: Callable[[], None], name: str) -> threading.Thread:
+        """A worker thread that is joined before the session closes; it should watch `running`."""
+        t = threading.Thread(target=target, name=f"{self.service}-{name}", daemon=True)
+        self._threads.append(t)
+        t.start()
+        return t
+
+    # -- declarations
+    def key(self, topic: Topic, **params: str) -> str:
+        return topic.key(self.namespace, **params)
+
+    def publisher(self, topic: Topic, **params: str) -> Publisher:
+        pub = Publisher(self, topic, self.key(topic, **params))
+        self._declared.append(pub)
+        return pub
+
+    def subscribe(self, topic: Topic, callback: Callable[[Message, str], None], **params: str) -> Subscription:
+        """Every message of `topic`; placeholders left out match every instance."""
+        sub = Subscription(self, topic, topic.pattern(self.namespace, **params), callback)
+        self._declared.append(sub)
+        return sub
+
+    def latest(self, topic: Topic, stale_periods: float = 5.0, **params: str) -> Latest:
+        sub = Latest(self, topic, topic.pattern(self.namespace, **params), stale_periods)
+        self._declared.append(sub)
+        return sub
+
+    # -- heartbeat
+    def heartbeat(self) -> Heartbeat:
+        counters = self.counters.snapshot()
+        counters.update(self.counters.totals())
+        return Heartbeat(stamp_ns=now_ns(), service=self.service, instance=self.instance,
+                         host=socket.gethostname(), pid=os.getpid(),
+                         uptime_s=time.monotonic() - self._started, counters=counters)
+
+    def _heartbeat_loop(self) -> None:
+        while self.running:
+            try:
+                self._heartbeat_pub.put(self.heartbeat())
+            except Exception as exc:  # the session may be closing under us
+                self.ratelog.warning("heartbeat", "heartbeat not sent: %r", exc)
+            self._stop.wait(HEARTBEAT_PERIOD_S)

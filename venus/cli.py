@@ -1,0 +1,32 @@
+"""The `venus` command: `venus topic ...`, `venus launch ...`, `venus demo`."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from venus import demo, launch, topic
+from venus.logs import setup_logging
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="venus", description="Venus robot football: tools")
+    sub = parser.add_subparsers(dest="command", required=True)
+    topic.add_parsers(sub)
+    launch.add_parser(sub)
+    demo.add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    setup_logging()
+    try:
+        return args.func(args)
+    except KeyboardInterrupt:
+        return 130
+    except BrokenPipeError:  # `venus topic echo world | head`
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,179 @@
+"""`venus launch FILE [--role ROLE]`: start what compose/FILE says runs on this machine.
+
+A compose file is data (YAML)::
+
+    roles:
+      laptop:                      # one machine's worth of processes
+        - name: router
+          module: services.router  # run as `python -m services.router ARGS`
+          args: [--listen, "tcp/127.0.0.1:7447"]
+        - name: demo
+          module: venus
+          args: [demo]
+          session: true            # append the launcher's bus flags (--connect, --namespace ...)
+          restart: true            # restart when it exits (default true), with back-off
+
+The launcher is generic: it starts each process in order, prefixes its output with its name,
+restarts a process that dies (doubling the wait up to 10 s, reset after 30 s of good running),
+and on SIGINT/SIGTERM stops them all in reverse order, by pid (SIGTERM, then SIGKILL).
+"""
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from venus import bus
+
+log = logging.getLogger("venus.launch")
+
+STOP_GRACE_S = 5.0
+
+
+@dataclass
+class ProcessSpec:
+    name: str
+    argv: list[str]
+    restart: bool = True
+    session: bool = False
+    env: dict[str, str] = field(default_factory=dict)
+    delay_s: float = 0.0  # wait this long after starting it before the next one
+
+
+def load(path: str | Path, role: str | None = None) -> tuple[str, list[ProcessSpec]]:
+    """The processes of one role in a compose file (the only role if there is just one)."""
+    doc = yaml.safe_load(Path(path).read_text())
+    if not isinstance(doc, dict) or not isinstance(doc.get("roles"), dict) or not doc["roles"]:
+        raise ValueError(f"{path}: expected a mapping with `roles:`")
+    roles = doc["roles"]
+    if role is None:
+        if len(roles) != 1:
+            raise ValueError(f"{path}: choose a role with --role: {', '.join(roles)}")
+        role = next(iter(roles))
+    if role not in roles:
+        raise ValueError(f"{path}: no role {role!r} (roles: {', '.join(roles)})")
+    specs = []
+    for i, entry in enumerate(roles[role] or []):
+        if not isinstance(entry, dict) or "name" not in entry:
+            raise ValueError(f"{path}: entry {i} of role {role} needs a name")
+        if "module" in entry:
+            argv = [sys.executable, "-m", str(entry["module"])]
+        elif "command" in entry:
+            argv = [str(a) for a in entry["command"]]
+        else:
+            raise ValueError(f"{path}: {entry['name']} needs `module` or `command`")
+        argv += [str(a) for a in entry.get("args", [])]
+        specs.append(ProcessSpec(name=str(entry["name"]), argv=argv, restart=bool(entry.get("restart", True)),
+                                 session=bool(entry.get("session", False)),
+                                 env={k: str(v) for k, v in (entry.get("env") or {}).items()},
+                                 delay_s=float(entry.get("delay_s", 0.0))))
+    return role, specs
+
+
+class Supervised:
+    """One child process and its restarts."""
+
+    def __init__(self, spec: ProcessSpec, extra_argv: list[str]) -> None:
+        self.spec = spec
+        self.argv = spec.argv + (extra_argv if spec.session else [])
+        self.proc: subprocess.Popen | None = None
+        self.started = 0.0
+        self.backoff = 0.5
+        self.next_start = 0.0
+        self.restarts = 0
+
+    def start(self) -> None:
+        env = dict(os.environ, PYTHONUNBUFFERED="1", **self.spec.env)
+        self.proc = subprocess.Popen(self.argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env,
+                                     start_new_session=True, text=True, errors="replace")
+        self.started = time.monotonic()
+        threading.Thread(target=self._pump, args=(self.proc,), daemon=True).start()
+        log.info("started %s (pid %d)", self.spec.name, self.proc.pid)
+
+    def _pump(self, proc: subprocess.Popen) -> None:
+        for line in proc.stdout:
+            sys.stdout.write(f"[{self.spec.name}] {line}")
+            sys.stdout.flush()
+
+    def poll(self, now: float) -> None:
+        if self.proc is None or self.proc.poll() is None:
+            if self.proc is None and self.spec.restart and now >= self.next_start:
+                self.start()
+            return
+        code = self.proc.returncode
+        if not self.spec.restart:
+            return
+        if now - self.started > 30.0:
+            self.backoff = 0.5
+        log.warning("%s exited with %s; restarting in %.1f s", self.spec.name, code, self.backoff)
+        self.proc = None
+        self.restarts += 1
+        self.next_start = now + self.backoff
+        self.backoff = min(self.backoff * 2, 10.0)
+
+    def stop(self) -> None:
+        proc = self.proc
+        if proc is None or proc.poll() is not None:
+            return
+        try:
+            os.killpg(proc.pid, signal.SIGTERM)
+        except ProcessLookupError:
+            return
+        try:
+            proc.wait(STOP_GRACE_S)
+        except subprocess.TimeoutExpired:
+            log.warning("%s did not stop in %.0f s: SIGKILL", self.spec.name, STOP_GRACE_S)
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("launch", help="start one machine's services from a compose file")
+    p.add_argument("file", help="a compose file, e.g. compose/demo.yaml")
+    p.add_argument("--role", help="which machine's role to start (default: the only one)")
+    p.add_argument("--list", action="store_true", help="print what would run, and exit")
+    bus.add_session_arguments(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        role, specs = load(args.file, args.role)
+    except (OSError, ValueError, yaml.YAMLError) as exc:
+        print(f"venus launch: {exc}", file=sys.stderr)
+        return 2
+    extra = bus.SessionOptions.from_args(args).to_argv()
+    if args.list:
+        for s in specs:
+            print(f"{s.name}: {' '.join(s.argv + (extra if s.session else []))}")
+        return 0
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    children = [Supervised(s, extra) for s in specs]
+    log.info("role %s: %s", role, ", ".join(s.name for s in specs))
+    try:
+        for child in children:
+            child.start()
+            if child.spec.delay_s and stop.wait(child.spec.delay_s):
+                break
+        while not stop.wait(0.2):
+            now = time.monotonic()
+            for child in children:
+                child.poll(now)
+            if all(c.proc is not None and c.proc.poll() is not None and not c.spec.restart for c in children):
+                break
+    finally:
+        for child in reversed(children):
+            child.stop()
+    log.info("all stopped")
+    return 0

@@ -1,0 +1,105 @@
+"""Shared fixtures: free loopback ports, a real Zenoh router process, child processes by pid.
+
+Every test that touches Zenoh uses explicit `tcp/127.0.0.1:PORT` endpoints with multicast
+scouting off (the bus layer's default), and every process a test starts is ended by its pid.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from venus import bus
+
+ROOT = Path(__file__).resolve().parents[1]
+SHARED = ROOT.parent / "shared"
+PY = sys.executable
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_port(port: int, timeout_s: float = 10.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.05)
+    raise TimeoutError(f"nothing listening on 127.0.0.1:{port} after {timeout_s} s")
+
+
+class Processes:
+    """Child processes of one test, each ended by its pid at teardown."""
+
+    def __init__(self) -> None:
+        self.procs: list[subprocess.Popen] = []
+
+    def start(self, argv: list[str], **kw) -> subprocess.Popen:
+        kw.setdefault("stdout", subprocess.PIPE)
+        kw.setdefault("stderr", subprocess.PIPE)
+        kw.setdefault("cwd", ROOT)
+        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        env.update(kw.pop("env", {}) or {})
+        proc = subprocess.Popen(argv, env=env, **kw)
+        self.procs.append(proc)
+        return proc
+
+    def python(self, *args: str, **kw) -> subprocess.Popen:
+        return self.start([PY, *args], **kw)
+
+    def stop_all(self) -> None:
+        for proc in reversed(self.procs):
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGTERM)
+        deadline = time.monotonic() + 5.0
+        for proc in reversed(self.procs):
+            try:
+                proc.wait(max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+            for stream in (proc.stdout, proc.stderr, proc.stdin):
+                if stream:
+                    stream.close()
+
+
+@pytest.fixture
+def procs():
+    p = Processes()
+    yield p
+    p.stop_all()
+
+
+class Router:
+    def __init__(self, port: int, proc: subprocess.Popen, namespace: str) -> None:
+        self.port = port
+        self.proc = proc
+        self.endpoint = f"tcp/127.0.0.1:{port}"
+        self.namespace = namespace
+
+    def options(self, mode: str = "peer") -> bus.SessionOptions:
+        """Session options for a client of this router, on loopback, scouting off."""
+        return bus.SessionOptions(mode=mode, connect=[self.endpoint], namespace=self.namespace)
+
+    def argv(self, mode: str = "peer") -> list[str]:
+        return self.options(mode).to_argv()
+
+
+@pytest.fixture
+def router(procs, request):
+    """A real router process (`python -m services.router`) on a free loopback port."""
+    port = free_port()
+    ns = f"venus/test{os.getpid()}x{port}"
+    proc = procs.python("-m", "services.router", "--listen", f"tcp/127.0.0.1:{port}", "--namespace", ns)
+    wait_port(port)
+    return Router(port, proc, ns)

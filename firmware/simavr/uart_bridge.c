@@ -1,0 +1,148 @@
+/* uart_bridge.c - pty <-> USART0 at wire pace (see uart_bridge.h) */
+#include "uart_bridge.h"
+#include "board.h"
+
+#include <errno.h>
+#include <stdio.h>
+#include <unistd.h>
+
+#include "avr_uart.h"
+#include "sim_cycle_timers.h"
+#include "sim_irq.h"
+
+/* ATmega328P: UCSR0B in data space, and its receiver-enable bit */
+#define REG_UCSR0B 0xc1
+#define BIT_RXEN0  4
+
+enum { PORT_FROM_AVR = 0, PORT_XON, PORT_XOFF, PORT_IRQS };
+static const char *port_irq_names[PORT_IRQS] = { "8<uart.out", "8<uart.xon", "8<uart.xoff" };
+
+static avr_t *avr;
+static avr_irq_t *port_irq;   /* our inputs: bytes out of the AVR, XON, XOFF */
+static avr_irq_t *uart_input; /* simavr's UART_IRQ_INPUT */
+static int sink_fd = -1;
+static unsigned long dropped_out;
+
+/* PC -> board queue: a ring; 16 KB is far more than any client writes ahead of the wire */
+#define QUEUE_SIZE 16384
+static uint8_t queue[QUEUE_SIZE];
+static size_t q_head, q_len;
+
+static int xoff;    /* simavr's FIFO is full: hold the queue */
+static int feeding; /* the feed timer is registered */
+/* the cycle the last byte entered the AVR: the next one may come a byte time later */
+static avr_cycle_count_t last_feed;
+static int fed_since_reset;
+
+size_t uart_bridge_room(void) { return QUEUE_SIZE - q_len; }
+size_t uart_bridge_pending(void) { return q_len; }
+void uart_bridge_set_sink(int fd) { sink_fd = fd; }
+
+static int receiver_enabled(void) { return (avr->data[REG_UCSR0B] >> BIT_RXEN0) & 1; }
+
+static avr_cycle_count_t feed(struct avr_t *a, avr_cycle_count_t when, void *param)
+{
+	(void)a; (void)param;
+	if (!q_len || xoff) {
+		feeding = 0; /* XON (or a push) starts us again */
+		return 0;
+	}
+	if (!receiver_enabled())
+		return when + BOARD_CYCLES_PER_BYTE; /* Serial.begin() has not run yet: wait */
+	uint8_t b = queue[q_head];
+	q_head = (q_head + 1) % QUEUE_SIZE;
+	q_len--;
+	last_feed = when;
+	fed_since_reset = 1;
+	avr_raise_irq(uart_input, b); /* may call xoff_in() before returning */
+	if (!q_len) {
+		feeding = 0;
+		return 0;
+	}
+	return when + BOARD_CYCLES_PER_BYTE;
+}
+
+/* A byte that the PC has just handed over takes a byte time on the wire before the AVR sees
+ * it, and follows the previous one by at least a byte time. */
+static void start_feeding(void)
+{
+	if (feeding || xoff || !q_len)
+		return;
+	avr_cycle_count_t now = avr->cycle;
+	avr_cycle_count_t due = now + BOARD_CYCLES_PER_BYTE;
+	if (fed_since_reset && last_feed + BOARD_CYCLES_PER_BYTE > due)
+		due = last_feed + BOARD_CYCLES_PER_BYTE;
+	feeding = 1;
+	avr_cycle_timer_register(avr, due - now, feed, NULL);
+}
+
+void uart_bridge_push(const uint8_t *bytes, size_t n)
+{
+	for (size_t i = 0; i < n && q_len < QUEUE_SIZE; i++, q_len++)
+		queue[(q_head + q_len) % QUEUE_SIZE] = bytes[i];
+	start_feeding();
+}
+
+void uart_bridge_on_reset(void)
+{
+	feeding = 0; /* avr_reset() cleared every cycle timer, ours too */
+	xoff = 0;
+	fed_since_reset = 0;
+	start_feeding();
+}
+
+static void out_byte(struct avr_irq_t *irq, uint32_t value, void *param)
+{
+	(void)irq; (void)param;
+	if (sink_fd < 0)
+		return;
+	uint8_t b = (uint8_t)value;
+	for (;;) {
+		ssize_t w = write(sink_fd, &b, 1);
+		if (w == 1)
+			return;
+		if (w < 0 && errno == EINTR)
+			continue;
+		/* the client does not read and the pty is full (or it just went away): the byte
+		 * is lost, as it would be on a wire nobody listens to */
+		if (dropped_out++ == 0)
+			fprintf(stderr, "venus_simavr: pty full or closed, dropping board output\n");
+		return;
+	}
+}
+
+static void xon_in(struct avr_irq_t *irq, uint32_t value, void *param)
+{
+	(void)irq; (void)value; (void)param;
+	xoff = 0;
+	start_feeding();
+}
+
+static void xoff_in(struct avr_irq_t *irq, uint32_t value, void *param)
+{
+	(void)irq; (void)value; (void)param;
+	xoff = 1;
+}
+
+void uart_bridge_attach(avr_t *a)
+{
+	avr = a;
+	/* simavr's UART would print lines on its own stdout and nap when the firmware polls the
+	 * receiver; we pace the whole AVR ourselves and stdout is the side channel */
+	uint32_t flags = 0;
+	avr_ioctl(avr, AVR_IOCTL_UART_GET_FLAGS('0'), &flags);
+	flags &= ~(AVR_UART_FLAG_STDIO | AVR_UART_FLAG_POLL_SLEEP);
+	avr_ioctl(avr, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
+
+	port_irq = avr_alloc_irq(&avr->irq_pool, 0, PORT_IRQS, port_irq_names);
+	avr_irq_register_notify(port_irq + PORT_FROM_AVR, out_byte, NULL);
+	avr_irq_register_notify(port_irq + PORT_XON, xon_in, NULL);
+	avr_irq_register_notify(port_irq + PORT_XOFF, xoff_in, NULL);
+	avr_connect_irq(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT),
+			port_irq + PORT_FROM_AVR);
+	avr_connect_irq(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XON),
+			port_irq + PORT_XON);
+	avr_connect_irq(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XOFF),
+			port_irq + PORT_XOFF);
+	uart_input = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
+}

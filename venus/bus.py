@@ -178,6 +178,19 @@ class Publisher(Generic[M]):
         self._pub.put(codec.encode(msg))
         self._node.counters.add(f"{self.topic.name}.sent")
 
+    @property
+    def matched(self) -> bool:
+        """Some subscriber somewhere matches this key."""
+        return self._pub.matching_status.matching
+
+    def wait_matched(self, timeout_s: float) -> bool:
+        deadline = time.monotonic() + timeout_s
+        while not self.matched:
+            if time.monotonic() >= deadline or not self._node.running:
+                return False
+            time.sleep(0.005)
+        return True
+
     def undeclare(self) -> None:
         self._pub.undeclare()
 

@@ -1,0 +1,172 @@
+"""Schemas and the key registry, without Zenoh."""
+from __future__ import annotations
+
+import math
+
+import msgpack
+import msgspec
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from schemas import codec, jsonschema, keys
+from schemas import messages as m
+from tests.foundation.samples import sample_of
+
+TYPES = list(m.ALL_MESSAGES)
+
+
+@pytest.mark.parametrize("msg_type", TYPES, ids=lambda t: t.__name__)
+def test_round_trip_every_type(msg_type):
+    msg = sample_of(msg_type)
+    assert codec.decode(codec.encode(msg), msg_type) == msg
+
+
+@pytest.mark.parametrize("msg_type", TYPES, ids=lambda t: t.__name__)
+def test_plain_msgpack_client_reads_every_field(msg_type):
+    """A client with only the `msgpack` package sees a map with string keys and every field."""
+    msg = sample_of(msg_type)
+    plain = msgpack.unpackb(codec.encode(msg), raw=False)
+    assert isinstance(plain, dict)
+    assert all(isinstance(k, str) for k in plain)
+    assert set(plain) == set(msg_type.__struct_fields__)
+    assert plain["schema_version"] >= 1 and "stamp_ns" in plain and "valid" in plain
+
+
+@pytest.mark.parametrize("msg_type", TYPES, ids=lambda t: t.__name__)
+def test_plain_msgpack_client_writes_every_type(msg_type):
+    """A message written by plain msgpack (tuples as lists, bytes as bin) decodes and validates."""
+    msg = sample_of(msg_type)
+    as_plain = msgpack.unpackb(codec.encode(msg), raw=False)
+    written = msgpack.packb(as_plain, use_bin_type=True)
+    assert codec.decode(written, msg_type) == msg
+
+
+def test_plain_msgpack_partial_message_gets_defaults_and_unknown_fields_are_ignored():
+    data = msgpack.packb({"stamp_ns": 5, "stop": True, "some_future_field": [1, 2]})
+    cmd = codec.decode(data, m.MotionCommand)
+    assert cmd.stop and cmd.stamp_ns == 5 and cmd.lease_ms == m.MotionCommand().lease_ms
+
+
+@pytest.mark.parametrize("payload", [
+    b"", b"\xc1", b"garbage\xff\x00", msgpack.packb([1, 2, 3]), msgpack.packb({"stamp_ns": "yesterday"}),
+    msgpack.packb({"stamp_ns": -1}), msgpack.packb({"speed": -1.0}), msgpack.packb({"priority": 1000}),
+    msgpack.packb({"grabber": "sideways"}), codec.encode(m.Heartbeat())[:-3],
+])
+def test_bad_payloads_raise_decode_error(payload):
+    with pytest.raises(codec.DecodeError):
+        codec.decode(payload, m.MotionCommand)
+
+
+def test_wrong_type_payload_is_rejected_where_it_matters():
+    # A WorldState sent on a motion-command key: `ball` is unknown there and ignored, but a
+    # field with the wrong type is an error.
+    data = msgpack.packb({"robots": "four"})
+    with pytest.raises(codec.DecodeError):
+        codec.decode(data, m.WorldState)
+
+
+@settings(max_examples=200, deadline=None)
+@given(direction=st.floats(-10, 10), speed=st.floats(0, 5), turn=st.floats(-50, 50),
+       lease=st.integers(0, 60_000), prio=st.integers(0, 255), seq=st.integers(0, 2**63 - 1),
+       grab=st.sampled_from(["none", "open", "close"]), stamp=st.integers(0, 2**63 - 1))
+def test_motion_command_round_trips(direction, speed, turn, lease, prio, seq, grab, stamp):
+    cmd = m.MotionCommand(stamp_ns=stamp, direction=direction, speed=speed, turn_rate=turn, lease_ms=lease,
+                          priority=prio, seq=seq, grabber=grab)
+    back = codec.decode(msgpack.packb(msgpack.unpackb(codec.encode(cmd))), m.MotionCommand)
+    assert back == cmd
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.binary(max_size=200))
+def test_random_bytes_never_escape_as_other_errors(data):
+    for t in TYPES:
+        try:
+            codec.decode(data, t)
+        except codec.DecodeError:
+            pass
+
+
+def test_from_builtins_validates_yaml_like_input():
+    cmd = codec.from_builtins({"speed": 0.5, "direction": math.pi / 2}, m.MotionCommand)
+    assert cmd.speed == 0.5
+    with pytest.raises(codec.DecodeError):
+        codec.from_builtins({"speed": "fast"}, m.MotionCommand)
+
+
+def test_json_schema_files_are_up_to_date():
+    stale = jsonschema.out_of_date()
+    assert not stale, f"run `python -m schemas export`: {stale}"
+
+
+def test_json_schema_describes_units_and_limits():
+    schema = jsonschema.schema_of(m.MotionCommand)
+    props = schema["properties"]
+    assert props["speed"]["minimum"] == 0.0 and props["priority"]["maximum"] == 255
+    assert "robot/{robot}/cmd" in schema["x-venus-topics"]
+
+
+# --------------------------------------------------------------------------- registry
+
+
+def test_registry_keys_and_names_are_unique_and_typed():
+    ns = keys.DEFAULT_NAMESPACE
+    names = [t.name for t in keys.TOPICS]
+    patterns = [t.pattern(ns) for t in keys.TOPICS]
+    assert len(set(names)) == len(names)
+    assert len(set(patterns)) == len(patterns)
+    for t in keys.TOPICS:
+        assert t.type in m.ALL_MESSAGES, t.name
+        assert t.rate_hz >= 0 and t.publisher and t.doc
+
+
+def test_no_two_topics_overlap():
+    """No concrete key of one topic can be an instance of another (else a key has two types)."""
+    ns = keys.DEFAULT_NAMESPACE
+    for t in keys.TOPICS:
+        concrete = t.key(ns, **{p: "x1" for p in t.params})
+        owners = [u.name for u in keys.TOPICS if u.match(ns, concrete) is not None]
+        assert owners == [t.name], (concrete, owners)
+
+
+def test_keys_follow_the_namespace():
+    assert keys.WORLD.key("venus/pitch1") == "venus/pitch1/world"
+    assert keys.ROBOT_CMD.key("lab/team3", robot="blue-pink") == "lab/team3/robot/blue-pink/cmd"
+    assert keys.ROBOT_CMD.pattern("venus/pitch0") == "venus/pitch0/robot/*/cmd"
+    topic, key, params = keys.resolve("venus/pitch0", "robot/blue-pink/cmd")
+    assert topic is keys.ROBOT_CMD and params == {"robot": "blue-pink"} and key == "venus/pitch0/robot/blue-pink/cmd"
+    assert keys.resolve("venus/pitch0", "world")[0] is keys.WORLD
+    assert keys.resolve("venus/pitch0", "nothing/here") is None
+
+
+@pytest.mark.parametrize("bad", ["", "Venus/Pitch0", "venus/*", "venus/$x", "a//b"])
+def test_bad_namespaces_are_refused(bad):
+    with pytest.raises(ValueError):
+        keys.check_namespace(bad)
+
+
+def test_placeholders_must_be_plain_segments():
+    with pytest.raises(ValueError):
+        keys.ROBOT_CMD.key("venus/pitch0", robot="a/b")
+    with pytest.raises(KeyError):
+        keys.ROBOT_CMD.key("venus/pitch0")
+
+
+def test_freshness_comes_from_the_rate():
+    assert keys.WORLD.stale_after_s() == pytest.approx(5 / 30)
+    assert keys.VISION_CONTROL.stale_after_s() == float("inf")
+
+
+def test_services_type_no_key_strings():
+    """No service or tool spells a registry key: they all come from schemas.keys."""
+    import re
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[2]
+    firsts = {t.rel.split("/")[0] for t in keys.TOPICS} | {"alive", keys.DEFAULT_NAMESPACE.split("/")[0]}
+    key_string = re.compile(r"[\"'](" + "|".join(map(re.escape, sorted(firsts))) + r")/[a-z{*]")
+    offenders = []
+    for path in list((root / "services").rglob("*.py")) + list((root / "venus").rglob("*.py")):
+        for n, line in enumerate(path.read_text().splitlines(), 1):
+            if key_string.search(line):
+                offenders.append(f"{path.relative_to(root)}:{n}: {line.strip()}")
+    assert not offenders, offenders

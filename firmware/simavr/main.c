@@ -36,8 +36,9 @@
 
 /* AVR time run between two looks at the pty and stdin: 0.5 ms, i.e. under six byte times */
 #define SLICE_CYCLES (BOARD_HZ / 2000)
-/* when the host cannot keep up for this long, stop trying to catch up and carry on from now */
-#define MAX_LAG_NS   (50 * 1000 * 1000LL)
+/* when the host falls behind by more than this, carry on from now instead of catching up in a
+ * burst: a burst would hand the firmware its bytes faster than the wire does */
+#define MAX_LAG_NS   (2 * 1000 * 1000LL)
 /* how often a closed port is checked for a new client, and the longest idle wait */
 #define OPEN_CHECK_NS (5 * 1000 * 1000LL)
 

@@ -4,14 +4,19 @@
 
 #include <errno.h>
 #include <stdio.h>
+#include <string.h>
 #include <unistd.h>
 
 #include "avr_uart.h"
 #include "sim_cycle_timers.h"
 #include "sim_irq.h"
 
-/* ATmega328P: UCSR0B in data space, and its receiver-enable bit */
-#define REG_UCSR0B 0xc1
+/* ATmega328P USART0 registers in data space */
+#define REG_UCSR0A 0xc0 /* U2X0: bit 1 */
+#define REG_UCSR0B 0xc1 /* RXEN0: bit 4, UCSZ02: bit 2 */
+#define REG_UCSR0C 0xc2 /* UPM01: bit 5, USBS0: bit 3, UCSZ01..0: bits 2..1 */
+#define REG_UBRR0L 0xc4
+#define REG_UBRR0H 0xc5
 #define BIT_RXEN0  4
 
 enum { PORT_FROM_AVR = 0, PORT_XON, PORT_XOFF, PORT_IRQS };
@@ -20,6 +25,7 @@ static const char *port_irq_names[PORT_IRQS] = { "8<uart.out", "8<uart.xon", "8<
 static avr_t *avr;
 static avr_irq_t *port_irq;   /* our inputs: bytes out of the AVR, XON, XOFF */
 static avr_irq_t *uart_input; /* simavr's UART_IRQ_INPUT */
+static avr_uart_t *uart;       /* simavr's USART0, to correct its byte time */
 static int sink_fd = -1;
 static unsigned long dropped_out;
 
@@ -124,6 +130,35 @@ static void xoff_in(struct avr_irq_t *irq, uint32_t value, void *param)
 	xoff = 1;
 }
 
+/* simavr 1.6 counts a parity bit in every frame, parity or not (11 bits for 8N1): its UART
+ * would run 10% slower than the board's, at 93.5 us a byte instead of 85 us at 117647 baud
+ * (what Serial.begin(115200) gets on a 16 MHz Uno with U2X). After each write to the baud
+ * and frame registers, set its byte time from the frame the firmware actually configured. */
+static void correct_byte_time(struct avr_t *a, avr_io_addr_t addr, uint8_t v, void *param)
+{
+	/* where simavr has its own handler it ran first and stored what it should (it keeps the
+	 * flag bits of UCSR0A, say); elsewhere the value is ours to store */
+	if (param)
+		avr_core_watch_write(a, addr, v);
+	if (!uart)
+		return;
+	static const uint8_t data_bits[8] = { 5, 6, 7, 8, 8, 8, 8, 9 };
+	uint8_t c = a->data[REG_UCSR0C];
+	unsigned ubrr = a->data[REG_UBRR0L] | (a->data[REG_UBRR0H] & 0x0f) << 8;
+	unsigned cycles_per_bit = (ubrr + 1) * ((a->data[REG_UCSR0A] & 0x02) ? 8 : 16);
+	unsigned size = ((c >> 1) & 3) | (a->data[REG_UCSR0B] & 0x04);
+	unsigned bits = 1 + data_bits[size] + ((c >> 5) & 1) + 1 + ((c >> 3) & 1);
+	uart->cycles_per_byte = cycles_per_bit * bits;
+}
+
+static avr_uart_t *find_uart0(avr_t *a)
+{
+	for (avr_io_t *io = a->io_port; io; io = io->next)
+		if (io->kind && !strcmp(io->kind, "uart") && ((avr_uart_t *)io)->name == '0')
+			return (avr_uart_t *)io;
+	return NULL;
+}
+
 void uart_bridge_attach(avr_t *a)
 {
 	avr = a;
@@ -145,4 +180,14 @@ void uart_bridge_attach(avr_t *a)
 	avr_connect_irq(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XOFF),
 			port_irq + PORT_XOFF);
 	uart_input = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
+
+	uart = find_uart0(avr);
+	if (!uart)
+		fprintf(stderr, "venus_simavr: no USART0 found; byte times left to simavr\n");
+	static const avr_io_addr_t frame_regs[] = { REG_UCSR0A, REG_UCSR0B, REG_UCSR0C, REG_UBRR0L, REG_UBRR0H };
+	for (unsigned i = 0; i < sizeof frame_regs / sizeof frame_regs[0]; i++) {
+		avr_io_addr_t r = frame_regs[i];
+		int store = avr->io[AVR_DATA_TO_IO(r)].w.c == NULL;
+		avr_register_io_write(avr, r, correct_byte_time, store ? (void *)1 : NULL);
+	}
 }

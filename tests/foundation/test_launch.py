@@ -1,0 +1,93 @@
+"""compose files and `venus launch`: start a role, restart a crashed process, stop all by pid."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from schemas import keys
+from tests.conftest import PY, ROOT, free_port, wait_port
+from venus import bus, launch
+
+
+def test_every_compose_file_loads():
+    files = sorted((ROOT / "compose").glob("*.yaml"))
+    assert files
+    for path in files:
+        doc_roles = launch.yaml.safe_load(path.read_text())["roles"]
+        for role in doc_roles:
+            name, specs = launch.load(path, role)
+            assert specs and all(s.argv for s in specs), (path, role)
+
+
+def test_bad_compose_files_are_refused(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    for text in ["[]", "roles: {}", "roles: {a: [{module: x}]}", "roles: {a: [{name: x}]}"]:
+        bad.write_text(text)
+        with pytest.raises(ValueError):
+            launch.load(bad)
+    bad.write_text("roles: {a: [{name: x, module: m}], b: [{name: y, module: m}]}")
+    with pytest.raises(ValueError, match="choose a role"):
+        launch.load(bad)
+
+
+def test_every_service_has_help():
+    for main in sorted((ROOT / "services").glob("*/__main__.py")):
+        module = f"services.{main.parent.name}"
+        out = subprocess.run([PY, "-m", module, "--help"], capture_output=True, text=True, timeout=60, cwd=ROOT)
+        assert out.returncode == 0 and "usage:" in out.stdout, (module, out.stderr)
+    out = subprocess.run([PY, "-m", "venus", "topic", "echo", "--help"], capture_output=True, text=True, cwd=ROOT)
+    assert "--connect" in out.stdout and "--namespace" in out.stdout
+
+
+def _alive(node, service):
+    found = []
+    for reply in node.session.liveliness().get(keys.alive_pattern(node.namespace), timeout=1.0):
+        if reply.ok is not None and str(reply.ok.key_expr).split("/")[-2] == service:
+            found.append(str(reply.ok.key_expr).split("/")[-1])
+    return found
+
+
+def test_launch_starts_restarts_and_stops_everything(procs, tmp_path):
+    port = free_port()
+    ns = f"venus/launch{port}"
+    compose = tmp_path / "one.yaml"
+    compose.write_text(f"""
+roles:
+  laptop:
+    - name: router
+      module: services.router
+      args: [--listen, "tcp/127.0.0.1:{port}", --namespace, {ns}]
+      delay_s: 0.5
+    - name: demo
+      module: venus
+      args: [demo]
+      session: true
+""")
+    launcher = procs.python("-m", "venus", "launch", str(compose), "--connect", f"tcp/127.0.0.1:{port}",
+                            "--namespace", ns, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    wait_port(port)
+    opts = bus.SessionOptions(connect=[f"tcp/127.0.0.1:{port}"], namespace=ns)
+    with bus.Node("tester", opts, heartbeat=False) as node:
+        world = node.latest(keys.WORLD)
+        assert world.wait(20) is not None
+        first = _alive(node, "demo")
+        assert len(first) == 1
+        os.kill(int(first[0].rsplit("-", 1)[1]), signal.SIGKILL)
+        deadline = time.monotonic() + 20
+        while True:
+            now = _alive(node, "demo")
+            if now and now != first:
+                break
+            assert time.monotonic() < deadline, "the demo was not restarted"
+            time.sleep(0.2)
+        restarted_pid = int(now[0].rsplit("-", 1)[1])
+    launcher.send_signal(signal.SIGINT)
+    launcher.wait(15)
+    assert launcher.returncode == 0
+    with pytest.raises(ProcessLookupError):
+        os.kill(restarted_pid, 0)

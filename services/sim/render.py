@@ -1,0 +1,322 @@
+"""The simulator's overhead camera: a GroundTruth in, a raw BGR frame like the real ones out.
+
+    from venus.pitch import load_pitch
+    pitch = load_pitch(0)                         # or pitch.for_resolution(1280, 720)
+    frame = render(truth, pitch, np.random.default_rng(1))
+    frame.image                                   # (h, w, 3) uint8 BGR, barrel distortion included
+    frame.spots                                   # every spot centre (and the ball), exact pixels
+
+Pure: no I/O, no Zenoh. The API (`render`, `Renderer`, `RenderOptions`, `Spot`, `Frame`,
+`PLATE_SPOTS`) is kept stable for the vision tests that use it.
+
+What is drawn, all through the shared camera model (venus.pitch, lens distortion included):
+- the background, computed once per pitch: carpet tiles, the white lines, the walls, the goal
+  boxes, the room's floor outside, and a lighting gradient (darker towards the corners and to
+  one side, as in ../shared/data/pitch0.png);
+- the ball (red, at its centre's height) and then the robots over it, so a ball under a robot
+  is hidden; each robot is a dark chassis, its grabber arms, and a plate at PLATE_HEIGHT_M with
+  the five spots of PLATE_SPOTS; lifted robots (truth `ghost`) are not drawn;
+- motion blur along each moving object's image velocity over the exposure time, then sensor
+  noise (a bank of Gaussian noise frames, a random window of one per frame).
+
+Plate layout (robot frame, metres, +x the robot's front, +y its left): the centre spot is the
+team colour; of the four corner spots, the front-left one is the lone spot of the other marker
+colour and the other three are the robot's marker colour. So the heading is the direction from
+the centre spot to the lone spot turned by -45 degrees.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import cv2
+import numpy as np
+
+from schemas.messages import GroundTruth
+from services.sim.field import Field
+from venus.pitch import BALL_CENTRE_HEIGHT_M, BALL_RADIUS_M, PLATE_HEIGHT_M, Pitch
+
+SPOT_OFFSET_M = 0.045  # corner spots' offset from the plate centre, along x and y [m]
+SPOT_RADIUS_M = 0.017  # spot radius [m]
+PLATE_HALF_M = 0.07  # the dark top plate carrying the spots (half side) [m]
+CHASSIS_HALF_M = 0.10  # the chassis under it (half side) [m]
+ARM_LENGTH_M = 0.07
+# (x, y) in the robot frame, and which colour: "team", "marker" or "lone"
+PLATE_SPOTS: tuple[tuple[str, float, float], ...] = (
+    ("team", 0.0, 0.0),
+    ("lone", SPOT_OFFSET_M, SPOT_OFFSET_M),
+    ("marker", SPOT_OFFSET_M, -SPOT_OFFSET_M),
+    ("marker", -SPOT_OFFSET_M, -SPOT_OFFSET_M),
+    ("marker", -SPOT_OFFSET_M, SPOT_OFFSET_M),
+)
+OTHER_MARKER = {"green": "pink", "pink": "green"}
+
+# BGR chosen inside the original HSV thresholds (color0.txt) with margin for light and noise
+COLOURS_BGR: dict[str, tuple[int, int, int]] = {
+    "red": (16, 28, 200),
+    "yellow": (35, 225, 212),
+    "blue": (205, 225, 31),
+    "green": (34, 215, 76),
+    "pink": (131, 78, 235),
+}
+CHASSIS_BGR = (42, 40, 40)
+PLATE_BGR = (28, 26, 26)
+ARM_BGR = (70, 70, 72)
+
+
+@dataclass(frozen=True)
+class RenderOptions:
+    noise_sigma: float = 4.0  # sensor noise, grey levels (standard deviation)
+    gradient: float = 0.22  # lighting falls off by this fraction towards the far corner
+    exposure_s: float = 1.0 / 60.0  # motion blur: the distance moved over this time
+    blur: bool = True
+    seed: int = 7  # the carpet's texture and the noise bank
+
+
+class Spot(NamedTuple):
+    robot_id: str  # "" for the ball
+    colour: str  # red, yellow, blue, green, pink
+    role: str  # team, marker, lone, ball
+    x_m: float  # pitch frame
+    y_m: float
+    height_m: float
+    px: float  # raw (distorted) image, pixels
+    py: float
+    visible: bool  # inside the frame and not under a robot
+
+
+class Frame(NamedTuple):
+    image: np.ndarray  # (h, w, 3) uint8, BGR
+    spots: list[Spot]
+
+
+def plate_spots_m(x: float, y: float, heading: float, team: str, marker: str) -> list[tuple[str, str, float, float]]:
+    """(role, colour, x, y) of the five spots of a plate at pose (x, y, heading), pitch metres."""
+    c, s = math.cos(heading), math.sin(heading)
+    colour = {"team": team, "marker": marker, "lone": OTHER_MARKER.get(marker, "pink")}
+    return [(role, colour[role], x + c * lx - s * ly, y + s * lx + c * ly) for role, lx, ly in PLATE_SPOTS]
+
+
+@dataclass
+class _Background:
+    image: np.ndarray
+    gain: np.ndarray  # lighting gain per pixel (h, w) float32
+    noise_pos: np.ndarray
+    noise_neg: np.ndarray
+
+
+class Renderer:
+    """Renders frames for one pitch and frame size; the background is computed once."""
+
+    def __init__(self, pitch: Pitch, field_m: Field | None = None, options: RenderOptions | None = None) -> None:
+        self.pitch = pitch
+        self.field = field_m or Field.from_pitch(pitch)
+        self.options = options or RenderOptions()
+        self.size = tuple(pitch.camera.size)
+        self._bg = _background(pitch, self.field, self.options)
+
+    # ------------------------------------------------------------------ projection helpers
+
+    def _project(self, pts_m: np.ndarray, height_m: float) -> np.ndarray:
+        return self.pitch.pitch_to_pixel(pts_m, height_m)
+
+    def _px_radius(self, x: float, y: float, h: float, r: float) -> float:
+        p = self._project(np.array([[x, y], [x + r, y], [x, y + r]]), h)
+        return float(np.hypot(*(p[1] - p[0])) + np.hypot(*(p[2] - p[0]))) / 2.0
+
+    def _lit(self, bgr: tuple[int, int, int], px: float, py: float) -> tuple[float, float, float]:
+        w, h = self.size
+        g = float(self._bg.gain[min(h - 1, max(0, int(py))), min(w - 1, max(0, int(px)))])
+        return tuple(min(255.0, c * g) for c in bgr)
+
+    # ------------------------------------------------------------------ the frame
+
+    def render(self, truth: GroundTruth, rng: np.random.Generator) -> Frame:
+        img = self._bg.image.copy()
+        w, h = self.size
+        spots: list[Spot] = []
+        blur_jobs: list[tuple[np.ndarray, float, float]] = []  # (pixel bbox centre, vx, vy px/s)
+
+        robots = [r for r in truth.robots if not r.ghost]
+        b = truth.ball
+        ball_px = self._project(np.array([[b.x, b.y]]), BALL_CENTRE_HEIGHT_M)[0]
+        hidden = any(_under_robot(r, b.x, b.y) for r in robots)
+        in_frame = 0 <= ball_px[0] < w and 0 <= ball_px[1] < h
+        spots.append(Spot("", "red", "ball", b.x, b.y, BALL_CENTRE_HEIGHT_M, float(ball_px[0]), float(ball_px[1]),
+                          bool(in_frame and not hidden)))
+        rad = self._px_radius(b.x, b.y, BALL_CENTRE_HEIGHT_M, BALL_RADIUS_M)
+        _circle(img, ball_px, rad, self._lit(COLOURS_BGR["red"], *ball_px))
+        if self.options.blur:
+            blur_jobs.append(self._blur_job(b.x, b.y, b.vx, b.vy, BALL_CENTRE_HEIGHT_M, rad + 2))
+
+        for r in robots:
+            self._draw_robot(img, r, spots)
+            if self.options.blur:
+                spin = abs(r.omega) * CHASSIS_HALF_M
+                blur_jobs.append(self._blur_job(r.x, r.y, r.vx, r.vy, PLATE_HEIGHT_M,
+                                                self._px_radius(r.x, r.y, PLATE_HEIGHT_M, CHASSIS_HALF_M * 1.45) + 3,
+                                                extra=spin))
+        for job in blur_jobs:
+            if job is not None:
+                _motion_blur(img, *job, self.options.exposure_s)
+        self._noise(img, rng)
+        return Frame(img, spots)
+
+    def _draw_robot(self, img: np.ndarray, r, spots: list[Spot]) -> None:
+        c, s = math.cos(r.heading), math.sin(r.heading)
+
+        def poly(pts_local, height):
+            pts = np.array([[r.x + c * lx - s * ly, r.y + s * lx + c * ly] for lx, ly in pts_local])
+            return self._project(pts, height)
+
+        centre_px = self._project(np.array([[r.x, r.y]]), PLATE_HEIGHT_M)[0]
+        ch = CHASSIS_HALF_M
+        _fill(img, poly([(ch, ch), (ch, -ch), (-ch, -ch), (-ch, ch)], PLATE_HEIGHT_M * 0.8),
+              self._lit(CHASSIS_BGR, *centre_px))
+        # the grabber's two arms along the sides of the mouth in front of the chassis
+        for side in (1.0, -1.0):
+            y_out, y_in = side * 0.062, side * 0.047
+            arm = [(ch, y_out), (ch + ARM_LENGTH_M, y_out), (ch + ARM_LENGTH_M, y_in), (ch, y_in)]
+            _fill(img, poly(arm, PLATE_HEIGHT_M * 0.5), self._lit(ARM_BGR, *centre_px))
+        ph = PLATE_HALF_M
+        _fill(img, poly([(ph, ph), (ph, -ph), (-ph, -ph), (-ph, ph)], PLATE_HEIGHT_M),
+              self._lit(PLATE_BGR, *centre_px))
+        w, h = self.size
+        for role, colour, x, y in plate_spots_m(r.x, r.y, r.heading, r.team, r.marker):
+            px = self._project(np.array([[x, y]]), PLATE_HEIGHT_M)[0]
+            rad = self._px_radius(x, y, PLATE_HEIGHT_M, SPOT_RADIUS_M)
+            _circle(img, px, rad, self._lit(COLOURS_BGR[colour], *px))
+            spots.append(Spot(r.robot_id, colour, role, x, y, PLATE_HEIGHT_M, float(px[0]), float(px[1]),
+                              bool(0 <= px[0] < w and 0 <= px[1] < h)))
+
+    def _blur_job(self, x: float, y: float, vx: float, vy: float, height: float, radius_px: float,
+                  extra: float = 0.0):
+        speed = math.hypot(vx, vy) + extra
+        if speed * self.options.exposure_s < 0.004:  # under a pixel or so: nothing to see
+            return None
+        if math.hypot(vx, vy) < 1e-6:
+            vx, vy = extra, 0.0
+        p = self._project(np.array([[x, y], [x + vx, y + vy]]), height)
+        return p[0], p[1] - p[0], radius_px
+
+    def _noise(self, img: np.ndarray, rng: np.random.Generator) -> None:
+        if self.options.noise_sigma <= 0:
+            return
+        h = img.shape[0]
+        k = int(rng.integers(len(self._bg.noise_pos)))
+        off = int(rng.integers(self._bg.noise_pos.shape[1] - h + 1))
+        cv2.add(img, self._bg.noise_pos[k, off:off + h], dst=img)
+        cv2.subtract(img, self._bg.noise_neg[k, off:off + h], dst=img)
+
+
+def _under_robot(r, x: float, y: float) -> bool:
+    """The ball's centre below a robot's chassis, where the camera cannot see it."""
+    c, s = math.cos(r.heading), math.sin(r.heading)
+    dx, dy = x - r.x, y - r.y
+    lx, ly = c * dx + s * dy, -s * dx + c * dy
+    return abs(lx) < CHASSIS_HALF_M and abs(ly) < CHASSIS_HALF_M
+
+
+_SHIFT = 4  # sub-pixel drawing: coordinates in 1/16 px
+
+
+def _circle(img: np.ndarray, centre, radius: float, colour) -> None:
+    k = 1 << _SHIFT
+    cv2.circle(img, (int(round(centre[0] * k)), int(round(centre[1] * k))), max(1, int(round(radius * k))),
+               colour, -1, cv2.LINE_AA, _SHIFT)
+
+
+def _fill(img: np.ndarray, pts_px: np.ndarray, colour) -> None:
+    k = 1 << _SHIFT
+    cv2.fillConvexPoly(img, np.round(pts_px * k).astype(np.int32), colour, cv2.LINE_AA, _SHIFT)
+
+
+def _motion_blur(img: np.ndarray, centre, vel_px, radius: float, exposure_s: float) -> None:
+    """Smear the pixels around `centre` along `vel_px` (pixels per second) over the exposure."""
+    dx, dy = vel_px[0] * exposure_s, vel_px[1] * exposure_s
+    n = int(math.ceil(math.hypot(dx, dy)))
+    if n < 2:
+        return
+    n = min(n, 31)
+    size = 2 * n + 1
+    kernel = np.zeros((size, size), np.float32)
+    length = math.hypot(dx, dy)
+    ux, uy = dx / length, dy / length
+    for t in np.linspace(-0.5, 0.5, 2 * n + 1):
+        kernel[int(round(n + t * length * uy)), int(round(n + t * length * ux))] += 1.0
+    kernel /= kernel.sum()
+    h, w = img.shape[:2]
+    r = int(radius + n + 2)
+    x0, x1 = max(0, int(centre[0]) - r), min(w, int(centre[0]) + r + 1)
+    y0, y1 = max(0, int(centre[1]) - r), min(h, int(centre[1]) + r + 1)
+    if x1 - x0 < 2 or y1 - y0 < 2:
+        return
+    roi = img[y0:y1, x0:x1]
+    roi[:] = cv2.filter2D(roi, -1, kernel, borderType=cv2.BORDER_REPLICATE)
+
+
+# ---------------------------------------------------------------------- the background
+
+_BACKGROUNDS: dict[tuple, _Background] = {}
+
+
+def _background(pitch: Pitch, f: Field, opt: RenderOptions) -> _Background:
+    cam = pitch.camera
+    key = (pitch.number, tuple(cam.size), tuple(np.round(cam.matrix.ravel(), 6)), f, opt.gradient,
+           opt.noise_sigma, opt.seed)
+    if key not in _BACKGROUNDS:
+        _BACKGROUNDS[key] = _make_background(pitch, f, opt)
+    return _BACKGROUNDS[key]
+
+
+def _make_background(pitch: Pitch, f: Field, opt: RenderOptions) -> _Background:
+    w, h = pitch.camera.size
+    rng = np.random.default_rng(opt.seed)
+    u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+    xy = pitch.pixel_to_pitch(np.column_stack((u.ravel(), v.ravel())), 0.0)
+    x, y = xy[:, 0].reshape(h, w), xy[:, 1].reshape(h, w)
+    hl, hw = f.half_length, f.half_width
+    img = np.empty((h, w, 3), np.float32)
+    img[:] = (62, 70, 78)  # the room's floor
+    wall = 0.05
+    border = (np.abs(x) <= hl + wall) & (np.abs(y) <= hw + wall)
+    img[border] = (120, 168, 196)  # the wooden wall
+    goal = (np.abs(y) <= f.goal_half) & (np.abs(x) <= hl + f.goal_depth) & (np.abs(x) > hl)
+    img[goal] = (150, 185, 205)
+    inside = (np.abs(x) <= hl) & (np.abs(y) <= hw)
+    # carpet tiles of 0.25 m in a few greys, with a fine grain
+    tile = rng.uniform(78, 112, size=(64, 64))
+    ti = (np.floor(x / 0.25).astype(np.int64) % 64, np.floor(y / 0.25).astype(np.int64) % 64)
+    grey = tile[ti[0], ti[1]] + rng.normal(0, 5.0, size=(h, w))
+    carpet = np.stack((grey + 6, grey, grey - 4), axis=-1)
+    img[inside] = carpet[inside]
+    img[f.line_mask(x, y) & inside] = (240, 236, 232)
+    # lighting: brightest a little left of the centre, falling off towards the corners
+    r2 = ((x + 0.3) / (hl + 0.3)) ** 2 + (y / (hw + 0.3)) ** 2
+    gain = (1.08 - opt.gradient * np.clip(r2, 0, 2) / 1.5 - 0.05 * (x / hl)).astype(np.float32)
+    img *= gain[..., None]
+    image = np.clip(img, 0, 255).astype(np.uint8)
+    # the noise bank: 4 frames, taller than the image so each frame takes a random window
+    bank = rng.normal(0.0, opt.noise_sigma, size=(4, h + 48, w, 3)) if opt.noise_sigma > 0 else np.zeros((1, h + 48, w, 3))
+    pos = np.clip(bank, 0, 255).astype(np.uint8)
+    neg = np.clip(-bank, 0, 255).astype(np.uint8)
+    return _Background(image, gain, pos, neg)
+
+
+# ---------------------------------------------------------------------- the function
+
+_RENDERERS: dict[tuple, Renderer] = {}
+
+
+def render(truth: GroundTruth, camera: Pitch, rng: np.random.Generator,
+           options: RenderOptions | None = None, field_m: Field | None = None) -> Frame:
+    """One frame of `truth` seen by `camera` (a venus.pitch.Pitch, any resolution).
+
+    Returns Frame(image, spots): the BGR image and the exact raw-pixel position of every spot
+    centre (five per robot on the pitch, plus the ball as colour "red", role "ball")."""
+    key = (id(camera), options, field_m)
+    r = _RENDERERS.get(key)
+    if r is None or r.pitch is not camera:
+        r = _RENDERERS[key] = Renderer(camera, field_m, options)
+    return r.render(truth, rng)

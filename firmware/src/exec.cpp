@@ -1,0 +1,108 @@
+// exec.cpp - see exec.h.
+#include "exec.h"
+#include "jobs.h"
+#include "light.h"
+#include "motor.h"
+#include "parse.h"
+#include "proto_codes.h"
+#include "wdog.h"
+#include "xfer.h"
+
+static int8_t exec_seq;
+static bool exec_crc;
+
+void exec_init(void)
+{
+  exec_seq = -1;
+  exec_crc = false;
+}
+
+bool exec_crc_mode(void) { return exec_crc; }
+int8_t exec_last_seq(void) { return exec_seq; }
+
+static void exec_pairs(const parse_msg_t *m, uint8_t mode, uint32_t deadline)
+{
+  for (uint8_t i = 0; i < m->npairs; i++) { motor_set(m->motor[i], m->power[i], mode, deadline); }
+}
+
+static char exec_job(const parse_msg_t *m)
+{
+  job_t j;
+  j.mask = 0;
+  for (uint8_t i = 0; i < PROTO_MOTOR_COUNT; i++) { j.power[i] = 0; }
+  if (m->cmd == PARSE_CMD_PAUSE) {
+    j.kind = JOB_PAUSE;
+    j.amount = (uint16_t)m->fixed[0];
+  } else {
+    j.kind = m->fixed[0] == 0 ? (uint8_t)JOB_TIMED : (uint8_t)JOB_ROTARY;
+    j.amount = (uint16_t)m->fixed[1];
+    for (uint8_t i = 0; i < m->npairs; i++) {   // a motor listed twice: the last power wins
+      j.mask |= (uint8_t)(1u << m->motor[i]);
+      j.power[m->motor[i]] = m->power[i];
+    }
+  }
+  return jobs_push(&j) ? PROTO_REPLY_DONE : PROTO_REPLY_FULL;
+}
+
+// Run a checked command. Returns its reply.
+static char exec_run(const parse_msg_t *m, uint32_t now)
+{
+  switch (m->cmd) {
+    case PARSE_CMD_MOVE_TIMED:
+      exec_pairs(m, MOTOR_TIMED, now + (uint32_t)m->fixed[0]);
+      return PROTO_REPLY_DONE;
+    case PARSE_CMD_MOVE_ROTARY:
+      exec_pairs(m, MOTOR_ROTARY, 0);
+      motor_rotary_start((uint32_t)m->fixed[0]);
+      return PROTO_REPLY_DONE;
+    case PARSE_CMD_MOVE_FOREVER:
+      exec_pairs(m, MOTOR_FOREVER, 0);
+      return PROTO_REPLY_DONE;
+    case PARSE_CMD_STOP:
+      motor_stop_all();
+      jobs_clear();
+      return PROTO_REPLY_DONE;
+    case PARSE_CMD_IDLE:
+      return (motor_all_idle() && !jobs_busy()) ? PROTO_REPLY_DONE : PROTO_REPLY_NO;
+    case PARSE_CMD_MOTOR_IDLE:
+      return motor_mode((uint8_t)m->fixed[0]) == MOTOR_IDLE ? PROTO_REPLY_DONE : PROTO_REPLY_NO;
+    case PARSE_CMD_HANDSHAKE:
+      exec_seq = -1;
+      exec_crc = m->nfixed > 0 && m->fixed[0] == 1;
+      return PROTO_REPLY_DONE;
+    case PARSE_CMD_LIGHT: {
+      uint8_t v;
+      if (!light_read(&v)) { return PROTO_REPLY_BUS; }
+      return v > m->fixed[0] ? PROTO_REPLY_DONE : PROTO_REPLY_NO;
+    }
+    case PARSE_CMD_TRANSFER:
+      return xfer_byte((uint8_t)m->fixed[0]) ? PROTO_REPLY_DONE : PROTO_REPLY_BUS;
+    case PARSE_CMD_JOB:
+    case PARSE_CMD_PAUSE:
+      return exec_job(m);
+    case PARSE_CMD_FLUSH:
+      jobs_flush();
+      return PROTO_REPLY_DONE;
+    case PARSE_CMD_WATCHDOG:
+      wdog_set((uint32_t)m->fixed[0]);
+      return PROTO_REPLY_DONE;
+    default:
+      return PROTO_REPLY_UNKNOWN;   // a table row without a case: cannot happen, answer safely
+  }
+}
+
+char exec_line(const char *buf, uint8_t len, uint32_t now)
+{
+  parse_msg_t m;
+  char r = parse_line(buf, len, exec_crc, &m);
+  if (r == PARSE_EMPTY) { return 0; }
+  if (r != PARSE_OK) { return r; }
+  if (m.seq >= 0 && m.seq == exec_seq) { return PROTO_REPLY_DONE; }   // resend: ack only
+  r = exec_run(&m, now);
+  bool changes_state = m.seq >= 0 || m.cmd == PARSE_CMD_TRANSFER;
+  if (r == PROTO_REPLY_DONE && changes_state) {
+    if (m.seq >= 0) { exec_seq = m.seq; }
+    wdog_feed(now);
+  }
+  return r;
+}

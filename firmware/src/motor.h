@@ -1,0 +1,34 @@
+// motor.h - motor scheduler: who runs, at what power, and what stops it.
+//
+// Each of the six motors is in one mode. The mode says which unit stops it:
+//   IDLE     stopped (floated, or stopped by stop-all)
+//   TIMED    M: motor_tick floats it at its deadline
+//   ROTARY   R: motor_tick stops all motors when the drive motors' encoder mean reaches the
+//            target (one stop-all byte, so the four wheels stop in the same I2C transfer)
+//   FOREVER  V: nothing here stops it; the watchdog (wdog.h) does when the host goes quiet
+//   JOB      a queued job runs it; the job runner (jobs.h) stops or hands it on
+// Setting a running motor only changes its power and mode: it is never stopped in between.
+#ifndef MOTOR_H
+#define MOTOR_H
+
+#include <stdint.h>
+#include "proto_codes.h"
+
+enum motor_mode_t { MOTOR_IDLE = 0, MOTOR_TIMED, MOTOR_ROTARY, MOTOR_FOREVER, MOTOR_JOB };
+
+void motor_init(void);
+// Run motor at power in mode; power 0 floats it and leaves it IDLE. deadline only for TIMED.
+void motor_set(uint8_t motor, int8_t power, uint8_t mode, uint32_t deadline);
+void motor_float(uint8_t motor);
+void motor_stop_all(void);                   // stop-all byte, every motor IDLE, R cancelled
+// Start R's stop condition for the motors just set ROTARY: stop when the mean of
+// |counts since now| over motors 0..3 reaches units.
+void motor_rotary_start(uint32_t units);
+void motor_tick(uint32_t now);
+
+uint8_t motor_mode(uint8_t motor);
+int8_t motor_power(uint8_t motor);
+bool motor_any(uint8_t mode);                // is any motor in this mode
+bool motor_all_idle(void);
+
+#endif

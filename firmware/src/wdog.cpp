@@ -1,0 +1,30 @@
+// wdog.cpp - see wdog.h.
+#include "wdog.h"
+#include "jobs.h"
+#include "motor.h"
+#include "proto_codes.h"
+
+static uint32_t wdog_ms;
+static uint32_t wdog_last;
+static uint16_t wdog_count;
+
+void wdog_init(uint32_t now)
+{
+  wdog_ms = PROTO_WDOG_DEFAULT_MS;
+  wdog_last = now;
+  wdog_count = 0;
+}
+
+void wdog_set(uint32_t ms) { wdog_ms = ms; }
+uint32_t wdog_timeout(void) { return wdog_ms; }
+void wdog_feed(uint32_t now) { wdog_last = now; }
+uint16_t wdog_trips(void) { return wdog_count; }
+
+bool wdog_tick(uint32_t now)
+{
+  if (now - wdog_last < wdog_ms || !motor_any(MOTOR_FOREVER)) { return false; }
+  motor_stop_all();
+  jobs_clear();
+  wdog_count++;
+  return true;
+}

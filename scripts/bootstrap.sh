@@ -37,9 +37,15 @@ if [ ! -f "$stamp" ]; then
     "$PY" -m venv .venv || { echo "bootstrap: '$PY -m venv' failed: install python3-venv" >&2; exit 1; }
   fi
   echo "bootstrap: installing Python packages into .venv"
-  .venv/bin/python -m pip install -q --upgrade pip >/dev/null
-  .venv/bin/python -m pip install -q -r requirements.lock
-  .venv/bin/python -m pip install -q --no-deps -e .
+  log=$(mktemp)
+  if ! { .venv/bin/python -m pip install -q --upgrade pip &&
+         .venv/bin/python -m pip install -q -r requirements.lock &&
+         .venv/bin/python -m pip install -q --no-deps -e . ; } >"$log" 2>&1; then
+    cat "$log" >&2
+    echo "bootstrap: installing the Python packages failed (see above)" >&2
+    exit 1
+  fi
+  rm -f "$log"
   rm -f .venv/.installed-*
   touch "$stamp"
 fi

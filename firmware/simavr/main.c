@@ -34,8 +34,12 @@
 #include "side_channel.h"
 #include "uart_bridge.h"
 
-/* AVR time run between two looks at the pty and stdin: 0.5 ms, i.e. under six byte times */
-#define SLICE_CYCLES (BOARD_HZ / 2000)
+/* AVR time run between two looks at the pty and stdin: 0.25 ms, under three byte times */
+#define SLICE_CYCLES (BOARD_HZ / 4000)
+/* (Sleeping only once the AVR is further ahead saves wakeups, a quarter of the CPU time, but
+ * in a stop-and-wait exchange the AVR is then ahead when the next line comes and behind when
+ * its reply leaves: the round trip grew by 0.25 ms with a 0.5 ms threshold. So after every
+ * slice we wait for the wall clock, and a byte from the client wakes the wait at once.) */
 /* when the host falls behind by more than this, carry on from now instead of catching up in a
  * burst: a burst would hand the firmware its bytes faster than the wire does */
 #define MAX_LAG_NS   (2 * 1000 * 1000LL)

@@ -68,14 +68,16 @@ static avr_cycle_count_t feed(struct avr_t *a, avr_cycle_count_t when, void *par
 	return when + BOARD_CYCLES_PER_BYTE;
 }
 
-/* A byte that the PC has just handed over takes a byte time on the wire before the AVR sees
- * it, and follows the previous one by at least a byte time. */
+/* Bytes enter simavr's UART at least a byte time apart, as they leave the PC on the wire.
+ * simavr itself raises RXC a byte time (at the board's baud rate) after a byte enters an
+ * empty receiver, which stands for that byte's own time on the wire; so a byte the PC has
+ * just handed over goes in at once, not a byte time later. */
 static void start_feeding(void)
 {
 	if (feeding || xoff || !q_len)
 		return;
 	avr_cycle_count_t now = avr->cycle;
-	avr_cycle_count_t due = now + BOARD_CYCLES_PER_BYTE;
+	avr_cycle_count_t due = now + 1;
 	if (fed_since_reset && last_feed + BOARD_CYCLES_PER_BYTE > due)
 		due = last_feed + BOARD_CYCLES_PER_BYTE;
 	feeding = 1;

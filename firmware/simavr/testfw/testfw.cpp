@@ -8,6 +8,9 @@
 //   l          set up the light sensor (address 57) and read one byte         -> "light V"
 //   d MS       block for MS ms without reading the serial port                -> "slept"
 //   t          the board clock                                                -> "ms T"
+//   V S C (M P)+  like the robot's V: reply the single byte 'D' (no line end), then run each
+//                 motor; for bench/firmware.py to measure the harness without the real firmware
+//   H          'D'; S ..: stop all motors, 'D' (the bench's handshake and its last line)
 //   anything else                                                             -> "echo <line>"
 // It prints "boot" once Serial is up.
 #include <Arduino.h>
@@ -63,6 +66,14 @@ static void run_line() {
   }
   case 'd': delay(next_number(&p)); Serial.print("slept\n"); break;
   case 't': Serial.print("ms "); Serial.print(millis()); Serial.print('\n'); break;
+  case 'H': Serial.write('D'); break;
+  case 'S': Serial.write('D'); one_byte(4, 1); break;
+  case 'V': {
+    next_number(&p); next_number(&p); /* seq and checksum, unchecked */
+    Serial.write('D'); /* ack first: the motor writes go out while it is on the wire */
+    while (*p) { char *q = p; int m = next_number(&p); if (p == q) break; motor_run(m, next_number(&p)); }
+    break;
+  }
   default: Serial.print("echo "); Serial.print(line); Serial.print('\n'); break;
   }
 }

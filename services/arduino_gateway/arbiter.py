@@ -1,0 +1,76 @@
+"""Who is in control: motion command sources, each with a priority and a lease (twist_mux style).
+
+The highest-priority source whose lease is live is in control; ties go to the most recent
+command. An e-stop (priority >= PRIORITY_ESTOP) outranks everyone. When the controlling lease
+lapses, the next live source takes over; when none is left, nobody is (and the gateway stops the
+motors). Like twist_mux, the arbiter itself never invents motion.
+
+Velocity commands are a deadman: their lease counts for at most `deadman_s`, so motors stop
+within that time (plus one gateway tick and one line on the wire) of the last source going quiet,
+whatever lease a source asked for. Primitive moves (R on the board, which stops itself) keep the
+lease they asked for, so a long rotate is not cut short.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from schemas.messages import PRIORITY_ESTOP, MotionCommand
+
+
+@dataclass
+class Source:
+    name: str
+    priority: int
+    expires: float  # monotonic seconds
+    received: float
+    cmd: MotionCommand
+
+
+@dataclass(frozen=True)
+class Decision:
+    source: Source | None
+    reason: str
+
+
+def is_primitive(cmd: MotionCommand) -> bool:
+    return bool(cmd.move_cm or cmd.rotate_deg or cmd.grabber != "none" or cmd.kick != "none")
+
+
+class Arbiter:
+    def __init__(self, deadman_s: float = 0.25) -> None:
+        self.deadman_s = deadman_s
+        self.sources: dict[str, Source] = {}
+        self._last: str | None = None
+
+    def offer(self, cmd: MotionCommand, now: float) -> Source:
+        """Record a command from its source (a source's newest command replaces its last)."""
+        lease = cmd.lease_ms / 1000.0
+        if not is_primitive(cmd) and not cmd.stop:
+            lease = min(lease, self.deadman_s)
+        src = Source(cmd.source, cmd.priority, now + lease, now, cmd)
+        self.sources[cmd.source] = src
+        return src
+
+    def decide(self, now: float) -> Decision:
+        live = [s for s in self.sources.values() if s.expires > now]
+        for name in [n for n, s in self.sources.items() if s.expires <= now and now - s.expires > 60.0]:
+            del self.sources[name]  # forget sources quiet for a minute
+        if not live:
+            last = self.sources.get(self._last) if self._last else None
+            reason = f"no live source ({last.name} lease lapsed)" if last else "no source yet"
+            self._last = None
+            return Decision(None, reason)
+        best = max(live, key=lambda s: (s.priority, s.received))
+        if best.priority >= PRIORITY_ESTOP:
+            reason = f"e-stop from {best.name}"
+        elif len(live) == 1:
+            reason = f"only live source (priority {best.priority})"
+        else:
+            others = sorted((s for s in live if s is not best), key=lambda s: -s.priority)
+            reason = f"highest live priority {best.priority} over {others[0].name} ({others[0].priority})"
+        if self._last and self._last != best.name:
+            prev = self.sources.get(self._last)
+            if prev is not None and prev.expires <= now:
+                reason += f"; took over when {prev.name}'s lease lapsed"
+        self._last = best.name
+        return Decision(best, reason)

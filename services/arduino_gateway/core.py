@@ -1,0 +1,244 @@
+"""The gateway's core: motion commands in, link requests out, status for the bus.
+
+Plain class, no I/O: `offer` takes a decoded MotionCommand, `step(now)` arbitrates and submits
+protocol requests to the Link, `status(now)` builds the RobotStatus. The shell (__main__) calls
+them from one thread; `offer` is also safe from Zenoh's threads (it only queues).
+"""
+from __future__ import annotations
+
+import math
+import threading
+from collections import deque
+
+from schemas.messages import PRIORITY_ESTOP, MotionCommand, RobotStatus, now_ns
+from services.arduino_gateway import primitives as prim
+from services.arduino_gateway.arbiter import Arbiter, is_primitive
+from services.arduino_gateway.link import Link, Request
+
+IDLE_POLL_S = 0.05  # how often a running primitive is asked whether it has finished (I)
+
+
+def check_command(cmd: MotionCommand) -> str | None:
+    """Why a decoded command is refused, or None. Ranges are already checked by the schema."""
+    if not cmd.source or len(cmd.source) > 64:
+        return "source must be a name of 1..64 characters"
+    for name in ("direction", "speed", "turn_rate", "move_cm", "rotate_deg"):
+        if not math.isfinite(getattr(cmd, name)):
+            return f"{name} is not a finite number"
+    if cmd.lease_ms <= 0:
+        return "lease_ms must be > 0"
+    if cmd.priority >= PRIORITY_ESTOP and not cmd.stop:
+        return f"priority {cmd.priority} is the e-stop's: such a command must say stop"
+    moving = cmd.speed > 0 or cmd.turn_rate != 0
+    drives = [n for n in ("move_cm", "rotate_deg") if getattr(cmd, n)] + (["kick"] if cmd.kick != "none" else [])
+    if len(drives) > 1 or (drives and moving):
+        return f"one drive motion at a time, got {drives + (['velocity'] if moving else [])}"
+    return None
+
+
+class Gateway:
+    def __init__(self, robot: str, cal: prim.Calibration, link: Link, deadman_s: float = 0.25) -> None:
+        self.robot = robot
+        self.cal = cal
+        self.link = link
+        self.arbiter = Arbiter(deadman_s)
+        self.port = ""
+        self.reconnects = 0
+        self.rejected = 0
+        self.send_errors = 0
+        self.powers = [0] * link.spec.motor_count  # believed in force, from acked commands
+        self._timed_until = [0.0] * link.spec.motor_count
+        self.ball = False
+        self.ball_stamp_ns = 0
+        self.ball_fresh = False  # a reading arrived since the last status
+        self.reason = "no source yet"
+        self.in_control = ""
+        self._inbox: deque[tuple[MotionCommand, float]] = deque()
+        self._lock = threading.Lock()
+        self._mode = "stopped"  # stopped, velocity, primitive
+        self._prim_owner = ""
+        self._sent_powers: list[int] | None = None
+        self._last_v = 0.0
+        self._drive_pending = False
+        self._done_keys: set[tuple[str, int]] = set()
+        self._next_ball = 0.0
+        self._next_idle_poll = 0.0
+        self._ball_pending = False
+        self._generation = 0
+        self._now = 0.0
+
+    # -- input
+    def offer(self, cmd: MotionCommand, now: float) -> str | None:
+        """Queue a command for the next step; returns why it is refused, or None."""
+        why = check_command(cmd)
+        if why is not None:
+            with self._lock:
+                self.rejected += 1
+            return why
+        with self._lock:
+            self._inbox.append((cmd, now))
+        return None
+
+    # -- the step
+    def step(self, now: float) -> None:
+        self._now = now
+        with self._lock:
+            inbox, self._inbox = list(self._inbox), deque()
+        for cmd, t in inbox:
+            self.arbiter.offer(cmd, t)
+            if cmd.query_ball and (cmd.source, cmd.seq, "ball") not in self._done_keys:
+                self._done_keys.add((cmd.source, cmd.seq, "ball"))
+                self._next_ball = 0.0
+        for m, until in enumerate(self._timed_until):
+            if until and now >= until:
+                self.powers[m], self._timed_until[m] = 0, 0.0
+        if not self.link.up:
+            self._drive_pending = False
+            self._ball_pending = False
+            return
+        if self.link.generation != self._generation:
+            self._link_came_up()
+        decision = self.arbiter.decide(now)
+        self.reason = decision.reason
+        src = decision.source
+        self.in_control = src.name if src else ""
+        for s in self.arbiter.sources.values():  # primitives of sources not in control are dropped
+            if s is not src and is_primitive(s.cmd):
+                self._done_keys.add((s.name, s.cmd.seq))
+        self._drive(src.cmd if src else None, now)
+        self._poll_ball(now)
+        if len(self._done_keys) > 10_000:
+            self._done_keys.clear()
+
+    def _drive(self, cmd: MotionCommand | None, now: float) -> None:
+        if cmd is None or cmd.stop:
+            return self._want_stop()
+        key = (cmd.source, cmd.seq)
+        if is_primitive(cmd) and key not in self._done_keys:
+            self._done_keys.add(key)
+            return self._run_primitive(cmd, now)
+        if cmd.speed > 0 or cmd.turn_rate != 0:
+            return self._want_velocity(prim.velocity(self.cal, cmd.direction, cmd.speed, cmd.turn_rate), now)
+        if self._mode == "primitive" and self._prim_owner == cmd.source:
+            return self._poll_idle(now)
+        self._want_stop()
+
+    def _want_stop(self) -> None:
+        if self._mode != "stopped" and not self._drive_pending:
+            self._mode = "stopped"
+            self._sent_powers = None
+            self._submit(prim.stop(), drive=True)
+
+    def _want_velocity(self, powers: list[int], now: float) -> None:
+        if self._drive_pending:
+            return
+        if self._mode == "velocity" and powers == self._sent_powers and now - self._last_v < self.cal.refresh_s:
+            return
+        if not any(powers):
+            return self._want_stop()
+        self._mode = "velocity"
+        self._sent_powers = powers
+        self._last_v = now
+        self._submit(prim.run_forever(powers), drive=True)
+
+    def _run_primitive(self, cmd: MotionCommand, now: float) -> None:
+        drive: list[prim.Cmd] = []
+        if cmd.move_cm:
+            drive = prim.move_cm(self.cal, cmd.move_cm)
+        elif cmd.rotate_deg:
+            drive = prim.rotate_deg(self.cal, cmd.rotate_deg)
+        elif cmd.kick != "none":
+            drive = prim.kick(self.cal, cmd.kick)
+        if cmd.grabber != "none":
+            self._submit(prim.grabber(self.cal, cmd.grabber), drive=False)
+        if drive:
+            self._mode = "primitive"
+            self._prim_owner = cmd.source
+            self._sent_powers = None
+            self._next_idle_poll = now + IDLE_POLL_S
+            self._submit(drive, drive=True)
+
+    def _poll_idle(self, now: float) -> None:
+        if self._drive_pending or now < self._next_idle_poll:
+            return
+        self._next_idle_poll = now + IDLE_POLL_S
+
+        def done(result: str | None) -> None:
+            self._drive_pending = False
+            if result == "done" and self._mode == "primitive":
+                self._mode = "stopped"
+                for m in self.link.spec.drive_motors:
+                    self.powers[m] = 0
+
+        self._drive_pending = True
+        self.link.submit(Request("I", on_done=done))
+
+    def _poll_ball(self, now: float) -> None:
+        if self._ball_pending or now < self._next_ball:
+            return
+        period = 1.0 / self.cal.ball_poll_hz if self.cal.ball_poll_hz > 0 else math.inf
+        self._next_ball = now + period
+
+        def done(result: str | None) -> None:
+            self._ball_pending = False
+            if result in ("done", "no"):
+                self.ball = result == "done"
+                self.ball_stamp_ns = now_ns()
+                self.ball_fresh = True
+
+        self._ball_pending = True
+        self.link.submit(Request("A", (self.cal.ball_threshold,), on_done=done))
+
+    def _submit(self, cmds: list[prim.Cmd], drive: bool) -> None:
+        for i, (letter, params) in enumerate(cmds):
+            last = i == len(cmds) - 1
+
+            def done(result: str | None, letter=letter, params=params, last=last) -> None:
+                if result == "done":
+                    self._in_force(letter, params)
+                elif result is None:
+                    self.send_errors += 1
+                    if drive:
+                        self._mode, self._sent_powers = "unknown", None  # send the wish again
+                if drive and last:
+                    self._drive_pending = False
+
+            if drive and last:
+                self._drive_pending = True
+            self.link.submit(Request(letter, params, on_done=done))
+
+    def _in_force(self, letter: str, params: tuple[int, ...]) -> None:
+        if letter == "S":
+            self.powers = [0] * len(self.powers)
+            return
+        head = {"V": 0, "R": 1, "M": 1}.get(letter)
+        if head is None:
+            return
+        for m, p in zip(params[head::2], params[head + 1::2]):
+            self.powers[m] = p
+            if letter == "M":
+                self._timed_until[m] = self._now + params[0] / 1000.0
+
+    def _link_came_up(self) -> None:
+        self._generation = self.link.generation
+        self.powers = [0] * len(self.powers)  # a fresh or reset board has every motor stopped
+        self._drive_pending = self._ball_pending = False
+        if self.cal.watchdog_ms and self.link.detected == "venus":
+            self.link.submit(Request("W", (self.cal.watchdog_ms,)))
+        if self._mode == "velocity":
+            self._mode, self._sent_powers = "unknown", None  # restore the commanded state
+        elif self._mode == "primitive":
+            self._mode = "stopped"  # a move cut by a reset is not resumed
+        self._next_ball = 0.0
+
+    # -- output
+    def status(self) -> RobotStatus:
+        s = self.link.stats
+        self.ball_fresh = False
+        return RobotStatus(
+            stamp_ns=now_ns(), valid=self.link.up, robot=self.robot, link_up=self.link.up, port=self.port,
+            firmware=self.link.detected, line_check="crc8" if self.link.codec.crc else "sum",
+            rtt_s=s.rtt_s, acks=s.acks, retries=s.retries, timeouts=s.timeouts,
+            checksum_errors=s.checksum_errors, reconnects=self.reconnects,
+            motor_powers=list(self.powers), ball_sensor=self.ball, ball_sensor_stamp_ns=self.ball_stamp_ns,
+            source_in_control=self.in_control, control_reason=self.reason, rejected_commands=self.rejected)

@@ -1,0 +1,340 @@
+"""The link state machine: one line in flight, acks, retries, handshake and reset detection.
+
+Sans-IO: the driver hands in bytes and the time, and asks what to write and when to call again.
+No sockets, no threads, no sleeps here, so the tests feed it synthetic byte streams.
+
+Rules (measured-notes: the Uno's 64-byte receive buffer loses bytes of lines sent back to back):
+- never more than one line in flight; the next one goes when the reply has come;
+- the ack timeout is the line's time on the wire plus the reply byte plus a margin;
+- no reply, or a reply that says the line arrived damaged (C, B, K, L, U, O): send the very
+  same bytes again (same seq: the board acks a duplicate without running it again), up to
+  `retries` times; then the request fails and the link handshakes afresh;
+- replies carry no seq, so a late reply to an earlier copy could be taken for the answer to the
+  next line. After any request that needed more than one copy, or saw a stray byte, the link
+  waits until the last copy's timeout has run out ("settle") and throws away what arrives;
+- on a noisy link a single `C` can be corrupted into `D`. With `confirm="noisy"` an ack that
+  comes while the link has been noisy is confirmed by sending the line once more and getting a
+  second ack (the board cannot run a duplicate twice), which costs one round trip;
+- CRC mode (Venus firmware): the handshake is `H 1`; a bare `I` without CRC must then be refused
+  with `C`. The link sends that probe now and then: `D`/`N` means the board has reset (or left
+  CRC mode), so it handshakes again and tells its owner the link came back (`generation`).
+"""
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Callable
+
+from services.arduino_gateway.protocol import Codec, Line, ProtocolError, reply_name
+
+DAMAGED = {"checksum", "unknown", "bad_token", "count", "too_long", "range"}
+
+
+@dataclass
+class Request:
+    """A command or query for the board; `on_done(result)` gets 'done', 'no', 'bus' or None."""
+
+    letter: str
+    params: tuple[int, ...] = ()
+    on_done: Callable[[str | None], None] | None = None
+    tag: object = None
+    # filled in by the link
+    line: Line | None = None
+    sends: int = 0
+    result: str | None = None
+
+
+@dataclass
+class LinkStats:
+    acks: int = 0
+    retries: int = 0
+    timeouts: int = 0
+    checksum_errors: int = 0
+    line_errors: int = 0  # other "arrived damaged" replies
+    stray_bytes: int = 0
+    failures: int = 0
+    confirms: int = 0
+    resets_detected: int = 0
+    handshakes: int = 0
+    handshake_failures: int = 0
+    rtt_s: float = 0.0
+    rtts: list[float] = field(default_factory=list, repr=False)
+
+
+class Link:
+    """One board's link. `firmware` is 'venus' (CRC mode), 'original' or 'auto' (probe)."""
+
+    def __init__(self, firmware: str = "venus", margin_s: float = 0.02, retries: int = 20,
+                 confirm: str = "noisy", noisy_window_s: float = 2.0, probe_period_s: float = 0.25,
+                 keep_rtts: int = 0, harden: bool = True) -> None:
+        if firmware not in ("venus", "original", "auto"):
+            raise ValueError(f"firmware must be venus, original or auto, not {firmware!r}")
+        if confirm not in ("never", "noisy", "always"):
+            raise ValueError(f"confirm must be never, noisy or always, not {confirm!r}")
+        self.firmware = firmware
+        self.codec = Codec(crc=False, harden=harden)
+        self.spec = self.codec.spec
+        self.byte_s = self.spec.bits_per_byte / self.spec.baud
+        self.margin_s = margin_s
+        self.retries = retries
+        self.confirm = confirm
+        self.noisy_window_s = noisy_window_s
+        self.probe_period_s = probe_period_s
+        self.keep_rtts = keep_rtts
+        self.stats = LinkStats()
+        self.state = "down"  # down, handshake, up
+        self.generation = 0  # +1 each time the link comes up (port opened, board reset)
+        self.detected = ""  # "venus" or "original" once up
+        self._queue: deque[Request] = deque()
+        self._inflight: Request | None = None
+        self._confirming = False
+        self._deadline = 0.0
+        self._last_tx = 0.0
+        self._settle_until = 0.0
+        self._noisy_until = 0.0
+        self._next_probe = 0.0
+        self._seq = 0
+        self._stage = ""  # handshake stage: "h" then "probe"
+        self._why = ""  # why the in-flight line goes again at the next poll: damaged, confirm
+
+    # -- owner's side
+    @property
+    def up(self) -> bool:
+        return self.state == "up"
+
+    @property
+    def busy(self) -> bool:
+        return self._inflight is not None or bool(self._queue)
+
+    def queued(self) -> int:
+        return len(self._queue)
+
+    def submit(self, req: Request) -> Request:
+        """Queue a request; raises ProtocolError for a command the board would refuse."""
+        cmd = self.spec.commands.get(req.letter)
+        seq = 0 if cmd is not None and cmd.state_changing else None
+        self.codec.check(req.letter, tuple(req.params), seq)
+        self._queue.append(req)
+        return req
+
+    def opened(self, now: float) -> None:
+        """The port is open: handshake."""
+        self._fail_all()
+        self._start_handshake(now)
+
+    def closed(self, now: float) -> None:
+        """The port is gone: every request fails, nothing is sent until `opened`."""
+        self.state = "down"
+        self._fail_all()
+
+    # -- driver's side
+    def next_deadline(self) -> float | None:
+        if self.state == "down":
+            return None
+        if self._inflight is not None:
+            return self._deadline
+        if self._settle_until:
+            return self._settle_until
+        if self._queue or self.state == "handshake":
+            return 0.0
+        return self._next_probe if self._probing() else None
+
+    def poll(self, now: float) -> bytes | None:
+        """Bytes to write now, or None."""
+        if self.state == "down":
+            return None
+        if self._inflight is not None:
+            why, self._why = self._why, ""
+            if why == "confirm":
+                self._arm(now)
+                return self._inflight.line.data
+            if not why:
+                if now < self._deadline:
+                    return None
+                self.stats.timeouts += 1
+                self._mark_noisy(now)
+            return self._resend(now)
+        if self._settle_until:
+            if now < self._settle_until:
+                return None
+            self._settle_until = 0.0
+        if self.state == "handshake":
+            return self._send_handshake(now)
+        if self._probing() and now >= self._next_probe:
+            return self._send(Request("I", tag="probe"), self._bare_probe(), now)
+        if not self._queue:
+            return None
+        req = self._queue.popleft()
+        cmd = self.spec.commands[req.letter]
+        seq = None
+        if cmd.state_changing:
+            seq = self._seq = (self._seq + 1) % self.spec.seq_modulo
+        try:
+            line = self.codec.encode(req.letter, tuple(req.params), seq)
+        except ProtocolError:
+            self._finish(req, None)
+            return None
+        return self._send(req, line, now)
+
+    def feed(self, data: bytes, now: float) -> None:
+        for b in data:
+            self._on_byte(b, now)
+
+    # -- internals
+    def _probing(self) -> bool:
+        return self.state == "up" and self.codec.crc and self.probe_period_s > 0
+
+    def _bare_probe(self) -> Line:
+        return Line(b"I\r", "I", None, (), False)
+
+    def _start_handshake(self, now: float) -> None:
+        self.state = "handshake"
+        self._stage = "h"
+        self.codec.crc = False
+        self._inflight = None
+        self._why = ""
+        self._settle_until = 0.0
+
+    def _send_handshake(self, now: float) -> bytes:
+        if self._stage == "h":
+            flag = () if self.firmware == "original" else (1,)
+            line = self.codec.encode("H", flag)
+            return self._send(Request("H", flag, tag="handshake"), line, now)
+        return self._send(Request("I", tag="probe"), self._bare_probe(), now)
+
+    def _send(self, req: Request, line: Line, now: float) -> bytes:
+        req.line = line
+        req.sends = 1
+        self._inflight = req
+        self._confirming = False
+        self._why = ""
+        self._arm(now)
+        return line.data
+
+    def _resend(self, now: float) -> bytes | None:
+        req = self._inflight
+        if req.sends > self.retries:
+            self.stats.failures += 1
+            self._inflight = None
+            if req.tag in ("handshake", "probe"):
+                self.stats.handshake_failures += 1
+            if req.tag in ("handshake", "probe") and self.state == "handshake":
+                self._start_handshake(now)  # keep trying; the driver reopens the port if it must
+                self._settle_until = now + self._timeout(req.line)
+                return None
+            self._finish(req, None)
+            self._start_handshake(now)
+            self._settle_until = now + self._timeout(req.line)
+            return None
+        req.sends += 1
+        self.stats.retries += 1
+        self._arm(now)
+        return req.line.data
+
+    def _timeout(self, line: Line) -> float:
+        return (len(line.data) + 1) * self.byte_s + self.margin_s
+
+    def _arm(self, now: float) -> None:
+        self._last_tx = now
+        self._deadline = now + self._timeout(self._inflight.line)
+
+    def _mark_noisy(self, now: float) -> None:
+        self._noisy_until = now + self.noisy_window_s
+
+    def _on_byte(self, b: int, now: float) -> None:
+        req = self._inflight
+        name = reply_name(self.spec, b)
+        if req is None:
+            if self._settle_until:
+                self._settle_until = max(self._settle_until, now + 3 * self.byte_s)
+            if not self._settle_until or self.firmware != "original":
+                self.stats.stray_bytes += 1
+                self._mark_noisy(now)
+            return
+        if name is None or (name == "no" and req.line.state_changing):
+            self.stats.stray_bytes += 1
+            self._mark_noisy(now)
+            return
+        if name in DAMAGED and not (req.tag == "probe" and name == "checksum"):
+            if name == "checksum":
+                self.stats.checksum_errors += 1
+            else:
+                self.stats.line_errors += 1
+            self._mark_noisy(now)
+            self._why = "damaged"  # send the same line again at the next poll
+            self._deadline = now
+            return
+        self._rtt(now)
+        if req.line.state_changing and name == "done":
+            self.stats.acks += 1
+            if not self._confirming and (self.confirm == "always" or
+                                         (self.confirm == "noisy" and now < self._noisy_until)):
+                self._confirming = True
+                self.stats.confirms += 1
+                self._why = "confirm"  # the confirming copy goes at the next poll
+                self._deadline = now
+                return
+        self._complete(req, name, now)
+
+    def _rtt(self, now: float) -> None:
+        rtt = now - self._last_tx
+        self.stats.rtt_s = rtt
+        if self.keep_rtts and len(self.stats.rtts) < self.keep_rtts:
+            self.stats.rtts.append(rtt)
+
+    def _complete(self, req: Request, name: str, now: float) -> None:
+        self._inflight = None
+        if req.sends > 1 or self._confirming:
+            self._settle_until = self._last_tx + self._timeout(req.line)
+        if self.firmware == "original" or self.detected == "original":
+            # the original repeats its reply (ten D): let the burst pass
+            self._settle_until = max(self._settle_until, now + 12 * self.byte_s)
+        if self.state == "handshake":
+            self._handshake_step(req, name, now)
+            return
+        if req.tag == "probe":
+            self._next_probe = now + self.probe_period_s
+            if name in ("done", "no"):  # CRC mode is off: the board has reset
+                self.stats.resets_detected += 1
+                self._start_handshake(now)
+            return
+        self._finish(req, name)
+
+    def _handshake_step(self, req: Request, name: str, now: float) -> None:
+        if self._stage == "h":
+            if name != "done":
+                self._start_handshake(now)
+                return
+            self.stats.handshakes += 1
+            if self.firmware == "original":
+                self._link_up("original", crc=False, now=now)
+            else:
+                self._stage = "probe"
+                self.codec.crc = True  # the board is in CRC mode from here on, if it is ours
+            return
+        if name == "checksum":
+            self._link_up("venus", crc=True, now=now)
+        elif self.firmware == "auto":
+            self._link_up("original", crc=False, now=now)
+        else:  # a Venus board that did not take `H 1`: say so and try again
+            self._start_handshake(now)
+
+    def _link_up(self, kind: str, crc: bool, now: float) -> None:
+        self.codec.crc = crc
+        self.detected = kind
+        self.state = "up"
+        self.generation += 1
+        self._next_probe = now + self.probe_period_s
+
+    def _finish(self, req: Request, result: str | None) -> None:
+        req.result = result
+        if req.on_done is not None:
+            req.on_done(result)
+
+    def _fail_all(self) -> None:
+        if self._inflight is not None and self._inflight.tag not in ("handshake", "probe"):
+            self._finish(self._inflight, None)
+        self._inflight = None
+        while self._queue:
+            self._finish(self._queue.popleft(), None)
+        self._settle_until = 0.0

@@ -1,0 +1,32 @@
+# Calibration of one robot for the Arduino gateway. Copy to <robot id>.yaml (e.g.
+# yellow-green.yaml) and measure: the gateway loads robots/<robot>.yaml if it exists, else this
+# file, or the file given with --calibration. Every key is optional; missing keys keep the
+# defaults shown here (the gateway's Calibration class holds the same values).
+
+# Velocity commands (MotionCommand.speed, .turn_rate)
+max_speed_mps: 0.6        # translation speed at 100 % power [m/s]
+max_turn_rps: 4.0         # turn rate with 100 % power on all four wheels [rad/s]
+refresh_s: 0.15           # a running V is sent again this often (the firmware's watchdog)
+watchdog_ms: 400          # V watchdog set at each handshake (W); 0 keeps the firmware default
+
+# Primitive moves (the Milestone Venus calibration): encoder units = per * amount + offset,
+# fitted from measured points (forward/back N cm, rotate N degrees)
+units_per_cm: 18.0
+units_offset_cm: 0.0
+units_per_deg: 2.2
+units_offset_deg: 0.0
+move_power: 80            # power of the four wheels for forward/back moves
+rotate_power: 60          # power of the four wheels for rotations
+
+# Grabber (motor 4, no encoder: timed)
+grabber_open_power: 100
+grabber_close_power: -100
+grabber_ms: 600
+
+# Spin kick: open the grabber, then spin this many encoder units
+kick_spin_units: 200
+kick_spin_power: 100
+
+# Light sensor (ball in the grabber)
+ball_threshold: 100       # A threshold: D (ball) when the reading is above it
+ball_poll_hz: 5.0         # 0: only on request (MotionCommand.query_ball)

@@ -1,0 +1,123 @@
+"""The serial side of the shell: find the port, open it, pump bytes between it and the Link.
+
+A port is given as a path (`/dev/ttyACM0`, a pty), a glob (`/dev/ttyACM*`: the radio stick
+comes back as ttyACM1 after an unplug) or a USB id `usb:VID:PID[:SERIAL]` (hex, as lsusb shows
+them). When the port vanishes the driver closes it, looks for it again every `reopen_s`, and
+the link handshakes on the new one; the gateway core then restores the commanded state.
+"""
+from __future__ import annotations
+
+import glob
+import logging
+import os
+import select
+import time
+from typing import Callable
+
+import serial
+from serial.tools import list_ports
+
+from services.arduino_gateway.link import Link
+
+log = logging.getLogger("venus.arduino_gateway.serial")
+
+
+def find_ports(spec: str) -> list[str]:
+    """Candidate device paths for a port spec, best first."""
+    if spec.startswith("usb:"):
+        parts = spec.split(":")[1:]
+        if len(parts) < 2:
+            raise ValueError(f"bad USB id {spec!r}: use usb:VID:PID[:SERIAL]")
+        vid, pid = int(parts[0], 16), int(parts[1], 16)
+        serial_no = parts[2] if len(parts) > 2 else None
+        return sorted(p.device for p in list_ports.comports()
+                      if p.vid == vid and p.pid == pid and (serial_no is None or p.serial_number == serial_no))
+    if any(c in spec for c in "*?["):
+        return sorted(glob.glob(spec))
+    return [spec] if os.path.exists(spec) else []
+
+
+class SerialDriver:
+    """Owns the port; call `run` on one thread. `tick(now)` runs the gateway core each turn."""
+
+    def __init__(self, link: Link, port_spec: str, tick: Callable[[float], None], baud: int | None = None,
+                 tick_s: float = 0.005, reopen_s: float = 0.1, stuck_s: float = 5.0,
+                 on_open: Callable[[str], None] | None = None) -> None:
+        self.link = link
+        self.port_spec = port_spec
+        self.tick = tick
+        self.baud = baud or link.spec.baud
+        self.tick_s = tick_s
+        self.reopen_s = reopen_s
+        self.stuck_s = stuck_s  # no link this long after opening: close and look again
+        self.on_open = on_open
+        self.port: serial.Serial | None = None
+        self.path = ""
+        self.opens = 0
+        self._opened_at = 0.0
+        self._next_open = 0.0
+
+    # -- port handling
+    def _open(self, now: float) -> bool:
+        if now < self._next_open:
+            return False
+        self._next_open = now + self.reopen_s
+        for path in find_ports(self.port_spec):
+            try:
+                port = serial.Serial(path, self.baud, timeout=0, write_timeout=1.0, exclusive=True)
+            except (OSError, serial.SerialException) as exc:
+                log.debug("cannot open %s: %s", path, exc)
+                continue
+            self.port, self.path = port, path
+            self.opens += 1
+            self._opened_at = now
+            log.info("opened %s", path)
+            self.link.opened(now)
+            if self.on_open:
+                self.on_open(path)
+            return True
+        return False
+
+    def close(self, now: float, why: str = "") -> None:
+        if self.port is not None:
+            log.warning("closed %s%s", self.path, f": {why}" if why else "")
+            try:
+                self.port.close()
+            except (OSError, serial.SerialException):
+                pass
+        self.port = None
+        self.link.closed(now)
+
+    # -- the pump
+    def run(self, running: Callable[[], bool]) -> None:
+        try:
+            while running():
+                self.turn()
+        finally:
+            self.close(time.monotonic(), "stopping")
+
+    def turn(self) -> None:
+        now = time.monotonic()
+        self.tick(now)
+        if self.port is None:
+            if not self._open(now):
+                time.sleep(self.tick_s)
+            return
+        if not self.link.up and now - self._opened_at > self.stuck_s:
+            self.close(now, f"no handshake in {self.stuck_s:g} s")
+            return
+        fd = self.port.fd
+        try:
+            out = self.link.poll(now)
+            if out:
+                self.port.write(out)
+            deadline = self.link.next_deadline()
+            wait = self.tick_s if deadline is None else min(max(deadline - time.monotonic(), 0.0), self.tick_s)
+            ready, _, _ = select.select([fd], [], [], wait)
+            if ready:
+                data = os.read(fd, 1024)
+                if not data:
+                    raise OSError("port returned no data (device gone)")
+                self.link.feed(data, time.monotonic())
+        except (OSError, serial.SerialException) as exc:
+            self.close(time.monotonic(), str(exc))

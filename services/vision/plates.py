@@ -1,0 +1,270 @@
+"""Robots from spots: grouping into plates, the three filters, identity blocking, pose.
+
+All geometry here is in pitch metres at the plate's height (spot centres already undistorted
+and cut with the plate's plane), so spacings and angles are the same everywhere on the pitch.
+
+Plate layout (robot frame, +x the robot's front, +y its left): the team spot at the centre;
+the lone corner (the other marker colour) at bearing `lone_bearing` (front-left, +45 degrees);
+the three marker corners at +90, +180, +270 degrees from it; each `corner_m` from the centre.
+
+Grouping (instead of the original's K-means): every corner spot joins the nearest team spot
+within reach; corner spots left over join each other by single linkage (plates whose centre is
+hidden). Groups are taken in descending area through filters 1, 2 and 3 of the specification,
+identities and places being blocked as they are found. The pose is the least-squares rigid fit
+of the layout to every spot of the group, started from the two-spot method (centre and lone
+corner) or the three-spot method (the three marker corners).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+TEAMS = ("yellow", "blue")
+MARKERS = ("green", "pink")
+OTHER = {"green": "pink", "pink": "green", "yellow": "blue", "blue": "yellow"}
+IDENTITIES = (("yellow", "green"), ("yellow", "pink"), ("blue", "green"), ("blue", "pink"))
+
+
+@dataclass(frozen=True)
+class PlateLayout:
+    corner_m: float = 0.045 * math.sqrt(2.0)  # centre to corner spot, metres
+    lone_bearing: float = math.pi / 4  # bearing of the lone corner from the heading, rad
+    tolerance: float = 0.45  # relative tolerance on spacings
+    block_m: float = 0.14  # no two robots closer than this, metres
+
+
+@dataclass
+class PlateSpot:
+    colour: str
+    x: float  # pitch metres at plate height
+    y: float
+    area: float  # pixels
+    index: int  # into the frame's Spots
+
+
+@dataclass
+class Group:
+    spots: list[PlateSpot] = field(default_factory=list)
+
+    def count(self, colour: str) -> int:
+        return sum(1 for s in self.spots if s.colour == colour)
+
+    @property
+    def area(self) -> float:
+        return sum(s.area for s in self.spots)
+
+    def centre(self) -> tuple[float, float]:
+        return (sum(s.x for s in self.spots) / len(self.spots), sum(s.y for s in self.spots) / len(self.spots))
+
+
+@dataclass
+class PlateFit:
+    team: str
+    marker: str
+    x: float
+    y: float
+    heading: float
+    spacing: float  # observed / expected centre-corner distance (1: plate at its height)
+    filter: int
+    spots: list[PlateSpot]
+
+
+def group_spots(spots: list[PlateSpot], layout: PlateLayout) -> list[Group]:
+    """Plates as groups of spots, in descending total area."""
+    reach = layout.corner_m * (1 + layout.tolerance)
+    centres = sorted([s for s in spots if s.colour in TEAMS], key=lambda s: -s.area)
+    groups = [Group([c]) for c in centres]
+    loose: list[PlateSpot] = []
+    for s in spots:
+        if s.colour in TEAMS:
+            continue
+        best, best_d = None, reach
+        for g in groups:
+            c = g.spots[0]
+            d = math.hypot(s.x - c.x, s.y - c.y)
+            if d < best_d:
+                best, best_d = g, d
+        (best.spots.append(s) if best is not None else loose.append(s))
+    link = layout.corner_m * math.sqrt(2.0) * (1 + layout.tolerance)
+    while loose:
+        g = Group([loose.pop(0)])
+        grew = True
+        while grew:
+            grew = False
+            for s in list(loose):
+                if any(math.hypot(s.x - t.x, s.y - t.y) < link for t in g.spots):
+                    g.spots.append(s)
+                    loose.remove(s)
+                    grew = True
+        groups.append(g)
+    # a lone team spot with nothing around it is no plate (a blue ball by the wall, a sticker)
+    groups = [g for g in groups if len(g.spots) >= 2]
+    return sorted(groups, key=lambda g: -g.area)
+
+
+def passes(g: Group, team: str, marker: str, level: int) -> bool:
+    """Filters 1-3 of the specification for the identity (team, marker)."""
+    n_team, n_other_team = g.count(team), g.count(OTHER[team])
+    n_major, n_minor = g.count(marker), g.count(OTHER[marker])
+    if n_major + n_minor == 0:
+        return False
+    if level == 1:
+        return n_team == 1 and n_other_team == 0 and n_major == 3 and n_minor <= 1
+    relaxed = n_major > 1 or n_minor < 2
+    if level == 2:
+        return n_team >= 1 and n_other_team == 0 and relaxed
+    return n_other_team == 0 and relaxed and (n_major > 0 or n_team > 0)
+
+
+def identify(groups: list[Group], layout: PlateLayout,
+             last: dict[tuple[str, str], tuple[float, float]] | None = None) -> list[PlateFit]:
+    """Assign identities to groups through the filters, blocking identities and places."""
+    last = last or {}
+    found: list[PlateFit] = []
+    free = list(range(len(groups)))
+    todo = list(IDENTITIES)
+    for level in (1, 2, 3):
+        pairs = []
+        for gi in free:
+            g = groups[gi]
+            cx, cy = g.centre()
+            for ident in todo:
+                if passes(g, *ident, level):
+                    lx, ly = last.get(ident, (cx, cy))
+                    pairs.append((-g.area if level < 3 else 0.0, math.hypot(cx - lx, cy - ly), gi, ident))
+        pairs.sort()
+        for _, _, gi, ident in pairs:
+            if gi not in free or ident not in todo:
+                continue
+            fit = fit_plate(groups[gi], *ident, layout)
+            if fit is None or any(math.hypot(fit.x - f.x, fit.y - f.y) < layout.block_m for f in found):
+                continue
+            fit.filter = level
+            found.append(fit)
+            free.remove(gi)
+            todo.remove(ident)
+    return found
+
+
+def _slots(team: str, marker: str, layout: PlateLayout) -> list[tuple[str, float, float]]:
+    """(colour, x, y) of the layout's five spots in the robot frame."""
+    out = [(team, 0.0, 0.0)]
+    for k in range(4):
+        b = layout.lone_bearing + k * math.pi / 2
+        out.append((OTHER[marker] if k == 0 else marker, layout.corner_m * math.cos(b), layout.corner_m * math.sin(b)))
+    return out
+
+
+def _initial_heading(g: Group, team: str, marker: str, layout: PlateLayout) -> float | None:
+    centre = [s for s in g.spots if s.colour == team]
+    lone = [s for s in g.spots if s.colour == OTHER[marker]]
+    major = [s for s in g.spots if s.colour == marker]
+    if centre and lone:  # the two-spot method
+        c, o = centre[0], lone[0]
+        return math.atan2(o.y - c.y, o.x - c.x) - layout.lone_bearing
+    if len(major) >= 3:  # the three-spot method
+        a, b, c = major[:3]
+        edges = [((a, b), c), ((b, c), a), ((a, c), b)]
+        (p, q), r = max(edges, key=lambda e: math.hypot(e[0][0].x - e[0][1].x, e[0][0].y - e[0][1].y))
+        mx, my = (p.x + q.x) / 2, (p.y + q.y) / 2
+        return math.atan2(r.y - my, r.x - mx) - (layout.lone_bearing + math.pi)
+    if centre and major:  # a marker corner alone: the nearest of its three slots is ambiguous
+        return None
+    return None
+
+
+def fit_plate(g: Group, team: str, marker: str, layout: PlateLayout) -> PlateFit | None:
+    """Pose (x, y, heading) of the plate from its spots; None when it cannot be told."""
+    theta = _initial_heading(g, team, marker, layout)
+    slots = _slots(team, marker, layout)
+    if theta is None:
+        cands = [s for s in g.spots if s.colour in (team, marker, OTHER[marker])]
+        if len(cands) == 1 or not any(s.colour == team for s in cands):
+            if len(cands) < 2:
+                return None
+        theta = _best_rotation(g, slots, layout)
+        if theta is None:
+            return None
+    for _ in range(2):
+        pairs = _match(g, slots, theta)
+        if not pairs:
+            return None
+        x, y, theta, spread = _rigid(pairs, theta)
+    return PlateFit(team, marker, x, y, math.atan2(math.sin(theta), math.cos(theta)), spread, 0, list(g.spots))
+
+
+def _match(g: Group, slots, theta: float) -> list[tuple[PlateSpot, float, float]]:
+    """Each spot to the nearest free slot of its colour, with the group's centroid as origin."""
+    c, s = math.cos(theta), math.sin(theta)
+    team_spot = next((p for p in g.spots if p.colour == slots[0][0]), None)
+    pairs = []
+    used = set()
+    if team_spot is not None:
+        ox, oy = team_spot.x, team_spot.y
+    else:  # centre from the corners seen, each pulled back along its own slot
+        ox, oy = g.centre()
+    for p in g.spots:
+        best, best_d = None, 1e9
+        for k, (col, lx, ly) in enumerate(slots):
+            if col != p.colour or k in used:
+                continue
+            d = (ox + c * lx - s * ly - p.x) ** 2 + (oy + s * lx + c * ly - p.y) ** 2
+            if d < best_d:
+                best, best_d = k, d
+        if best is not None:
+            used.add(best)
+            pairs.append((p, slots[best][1], slots[best][2]))
+    if team_spot is None and pairs:
+        # re-anchor: the centre implied by each matched corner
+        ox = sum(p.x - (c * lx - s * ly) for p, lx, ly in pairs) / len(pairs)
+        oy = sum(p.y - (s * lx + c * ly) for p, lx, ly in pairs) / len(pairs)
+    return pairs
+
+
+def _rigid(pairs, theta: float) -> tuple[float, float, float, float]:
+    """Least-squares rotation and translation of layout points onto observed spots (2D Kabsch)."""
+    n = len(pairs)
+    if n == 1:
+        p, lx, ly = pairs[0]
+        c, s = math.cos(theta), math.sin(theta)
+        return p.x - (c * lx - s * ly), p.y - (s * lx + c * ly), theta, 1.0
+    px = sum(p.x for p, _, _ in pairs) / n
+    py = sum(p.y for p, _, _ in pairs) / n
+    qx = sum(lx for _, lx, _ in pairs) / n
+    qy = sum(ly for _, _, ly in pairs) / n
+    sxx = sxy = 0.0
+    rq = rp = 0.0
+    for p, lx, ly in pairs:
+        ax, ay, bx, by = lx - qx, ly - qy, p.x - px, p.y - py
+        sxx += ax * bx + ay * by
+        sxy += ax * by - ay * bx
+        rq += ax * ax + ay * ay
+        rp += bx * bx + by * by
+    th = math.atan2(sxy, sxx) if (sxx or sxy) else theta
+    c, s = math.cos(th), math.sin(th)
+    spread = math.sqrt(rp / rq) if rq > 1e-12 else 1.0
+    return px - (c * qx - s * qy), py - (s * qx + c * qy), th, spread
+
+
+def _best_rotation(g: Group, slots, layout: PlateLayout) -> float | None:
+    """Heading for partial plates: every (spot, slot of its colour) hypothesis, best residual."""
+    best, best_r = None, float("inf")
+    for p in g.spots:
+        for col, lx, ly in slots[1:]:
+            if col != p.colour:
+                continue
+            ref = next((q for q in g.spots if q.colour == slots[0][0]), None)
+            if ref is None:
+                continue
+            theta = math.atan2(p.y - ref.y, p.x - ref.x) - math.atan2(ly, lx)
+            pairs = _match(g, slots, theta)
+            if len(pairs) < len(g.spots):
+                continue
+            x, y, th, _ = _rigid(pairs, theta)
+            c, s = math.cos(th), math.sin(th)
+            r = sum((x + c * lx2 - s * ly2 - q.x) ** 2 + (y + s * lx2 + c * ly2 - q.y) ** 2 for q, lx2, ly2 in pairs)
+            if r < best_r:
+                best, best_r = th, r
+    return best

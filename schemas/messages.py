@@ -136,7 +136,8 @@ class MotionCommand(Message, kw_only=True):
     The gateway obeys the highest-priority source whose lease is live. A velocity command is
     `direction` (rad, relative to the robot's heading, anticlockwise from its front) with
     `speed` (m/s) and `turn_rate` (rad/s, anticlockwise). `stop` overrides motion; the
-    primitive moves (`move_cm`, `rotate_deg`), `grabber` and `kick` run once per `seq`.
+    primitive moves (`move_cm` forward, negative back; `rotate_deg` anticlockwise, negative
+    clockwise), `grabber` and `kick` run once per `seq`.
     """
 
     source: str = "unknown"

@@ -1,0 +1,107 @@
+// fuzz_core.cpp - libFuzzer target: line reader + parser + executor + schedulers, on the fake HAL.
+//
+// The input is a script of chunks. Each chunk starts with a control byte c:
+//   c & 3 == 0   the next (c >> 2) bytes arrive on the serial line
+//   c & 3 == 1   (c >> 2) * 7 ms of board time pass, polled every millisecond
+//   c & 3 == 2   the next 5 bytes are signed encoder counts (an `enc` side-channel line)
+//   c & 3 == 3   the next byte is the light sensor's value
+// tools/fuzz_seeds.py writes every line of the shared vectors in this form as seeds.
+// Besides the sanitizers, three invariants are checked and trap when broken:
+//   - every reply byte is one of protocol.json's reply codes;
+//   - exactly one reply per line: a terminated non-blank line (or an overflowing one) gets one,
+//     a blank one none;
+//   - every I2C write is a well-formed motor-board order, the light setup or a T byte.
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+
+#include <string>
+
+#include "../src/proto_codes.h"
+#include "../src/venus.h"
+#include "../test/fake_hal.h"
+
+namespace {
+
+const char REPLIES[] = {PROTO_REPLY_DONE, PROTO_REPLY_NO, PROTO_REPLY_UNKNOWN, PROTO_REPLY_CHECKSUM,
+                        PROTO_REPLY_FULL, PROTO_REPLY_TOO_LONG, PROTO_REPLY_BAD_TOKEN,
+                        PROTO_REPLY_COUNT, PROTO_REPLY_RANGE, PROTO_REPLY_BUS, 0};
+
+// Counts the replies the bytes so far must have produced.
+struct line_model {
+  size_t len = 0;
+  bool blank = true;
+  size_t expected = 0;
+  void feed(uint8_t c)
+  {
+    if (c == '\r' || c == '\n') {
+      if (len > PROTO_LINE_MAX || (len > 0 && !blank)) { expected++; }
+      len = 0;
+      blank = true;
+      return;
+    }
+    len++;
+    if (c != ' ' && c != '\t') { blank = false; }
+  }
+};
+
+void check_events()
+{
+  for (const std::string &e : fake::take_events()) {
+    int m = -1, p = 0;
+    char tail[8];
+    if (e == "stopall") { continue; }
+    if (sscanf(e.c_str(), "float %d%1s", &m, tail) == 1 && m >= 0 && m < PROTO_MOTOR_COUNT) { continue; }
+    if (sscanf(e.c_str(), "motor %d %d%1s", &m, &p, tail) == 2 && m >= 0 && m < PROTO_MOTOR_COUNT &&
+        p >= -100 && p <= 100 && p != 0) { continue; }
+    if (e == "i2c 57 43 18 03") { continue; }
+    if (strncmp(e.c_str(), "i2c 69 ", 7) == 0 && e.size() == 9) { continue; }
+    fprintf(stderr, "unexpected I2C write: %s\n", e.c_str());
+    __builtin_trap();
+  }
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+  fake::Board board;
+  line_model model;
+  size_t replies = 0;
+  size_t i = 0;
+  while (i < size) {
+    uint8_t c = data[i++];
+    uint8_t n = (uint8_t)(c >> 2);
+    switch (c & 3) {
+      case 0: {
+        if (n > size - i) { n = (uint8_t)(size - i); }
+        std::string bytes((const char *)data + i, n);
+        i += n;
+        for (uint8_t b : bytes) { model.feed(b); }
+        std::string out = board.send(bytes);
+        for (char r : out) {
+          if (!strchr(REPLIES, r) || r == 0) {
+            fprintf(stderr, "unknown reply byte 0x%02x\n", (uint8_t)r);
+            __builtin_trap();
+          }
+        }
+        replies += out.size();
+        break;
+      }
+      case 1: board.run_ms((uint32_t)n * 7u); break;
+      case 2:
+        for (int k = 0; k < 5 && i < size; k++) { fake::boards().enc_pending[k] += (int8_t)data[i++]; }
+        board.run_ms(1);
+        break;
+      default:
+        if (i < size) { fake::boards().light = data[i++]; }
+        break;
+    }
+    check_events();
+    if (replies != model.expected) {
+      fprintf(stderr, "%zu replies for %zu lines\n", replies, model.expected);
+      __builtin_trap();
+    }
+  }
+  return 0;
+}

@@ -1,0 +1,114 @@
+// test_exec.cpp - executor and main loop: seq bookkeeping, bus errors, boot, loop behaviour.
+#include <gtest/gtest.h>
+
+#include <string>
+#include <vector>
+
+#include "exec.h"
+#include "fake_hal.h"
+#include "motor.h"
+#include "venus.h"
+#include "wdog.h"
+
+using Events = std::vector<std::string>;
+
+TEST(Boot, StopsEveryMotorFirstThenSetsUpTheLightSensor)
+{
+  fake::reset();
+  venus_boot();
+  EXPECT_EQ(fake::take_events(), (Events{"stopall", "i2c 57 43 18 03"}));
+  EXPECT_EQ(exec_last_seq(), -1);
+  EXPECT_FALSE(exec_crc_mode());
+  EXPECT_EQ(wdog_timeout(), PROTO_WDOG_DEFAULT_MS);
+}
+
+TEST(Boot, ResetForgetsEverything)
+{
+  fake::Board b;
+  EXPECT_EQ(b.send("W 0 2000 2000\rH 1\rV 1 50 0 50 *"), "DD");   // V line incomplete
+  EXPECT_TRUE(exec_crc_mode());
+  venus_boot();
+  EXPECT_FALSE(exec_crc_mode());
+  EXPECT_EQ(wdog_timeout(), PROTO_WDOG_DEFAULT_MS);
+  EXPECT_EQ(b.send("00\rI\r"), "UD");   // the half line is gone: "00" alone is no command
+}
+
+TEST(Exec, OnlyExecutedCommandsTakeTheirSeq)
+{
+  fake::Board b;
+  fake::set_nack(PROTO_I2C_RECEIVER_BOARD, true);
+  EXPECT_EQ(b.send("T 4 9 9\r"), "E");
+  EXPECT_EQ(exec_last_seq(), -1);
+  fake::set_nack(PROTO_I2C_RECEIVER_BOARD, false);
+  b.events();
+  EXPECT_EQ(b.send("T 4 9 9\r"), "D");                       // the resend is executed
+  EXPECT_EQ(b.events(), (Events{"i2c 69 09"}));
+  EXPECT_EQ(exec_last_seq(), 4);
+  EXPECT_EQ(b.send("V 5 0 0 1\r"), "C");
+  EXPECT_EQ(exec_last_seq(), 4);
+}
+
+TEST(Exec, LightSensorSilentIsBusError)
+{
+  fake::Board b;
+  fake::set_nack(PROTO_I2C_LIGHT_SENSOR, true);
+  EXPECT_EQ(b.send("A 10\r"), "E");
+  fake::set_nack(PROTO_I2C_LIGHT_SENSOR, false);
+  fake::boards().light = 11;
+  EXPECT_EQ(b.send("A 10\r"), "D");
+}
+
+TEST(Exec, MotorBoardSilentStillAnswersOncePerLine)
+{
+  // A dead motor board is not the host's fault: the command is accepted (the motor keeps its
+  // requested state) and the reply count stays one per line.
+  fake::Board b;
+  fake::set_nack(PROTO_I2C_MOTOR_BOARD, true);
+  EXPECT_EQ(b.send("V 0 50 0 50\rS 1 0\r"), "DD");
+}
+
+TEST(Exec, BlankLineNoReply)
+{
+  fake::Board b;
+  EXPECT_EQ(exec_line("  ", 2, 0), 0);
+  EXPECT_EQ(b.send("\r\r\n \t \r"), "");
+}
+
+TEST(Loop, ManyLinesInOneBurstEachAnswered)
+{
+  fake::Board b;
+  std::string burst;
+  for (int i = 0; i < 50; i++) { burst += "I\r"; }
+  EXPECT_EQ(b.send(burst), std::string(50, 'D'));
+}
+
+TEST(Loop, TimersRunBetweenBurstsOfInput)
+{
+  // A flood of input cannot starve the schedulers: VENUS_RX_BURST bytes per pass at most.
+  fake::Board b;
+  b.send("M 0 60 10 0 50\r");
+  b.events();
+  fake::feed(std::string(10 * VENUS_RX_BURST, 'x'));
+  fake::set_ms(10);
+  venus_poll();                        // one pass: 64 bytes read, then the tick floats motor 0
+  EXPECT_GT(fake::rx_pending(), 0u);
+  EXPECT_EQ(b.events(), (Events{"float 0"}));
+}
+
+TEST(Loop, GarbageNeverMovesAMotor)
+{
+  fake::Board b;
+  std::string junk;
+  uint32_t x = 12345;
+  for (int i = 0; i < 20000; i++) {
+    x = x * 1103515245u + 12345u;
+    junk.push_back((char)(x >> 24));
+  }
+  b.send(junk);
+  for (const std::string &e : b.events()) {
+    // Random bytes may form a valid line only by a lottery win; check nothing crashes and
+    // everything written is a motor-board order or a T byte.
+    EXPECT_TRUE(e.rfind("motor", 0) == 0 || e.rfind("float", 0) == 0 || e == "stopall" ||
+                e.rfind("i2c 69", 0) == 0) << e;
+  }
+}

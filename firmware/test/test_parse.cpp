@@ -1,0 +1,184 @@
+// test_parse.cpp - the parser's fields, its checks and their order.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "crc8.h"
+#include "parse.h"
+
+namespace {
+char parse(const std::string &s, parse_msg_t *m, bool crc = false)
+{
+  return parse_line(s.data(), (uint8_t)s.size(), crc, m);
+}
+char parse(const std::string &s, bool crc = false)
+{
+  parse_msg_t m;
+  return parse(s, &m, crc);
+}
+std::string crc(const std::string &body)
+{
+  char t[8];
+  snprintf(t, sizeof t, " *%02X", crc8_buf(body.data(), (uint8_t)body.size()));
+  return body + t;
+}
+}  // namespace
+
+TEST(Parse, TableMatchesTheLetters)
+{
+  EXPECT_EQ(parse_letter(PARSE_CMD_MOVE_TIMED), 'M');
+  EXPECT_EQ(parse_letter(PARSE_CMD_WATCHDOG), 'W');
+  EXPECT_EQ(PARSE_CMD_COUNT, 13);
+}
+
+TEST(Parse, MoveTimedFields)
+{
+  parse_msg_t m;
+  ASSERT_EQ(parse("M 3 1151 1000 0 50 1 -100", &m), PARSE_OK);
+  EXPECT_EQ(m.letter, 'M');
+  EXPECT_EQ(m.seq, 3);
+  EXPECT_EQ(m.nfixed, 1);
+  EXPECT_EQ(m.fixed[0], 1000);
+  ASSERT_EQ(m.npairs, 2);
+  EXPECT_EQ(m.motor[0], 0);
+  EXPECT_EQ(m.power[0], 50);
+  EXPECT_EQ(m.motor[1], 1);
+  EXPECT_EQ(m.power[1], -100);
+  EXPECT_FALSE(m.has_crc);
+}
+
+TEST(Parse, ChecksumIsTheSumOfAbsoluteValuesAfterIt)
+{
+  EXPECT_EQ(parse("V 0 101 0 -50 1 50"), PARSE_OK);
+  EXPECT_EQ(parse("V 0 1 0 -50 1 50"), PROTO_REPLY_CHECKSUM);
+  EXPECT_EQ(parse("S 9 0"), PARSE_OK);
+  EXPECT_EQ(parse("S 9 -0"), PARSE_OK);
+  EXPECT_EQ(parse("S 9 1"), PROTO_REPLY_CHECKSUM);
+  EXPECT_EQ(parse("V 0 999999999 0 999999999"), PROTO_REPLY_RANGE);   // sums saturate safely
+}
+
+TEST(Parse, QueriesCarryNoSeq)
+{
+  parse_msg_t m;
+  ASSERT_EQ(parse("Y 4", &m), PARSE_OK);
+  EXPECT_EQ(m.seq, -1);
+  EXPECT_EQ(m.fixed[0], 4);
+  ASSERT_EQ(parse("A 120", &m), PARSE_OK);
+  EXPECT_EQ(m.fixed[0], 120);
+  ASSERT_EQ(parse("I", &m), PARSE_OK);
+  EXPECT_EQ(m.cmd, PARSE_CMD_IDLE);
+}
+
+TEST(Parse, HandshakeFlagIsOptional)
+{
+  parse_msg_t m;
+  ASSERT_EQ(parse("H", &m), PARSE_OK);
+  EXPECT_EQ(m.nfixed, 0);
+  ASSERT_EQ(parse("H 1", &m), PARSE_OK);
+  EXPECT_EQ(m.nfixed, 1);
+  EXPECT_EQ(m.fixed[0], 1);
+  EXPECT_EQ(parse("H 1 1"), PROTO_REPLY_COUNT);
+}
+
+TEST(Parse, TransferBothForms)
+{
+  parse_msg_t m;
+  ASSERT_EQ(parse("T 7", &m), PARSE_OK);
+  EXPECT_EQ(m.seq, -1);
+  EXPECT_EQ(m.fixed[0], 7);
+  ASSERT_EQ(parse("T 4 7 7", &m), PARSE_OK);
+  EXPECT_EQ(m.seq, 4);
+  EXPECT_EQ(m.fixed[0], 7);
+  EXPECT_EQ(parse("T 4 7"), PROTO_REPLY_COUNT);
+}
+
+TEST(Parse, JobFields)
+{
+  parse_msg_t m;
+  ASSERT_EQ(parse("J 2 210 1 200 2 -3 3 1", &m), PARSE_OK);
+  EXPECT_EQ(m.fixed[0], 1);
+  EXPECT_EQ(m.fixed[1], 200);
+  EXPECT_EQ(m.npairs, 2);
+  EXPECT_EQ(m.power[0], -3);
+}
+
+TEST(Parse, BlankIsEmpty)
+{
+  EXPECT_EQ(parse(""), PARSE_EMPTY);
+  EXPECT_EQ(parse("   \t "), PARSE_EMPTY);
+}
+
+TEST(Parse, ExtraSpacesAreSeparators)
+{
+  EXPECT_EQ(parse("  M  0 150   100 0 50  "), PARSE_OK);
+  EXPECT_EQ(parse("Y\t2"), PARSE_OK);
+}
+
+TEST(Parse, Numbers)
+{
+  EXPECT_EQ(parse("Y 007"), PROTO_REPLY_RANGE);   // 7 is no motor; but it is a number
+  EXPECT_EQ(parse("Y 05"), PARSE_OK);
+  EXPECT_EQ(parse("Y -0"), PARSE_OK);
+  EXPECT_EQ(parse("Y +1"), PROTO_REPLY_BAD_TOKEN);
+  EXPECT_EQ(parse("Y 1e2"), PROTO_REPLY_BAD_TOKEN);
+  EXPECT_EQ(parse("Y 0x1"), PROTO_REPLY_BAD_TOKEN);
+  EXPECT_EQ(parse("Y 123456789"), PROTO_REPLY_RANGE);
+  EXPECT_EQ(parse("Y 1234567890"), PROTO_REPLY_RANGE);
+  EXPECT_EQ(parse("Y 12345678901234567890x"), PROTO_REPLY_BAD_TOKEN);
+}
+
+TEST(Parse, OrderOfChecks)
+{
+  EXPECT_EQ(parse("Q x"), PROTO_REPLY_UNKNOWN);               // U before B
+  EXPECT_EQ(parse("S x"), PROTO_REPLY_BAD_TOKEN);             // B before K
+  EXPECT_EQ(parse("S 1 2 3 x"), PROTO_REPLY_BAD_TOKEN);
+  EXPECT_EQ(parse("Y 99999999999"), PROTO_REPLY_RANGE);       // too many digits is a range error
+  EXPECT_EQ(parse("Y 99999999999 1"), PROTO_REPLY_RANGE);     //   found while reading, before K
+  EXPECT_EQ(parse("V 0 1 0 200"), PROTO_REPLY_CHECKSUM);      // C before O
+  EXPECT_EQ(parse("V 12 200 0 200"), PROTO_REPLY_RANGE);
+  EXPECT_EQ(parse(crc("Q") + "x"), PROTO_REPLY_BAD_TOKEN);    // malformed CRC token first
+}
+
+TEST(Parse, PairsLimits)
+{
+  EXPECT_EQ(parse("V 0 0"), PROTO_REPLY_COUNT);
+  EXPECT_EQ(parse("V 0 21 0 1 1 1 2 1 3 1 4 1 5 1"), PARSE_OK);
+  EXPECT_EQ(parse("V 0 22 0 1 1 1 2 1 3 1 4 1 5 1 0 1"), PROTO_REPLY_COUNT);
+}
+
+TEST(Parse, CrcTokenChecked)
+{
+  parse_msg_t m;
+  ASSERT_EQ(parse(crc("M 1 150 100 0 50"), &m), PARSE_OK);
+  EXPECT_TRUE(m.has_crc);
+  EXPECT_EQ(m.fixed[0], 100);
+  std::string lower = crc("I");
+  for (char &c : lower) { c = (char)tolower(c); }
+  lower[0] = 'I';
+  EXPECT_EQ(parse(lower), PARSE_OK);
+  std::string bad = crc("M 1 150 100 0 50");
+  bad[2] = '2';
+  EXPECT_EQ(parse(bad), PROTO_REPLY_CHECKSUM);
+}
+
+TEST(Parse, CrcRequiredInCrcMode)
+{
+  EXPECT_EQ(parse("I", true), PROTO_REPLY_CHECKSUM);
+  EXPECT_EQ(parse(crc("I"), true), PARSE_OK);
+  EXPECT_EQ(parse("H", true), PARSE_OK);
+  EXPECT_EQ(parse("H 1", true), PARSE_OK);
+  EXPECT_EQ(parse(crc("H 1"), true), PARSE_OK);
+  EXPECT_EQ(parse("Q", true), PROTO_REPLY_CHECKSUM);
+  EXPECT_EQ(parse("HH", true), PROTO_REPLY_CHECKSUM);
+}
+
+TEST(Parse, CrcBodyIsTheLegacyLine)
+{
+  // The token goes after exactly one space; the CRC covers what precedes that space.
+  std::string body = "S 4 0";
+  EXPECT_EQ(parse(crc(body)), PARSE_OK);
+  EXPECT_EQ(parse(crc(body + " ")), PARSE_OK);        // a trailing space is part of the body
+  std::string two = crc(body);
+  two.insert(body.size(), " ");                       // "S 4 0  *HH": body becomes "S 4 0 "
+  EXPECT_EQ(parse(two), PROTO_REPLY_CHECKSUM);
+}

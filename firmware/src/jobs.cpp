@@ -5,7 +5,7 @@
 
 static job_t jobs_ring[PROTO_JOB_SLOTS];
 static uint8_t jobs_head;        // next to run
-static uint8_t jobs_count;       // queued, not counting the running one
+static uint8_t jobs_count;       // queued, not counting the running one (which holds a slot too)
 static bool jobs_running;
 static job_t jobs_cur;
 static uint32_t jobs_start;      // board ms the running job began
@@ -20,7 +20,8 @@ void jobs_init(void)
 
 bool jobs_push(const job_t *job)
 {
-  if (jobs_count >= PROTO_JOB_SLOTS) { return false; }
+  // The running job keeps its slot until it ends: 20 entries means 20 jobs accepted, not 21.
+  if (jobs_count + (jobs_running ? 1 : 0) >= PROTO_JOB_SLOTS) { return false; }
   uint8_t tail = (uint8_t)((jobs_head + jobs_count) % PROTO_JOB_SLOTS);
   jobs_ring[tail] = *job;
   jobs_count++;

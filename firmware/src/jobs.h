@@ -1,4 +1,5 @@
-// jobs.h - the Venus 1.0 motor-job buffer: PROTO_JOB_SLOTS queued jobs run one after another.
+// jobs.h - the Venus 1.0 motor-job buffer: PROTO_JOB_SLOTS jobs (the running one included) run
+// one after another.
 //
 // Venus 1.0 queued its grid moves on the board so the robot kept moving while the PC was late.
 // A job is   J seq chk kind amount (motor power)+   kind 0: run for amount ms,
@@ -26,7 +27,7 @@ struct job_t {
 };
 
 void jobs_init(void);
-bool jobs_push(const job_t *job);      // false when all PROTO_JOB_SLOTS are taken
+bool jobs_push(const job_t *job);      // false when all PROTO_JOB_SLOTS are taken (running included)
 void jobs_flush(void);                 // drop the queued jobs; the running one goes on
 void jobs_clear(void);                 // drop all, running one too (after motor_stop_all)
 void jobs_tick(uint32_t now);

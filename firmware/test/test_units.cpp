@@ -198,13 +198,15 @@ TEST_F(Sched, WatchdogTimeoutIsSettableAndDropsJobs)
   EXPECT_FALSE(jobs_busy());
 }
 
-TEST_F(Sched, JobRingHoldsTwentyBehindTheRunningOne)
+TEST_F(Sched, JobRingHoldsTwentyTheRunningOneIncluded)
 {
   job_t j = {JOB_TIMED, 1, 100, {10, 0, 0, 0, 0, 0}};
   for (int i = 0; i < PROTO_JOB_SLOTS; i++) { ASSERT_TRUE(jobs_push(&j)) << i; }
   EXPECT_FALSE(jobs_push(&j));
-  tick(0);                                     // the first starts, freeing a slot
+  tick(0);                                     // the first starts and still holds its slot
   EXPECT_EQ(jobs_queued(), PROTO_JOB_SLOTS - 1);
+  EXPECT_FALSE(jobs_push(&j));
+  tick(100);                                   // the first is done: its slot is free
   EXPECT_TRUE(jobs_push(&j));
   EXPECT_FALSE(jobs_push(&j));
   // Run the ring round several times: each 100 ms job hands over to the next.

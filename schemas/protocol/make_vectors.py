@@ -285,13 +285,13 @@ CASES = [
               motors([(0, 30), (1, 30), (2, 30), (3, 30)])),
          enc([50, 50, 50, 50, 0], ["stopall"]),
          send(L("I"), "D")),
-    case("jobs_full", "20 jobs wait behind the running one; the next is X and keeps its seq",
+    case("jobs_full", "the buffer takes 20 jobs, the running one included; the 21st is X and keeps its seq",
          *([send(L("J", 0, 0, 60000, 0, 10), "D", ["motor 0 10"])] +
-           [send(L("J", i % 10, 0, 60000, 0, 10 + i), "D") for i in range(1, 21)] +
-           [send(L("J", 1, 0, 60000, 0, 99), "X"),
-            send(L("J", 1, 0, 60000, 0, 99), "X"),
-            send(L("F", 2), "D"),
-            send(L("J", 1, 0, 60000, 0, 99), "D"),
+           [send(L("J", i % 10, 0, 60000, 0, 10 + i), "D") for i in range(1, 20)] +
+           [send(L("J", 0, 0, 60000, 0, 99), "X"),
+            send(L("J", 0, 0, 60000, 0, 99), "X"),
+            send(L("F", 1), "D"),
+            send(L("J", 0, 0, 60000, 0, 99), "D"),
             send(L("I"), "N"),
             send(L("S", 3), "D", ["stopall"]),
             send(L("I"), "D")])),

@@ -1,0 +1,129 @@
+"""Teleop's core fed synthetic key sequences at the nominal time step, no terminal, no Zenoh."""
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from schemas.messages import PRIORITY_STRATEGY, PRIORITY_TELEOP
+from services.teleop.core import MOVE_KEYS, Teleop, TeleopConfig
+
+
+def run_keys(core, presses, until_s, step_s=0.02):
+    """presses: {time_s: key}; returns [(time_s, cmd)] of everything sent."""
+    sent, t, pending = [], 0.0, dict(presses)
+    while t <= until_s + 1e-9:
+        for when in sorted(k for k in pending if k <= t + 1e-9):
+            sent += [(t, c) for c in core.on_key(pending.pop(when), t)]
+        sent += [(t, c) for c in core.tick(t)]
+        t = round(t + step_s, 6)
+    return sent
+
+
+@pytest.mark.parametrize("key,direction,turn_sign", [
+    ("i", 0.0, 0), (",", math.pi, 0), ("j", 0.0, 1), ("l", 0.0, -1), ("u", 0.0, 1), ("o", 0.0, -1),
+    ("J", math.pi / 2, 0), ("L", -math.pi / 2, 0), ("U", math.pi / 4, 0), ("O", -math.pi / 4, 0),
+    ("M", 3 * math.pi / 4, 0), (">", -3 * math.pi / 4, 0), ("<", math.pi, 0), ("I", 0.0, 0),
+])
+def test_keys_give_directions_relative_to_the_robot(key, direction, turn_sign):
+    core = Teleop()
+    (cmd,) = core.on_key(key, 0.0)
+    fwd, left, rot = MOVE_KEYS[key]
+    assert cmd.source == "teleop" and cmd.priority == PRIORITY_TELEOP > PRIORITY_STRATEGY
+    assert not cmd.stop
+    if fwd or left:
+        assert math.isclose(cmd.direction, direction, abs_tol=1e-9)
+        assert cmd.speed == pytest.approx(core.speed)
+    else:
+        assert cmd.speed == 0.0
+    assert math.copysign(1, cmd.turn_rate) == turn_sign if turn_sign else cmd.turn_rate == 0.0
+
+
+def test_tab_makes_lower_case_keys_strafe():
+    core = Teleop()
+    core.on_key("\t", 0.0)
+    (cmd,) = core.on_key("j", 0.1)
+    assert cmd.direction == pytest.approx(math.pi / 2) and cmd.turn_rate == 0.0
+
+
+def test_speed_keys_scale_by_ten_percent():
+    core = Teleop(TeleopConfig(speed=1.0, turn=1.0))
+    core.on_key("q", 0)
+    assert core.speed == pytest.approx(1.1) and core.turn == pytest.approx(1.1)
+    core.on_key("z", 0)
+    assert core.speed == pytest.approx(0.99)
+    core.on_key("w", 0)
+    core.on_key("c", 0)
+    assert core.speed == pytest.approx(1.089) and core.turn == pytest.approx(0.891)
+    assert not core.on_key("q", 0)  # no command sent for a scale change
+
+
+@pytest.mark.parametrize("key", ["k", " ", "a", "~", "<258>"])
+def test_stop_and_unbound_keys_send_stop(key):
+    core = Teleop()
+    core.on_key("i", 0.0)
+    (cmd,) = core.on_key(key, 0.1)
+    assert cmd.stop and core.motion == (0, 0, 0)
+
+
+def test_a_held_key_keeps_moving_and_letting_go_stops_within_the_deadman():
+    core = Teleop()
+    # a press, the terminal's repeat delay (0.5 s), then repeats every 33 ms until 2.0 s
+    presses = {0.0: "i"}
+    t = 0.5
+    while t <= 2.0:
+        presses[round(t, 2)] = "i"
+        t += 0.033
+    sent = run_keys(core, presses, until_s=3.0)
+    moving = [(t, c) for t, c in sent if not c.stop]
+    stops = [(t, c) for t, c in sent if c.stop]
+    assert moving[0][1].lease_ms == 600  # the first press covers the repeat delay
+    assert all(c.lease_ms == 200 for t, c in moving[1:])
+    # leases cover every instant from the press to the last repeat: no gap, no stop in between
+    covered_until = 0.0
+    for t, c in moving:
+        assert t <= covered_until + 1e-9 or t == 0.0
+        covered_until = max(covered_until, t + c.lease_ms / 1000)
+    assert not [t for t, c in stops if t < moving[-1][0]]
+    last_key = max(presses)
+    first_stop = min(t for t, c in stops if t > last_key)
+    assert first_stop - last_key <= 0.2 + 0.021
+
+
+def test_holding_control_refreshes_a_stop_until_released():
+    core = Teleop()
+    sent = run_keys(core, {0.0: "k", 1.0: "r"}, until_s=2.0)
+    holds = [t for t, c in sent if c.stop and t < 1.0]
+    assert len(holds) >= 4  # refreshed at 5 Hz
+    gaps = [b - a for a, b in zip(holds, holds[1:])]
+    assert max(gaps) <= core.config.hold_lease_s
+    release = [c for t, c in sent if t == 1.0]
+    assert release and release[0].stop and release[0].lease_ms <= 50
+    assert not [t for t, c in sent if t > 1.0]  # then silent: the strategy gets the robot back
+
+
+@pytest.mark.parametrize("line,field,value", [
+    ("f 30", "move_cm", 30.0), ("f -12.5", "move_cm", -12.5), ("c 90", "rotate_deg", -90.0),
+    ("o", "grabber", "open"), ("g", "grabber", "close"), ("ee", "kick", "clockwise"),
+    ("ee ccw", "kick", "anticlockwise"), ("query_ball", "query_ball", True), ("s", "stop", True),
+])
+def test_operator_commands_of_the_original_prompt(line, field, value):
+    core = Teleop()
+    (cmd,) = core.operator(line, 0.0)
+    assert getattr(cmd, field) == value
+    assert cmd.priority == PRIORITY_TELEOP and cmd.lease_ms >= 200
+
+
+def test_each_primitive_has_its_own_seq():
+    core = Teleop()
+    a = core.operator("f 10", 0.0)[0]
+    b = core.operator("f 10", 0.1)[0]
+    assert b.seq == a.seq + 1
+
+
+@pytest.mark.parametrize("line", ["f", "f ten", "c 1e9", "fly 3", "o now", "'unclosed"])
+def test_bad_operator_commands_stop_and_say_why(line):
+    core = Teleop()
+    cmds = core.operator(line, 0.0)
+    assert all(c.stop for c in cmds)
+    assert core.message

@@ -1,0 +1,177 @@
+"""The drive of one robot: four NXT motors on omni wheels, the grabber motor, the encoders.
+
+Wheel layout (hardware facts): motors 0..3 clockwise from the back right: back-right 0,
+back-left 1, front-left 2, front-right 3, each at a corner, rolling along the tangent of the
+circle through the four wheels. Positive power turns a wheel so that, alone, it would spin the
+robot anticlockwise (seen from above). With that sign the specification's matrix
+
+    (m0, m1, m2, m3) = (cos(45° - x), -sin(45° - x), -cos(45° - x), sin(45° - x))
+
+drives the robot at angle -x from its front in the pitch frame (y up). The original team
+measured x in image coordinates (y down), where that is the angle x itself: `spec_powers`
+therefore takes the direction in the pitch frame, anticlockwise from the robot's front, and uses
+x = -direction. Motor 4 is the grabber (positive power opens it), motor 5 is unused.
+
+Motor model: power -> target wheel surface speed, linear above a dead band, scaled by a per-motor
+gain (spread between motors) and the battery; the wheel follows the target under an acceleration
+limit. Encoders count the wheel's own travel (they slip with the wheel against a wall).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+N_MOTORS = 6
+N_DRIVE = 4
+GRABBER = 4
+
+WHEEL_RADIUS_M = 0.024  # omni wheel, 48 mm [m]
+WHEEL_BASE_M = 0.085  # centre of robot to each wheel's contact point [m]
+WHEEL_ANGLES = tuple(math.radians(a) for a in (-135.0, 135.0, 45.0, -45.0))  # wheel positions
+# unit vectors along which each wheel pushes for positive power (anticlockwise tangent)
+WHEEL_DIRS = tuple((-math.sin(a), math.cos(a)) for a in WHEEL_ANGLES)
+
+ENCODER_COUNTS_PER_REV = 180  # NXT motor: 360 per motor turn, 2:1 gear up to the wheel
+COUNTS_PER_M = ENCODER_COUNTS_PER_REV / (2 * math.pi * WHEEL_RADIUS_M)  # about 1194 counts/m
+
+MAX_WHEEL_SPEED = 0.70  # wheel surface speed at power 100, fresh battery [m/s]
+DEAD_BAND_PCT = 5.0  # below this |power| an NXT motor does not turn
+ACCEL = 5.0  # wheel surface acceleration limit [m/s^2]
+TAU = 0.08  # time constant of a wheel speeding up [s]
+TAU_BRAKE = 0.03  # ... slowing down under power or told to stop (the motor board brakes) [s]
+TAU_COAST = 0.25  # ... of a floating motor [s]
+GRABBER_RATE = 2.5  # grabber travel per second at power 100 (0 closed .. 1 open) [1/s]
+
+
+def spec_powers(direction: float, scale: float = 100.0) -> list[int]:
+    """Drive powers (-100..100) of the specification's matrix for a direction [rad] relative to
+    the robot's front, anticlockwise; scaled so that the largest is `scale` (the original: 100)."""
+    x = -direction
+    c, s = math.cos(math.pi / 4 - x), math.sin(math.pi / 4 - x)
+    raw = (c, -s, -c, s)
+    peak = max(abs(v) for v in raw)
+    return [int(round(v * scale / peak)) for v in raw]
+
+
+def spin_powers(power: float) -> list[int]:
+    """All four drive motors at `power`: positive spins the robot anticlockwise."""
+    return [int(round(power))] * 4
+
+
+def body_twist(wheel_speeds) -> tuple[float, float, float]:
+    """Robot-frame velocity (forward, left) [m/s] and turn rate [rad/s] from four wheel surface
+    speeds [m/s], the least-squares fit (omni wheels slip when the four disagree)."""
+    vx = vy = 0.0
+    for s, (ux, uy) in zip(wheel_speeds, WHEEL_DIRS):
+        vx += s * ux
+        vy += s * uy
+    return 0.5 * vx, 0.5 * vy, sum(wheel_speeds) / (4 * WHEEL_BASE_M)
+
+
+def wheel_speeds_for(vx: float, vy: float, omega: float) -> list[float]:
+    """Wheel surface speeds [m/s] that give a robot-frame twist (the exact inverse of body_twist)."""
+    return [ux * vx + uy * vy + WHEEL_BASE_M * omega for ux, uy in WHEEL_DIRS]
+
+
+@dataclass
+class MotorParams:
+    max_speed: float = MAX_WHEEL_SPEED
+    dead_band: float = DEAD_BAND_PCT
+    accel: float = ACCEL
+    spread: float = 0.02  # standard deviation of the per-motor gain
+    battery_drain_per_s: float = 0.0  # fraction of speed lost per second of running (0: off)
+    ideal: bool = False  # no dead band, no spread, no acceleration limit
+
+    @classmethod
+    def ideal_motors(cls) -> "MotorParams":
+        return cls(spread=0.0, dead_band=0.0, ideal=True)
+
+
+class Drive:
+    """The motors of one robot: powers in, wheel speeds, grabber position and encoder counts out."""
+
+    def __init__(self, params: MotorParams | None = None, rng: np.random.Generator | None = None) -> None:
+        self.p = params or MotorParams()
+        rng = rng or np.random.default_rng(0)
+        self.gain = [1.0 + (0.0 if self.p.ideal else float(rng.normal(0.0, self.p.spread))) for _ in range(N_DRIVE)]
+        self.power = [0] * N_MOTORS
+        self.floating = [False] * N_MOTORS
+        self.speed = [0.0] * N_DRIVE  # wheel surface speeds [m/s]
+        self.grabber = 0.0  # 0 closed .. 1 open
+        self.battery = 1.0
+        self._enc = [0.0] * N_MOTORS  # counts moved and not yet taken
+
+    def set_power(self, motor: int, power: float) -> None:
+        if 0 <= motor < N_MOTORS:
+            self.power[motor] = int(max(-100, min(100, round(power))))
+            self.floating[motor] = False
+
+    def set_powers(self, powers) -> None:
+        for m, p in enumerate(powers):
+            self.set_power(m, p)
+
+    def float_motor(self, motor: int) -> None:
+        if 0 <= motor < N_MOTORS:
+            self.power[motor] = 0
+            self.floating[motor] = True
+
+    def stop_all(self) -> None:
+        self.power = [0] * N_MOTORS
+        self.floating = [False] * N_MOTORS
+
+    def target(self, m: int) -> float:
+        p = self.power[m]
+        mag = abs(p) - self.p.dead_band
+        if mag <= 0:
+            return 0.0
+        return math.copysign(mag / (100.0 - self.p.dead_band), p) * self.p.max_speed * self.gain[m] * self.battery
+
+    def step(self, dt: float) -> None:
+        """Advance the wheels by dt [s]: each follows its target with a first-order lag (TAU),
+        and the four changes are scaled together so that none exceeds the acceleration limit
+        (the battery's current limit is shared): the wheels keep their proportions while they
+        speed up, so the robot heads the way the powers say from the first moment."""
+        p = self.p
+        targets = [self.target(m) for m in range(N_DRIVE)]
+        if p.ideal:
+            self.speed = targets
+        else:
+            deltas = []
+            for m in range(N_DRIVE):
+                t, s = targets[m], self.speed[m]
+                if t == 0.0:
+                    tau = TAU_COAST if self.floating[m] else TAU_BRAKE
+                elif t * s < 0 or abs(t) > abs(s):
+                    tau = TAU
+                else:
+                    tau = TAU_BRAKE
+                deltas.append((t - s) * (1.0 - math.exp(-dt / tau)))
+            peak = max(abs(d) for d in deltas)
+            lim = p.accel * dt
+            k = lim / peak if peak > lim else 1.0
+            self.speed = [s + d * k for s, d in zip(self.speed, deltas)]
+            self.speed = [0.0 if abs(s) < 1e-4 and t == 0.0 else s for s, t in zip(self.speed, targets)]
+        running = False
+        for m in range(N_DRIVE):
+            s = self.speed[m]
+            self._enc[m] += s * dt * COUNTS_PER_M
+            running = running or s != 0.0
+        g = self.power[GRABBER]
+        if g:
+            self.grabber = max(0.0, min(1.0, self.grabber + g / 100.0 * GRABBER_RATE * dt))
+        if running and p.battery_drain_per_s:
+            self.battery = max(0.3, self.battery - p.battery_drain_per_s * dt)
+
+    def take_encoder_counts(self) -> list[int]:
+        """Whole counts moved since the last call, per motor (0..4); the fractions stay pending."""
+        out = []
+        for m in range(5):
+            whole = int(self._enc[m])  # toward zero
+            self._enc[m] -= whole
+            out.append(whole)
+        return out
+
+    def stop_wheels(self) -> None:
+        self.speed = [0.0] * N_DRIVE

@@ -1,0 +1,315 @@
+"""Rigid-body physics of the pitch: four holonomic robots, the ball, walls, goals, grabbers.
+
+Units: metres, seconds, radians, in the pitch frame (field.py). Plain Python floats: with five
+bodies, scalar maths beats numpy's per-call overhead by a wide margin.
+
+- A robot is a square chassis (ROBOT_SIZE across) moved kinematically by its wheels (motors.py);
+  walls and other robots push it back (robots collide as discs, walls as the square's extent).
+- The ball rolls with constant rolling-friction deceleration, bounces off walls (restitution
+  BALL_WALL_E) and off robots (BALL_ROBOT_E, relative to the robot's surface velocity); robots
+  are far heavier than the ball, so a robot is never moved by it.
+- The grabber (motor 4) sits at the front. Closed, its arms are a solid box in front of the
+  chassis; open, the ball can reach the chassis's front face. Closing with the ball's centre in
+  the mouth holds the ball; opening releases it with the velocity of the point where it sat
+  (so opening while spinning is the spin kick).
+- A lifted robot takes no part in anything until it is put back.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field as dc_field
+
+from services.sim.field import Field
+from services.sim.motors import Drive, body_twist
+
+ROBOT_SIZE = 0.20  # chassis side [m]
+ROBOT_HALF = ROBOT_SIZE / 2
+ROBOT_RADIUS = 0.11  # disc used for robot-robot contact [m]
+ROBOT_HEIGHT = 0.16  # plate height above the pitch, for the camera [m]
+BALL_RADIUS = 0.025
+BALL_MASS = 0.045  # [kg]
+BALL_FRICTION = 0.35  # rolling-friction deceleration on carpet [m/s^2]
+BALL_WALL_E = 0.6
+NET_E = 0.05  # the goal's net
+BALL_ROBOT_E = 0.35
+BALL_MAX_SPEED = 6.0
+ARM_LENGTH = 0.07  # grabber arms reach this far in front of the chassis [m]
+MOUTH_HALF = 0.045  # half the inner width between the closed arms [m]
+GRAB_CLOSED = 0.35  # grabber position (0 closed .. 1 open) below which it holds / blocks
+HOLD_X = ROBOT_HALF + BALL_RADIUS + 0.008  # where a held ball sits, robot frame [m]
+KICK_BOOST = 1.3  # the claw's push on release, on top of the point velocity
+
+
+@dataclass
+class Ball:
+    x: float = 0.0
+    y: float = 0.0
+    vx: float = 0.0
+    vy: float = 0.0
+    held_by: str | None = None
+
+    @property
+    def speed(self) -> float:
+        return math.hypot(self.vx, self.vy)
+
+    def energy(self) -> float:
+        return 0.5 * BALL_MASS * (self.vx * self.vx + self.vy * self.vy)
+
+
+@dataclass
+class Robot:
+    robot_id: str
+    team: str
+    marker: str
+    drive: Drive
+    x: float = 0.0
+    y: float = 0.0
+    heading: float = 0.0
+    vx: float = 0.0  # actual velocity after contacts, world frame [m/s]
+    vy: float = 0.0
+    omega: float = 0.0
+    lifted: bool = False
+
+    def to_local(self, x: float, y: float) -> tuple[float, float]:
+        c, s = math.cos(self.heading), math.sin(self.heading)
+        dx, dy = x - self.x, y - self.y
+        return c * dx + s * dy, -s * dx + c * dy
+
+    def to_world(self, lx: float, ly: float) -> tuple[float, float]:
+        c, s = math.cos(self.heading), math.sin(self.heading)
+        return self.x + c * lx - s * ly, self.y + s * lx + c * ly
+
+    def point_velocity(self, x: float, y: float) -> tuple[float, float]:
+        return self.vx - self.omega * (y - self.y), self.vy + self.omega * (x - self.x)
+
+    @property
+    def grabber_closed(self) -> bool:
+        return self.drive.grabber < GRAB_CLOSED
+
+    def in_mouth(self, x: float, y: float, reach: float = 0.0) -> bool:
+        """The ball's centre between the arms (`reach`: that much further out in front)."""
+        lx, ly = self.to_local(x, y)
+        return ROBOT_HALF - 0.01 <= lx <= ROBOT_HALF + ARM_LENGTH + reach and abs(ly) <= MOUTH_HALF + reach
+
+
+@dataclass
+class World:
+    field: Field = dc_field(default_factory=Field)
+    robots: list[Robot] = dc_field(default_factory=list)
+    ball: Ball = dc_field(default_factory=Ball)
+    time_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        hl = self.field.half_length
+        # the goal boxes are nets: they swallow the ball's speed instead of bouncing it out
+        self._walls = [(x0, y0, x1, y1, NET_E if max(abs(x0), abs(x1)) > hl + 1e-9 else BALL_WALL_E)
+                       for x0, y0, x1, y1 in self.field.walls()]
+
+    def robot(self, robot_id: str) -> Robot:
+        for r in self.robots:
+            if r.robot_id == robot_id:
+                return r
+        raise KeyError(robot_id)
+
+    # ------------------------------------------------------------------ stepping
+
+    def step(self, dt: float) -> None:
+        """Advance by dt seconds (keep dt <= 10 ms; the ball is sub-stepped when fast)."""
+        active = [r for r in self.robots if not r.lifted]
+        for r in self.robots:
+            r.drive.step(dt)
+        for r in active:
+            self._move_robot(r, dt)
+        self._robot_contacts(active, dt)
+        self._grabbers(active)
+        b = self.ball
+        if b.held_by is not None:
+            self._carry_ball()
+        else:
+            n = max(1, int(math.ceil(b.speed * dt / (0.4 * BALL_RADIUS))))
+            for _ in range(n):
+                self._move_ball(dt / n, active)
+        self.time_s += dt
+
+    def _move_robot(self, r: Robot, dt: float) -> None:
+        fx, fy, w = body_twist(r.drive.speed)
+        c, s = math.cos(r.heading), math.sin(r.heading)
+        r.vx, r.vy, r.omega = c * fx - s * fy, s * fx + c * fy, w
+        r.x += r.vx * dt
+        r.y += r.vy * dt
+        r.heading = (r.heading + w * dt + math.pi) % (2 * math.pi) - math.pi
+
+    def _robot_contacts(self, active: list[Robot], dt: float) -> None:
+        before = {id(r): (r.x - r.vx * dt, r.y - r.vy * dt) for r in active}
+        for i, a in enumerate(active):
+            for b in active[i + 1:]:
+                dx, dy = b.x - a.x, b.y - a.y
+                d = math.hypot(dx, dy)
+                if d < 2 * ROBOT_RADIUS:
+                    if d < 1e-9:
+                        dx, dy, d = 1.0, 0.0, 1.0
+                    push = (2 * ROBOT_RADIUS - d) / 2
+                    nx, ny = dx / d, dy / d
+                    a.x -= nx * push
+                    a.y -= ny * push
+                    b.x += nx * push
+                    b.y += ny * push
+        f = self.field
+        for r in active:
+            ext = ROBOT_HALF * (abs(math.cos(r.heading)) + abs(math.sin(r.heading)))
+            r.x = max(-f.half_length + ext, min(f.half_length - ext, r.x))
+            r.y = max(-f.half_width + ext, min(f.half_width - ext, r.y))
+            x0, y0 = before[id(r)]
+            r.vx, r.vy = (r.x - x0) / dt, (r.y - y0) / dt
+
+    def _grabbers(self, active: list[Robot]) -> None:
+        b = self.ball
+        if b.held_by is not None:
+            holder = next((r for r in active if r.robot_id == b.held_by), None)
+            if holder is None or not holder.grabber_closed:
+                self._release(holder)
+            return
+        for r in active:
+            # closing arms sweep in a ball just beyond their tips
+            if r.grabber_closed and r.in_mouth(b.x, b.y, BALL_RADIUS if r.drive.power[4] < 0 else 0.0):
+                b.held_by = r.robot_id
+                return
+
+    def _release(self, r: Robot | None) -> None:
+        b = self.ball
+        b.held_by = None
+        if r is None:  # its robot was lifted: the ball drops where it was
+            b.vx = b.vy = 0.0
+            return
+        vx, vy = r.point_velocity(b.x, b.y)
+        # the claw pushes along the spin: boost the part of the velocity due to the rotation
+        tx, ty = vx - r.vx, vy - r.vy
+        b.vx, b.vy = r.vx + KICK_BOOST * tx, r.vy + KICK_BOOST * ty
+        self._clamp_ball_speed()
+
+    def _carry_ball(self) -> None:
+        r = self.robot(self.ball.held_by)
+        self.ball.x, self.ball.y = r.to_world(HOLD_X, 0.0)
+        self.ball.vx, self.ball.vy = r.point_velocity(self.ball.x, self.ball.y)
+
+    def _clamp_ball_speed(self) -> None:
+        b = self.ball
+        sp = b.speed
+        if sp > BALL_MAX_SPEED:
+            b.vx *= BALL_MAX_SPEED / sp
+            b.vy *= BALL_MAX_SPEED / sp
+
+    def _move_ball(self, dt: float, active: list[Robot]) -> None:
+        b = self.ball
+        sp = b.speed
+        if sp > 0.0:
+            dv = BALL_FRICTION * dt
+            k = 0.0 if dv >= sp else (sp - dv) / sp
+            b.vx *= k
+            b.vy *= k
+            b.x += b.vx * dt
+            b.y += b.vy * dt
+        for r in active:
+            self._ball_robot(r)
+        self._ball_walls()
+
+    def _ball_robot(self, r: Robot) -> None:
+        b = self.ball
+        lx, ly = r.to_local(b.x, b.y)
+        reach = ROBOT_HALF + BALL_RADIUS + ARM_LENGTH
+        if abs(lx) > reach or abs(ly) > reach:
+            return
+        # the chassis box, plus the closed grabber's box in front of it
+        boxes = [(-ROBOT_HALF, ROBOT_HALF, -ROBOT_HALF, ROBOT_HALF)]
+        if r.grabber_closed:
+            boxes.append((ROBOT_HALF, ROBOT_HALF + ARM_LENGTH, -MOUTH_HALF - 0.015, MOUTH_HALF + 0.015))
+        for x0, x1, y0, y1 in boxes:
+            cx, cy = max(x0, min(x1, lx)), max(y0, min(y1, ly))
+            ex, ey = lx - cx, ly - cy
+            d = math.hypot(ex, ey)
+            if d >= BALL_RADIUS:
+                continue
+            if d < 1e-9:  # centre inside the box: leave by the nearest face
+                faces = ((lx - x0, -1.0, 0.0), (x1 - lx, 1.0, 0.0), (ly - y0, 0.0, -1.0), (y1 - ly, 0.0, 1.0))
+                depth, ex, ey = min(faces)
+                d, pen = 1.0, depth + BALL_RADIUS
+            else:
+                ex, ey, pen = ex / d, ey / d, BALL_RADIUS - d
+                d = 1.0
+            c, s = math.cos(r.heading), math.sin(r.heading)
+            nx, ny = c * ex - s * ey, s * ex + c * ey  # normal in the world frame
+            b.x += nx * pen
+            b.y += ny * pen
+            pvx, pvy = r.point_velocity(b.x, b.y)
+            rel = (b.vx - pvx) * nx + (b.vy - pvy) * ny
+            if rel < 0.0:
+                b.vx -= (1 + BALL_ROBOT_E) * rel * nx
+                b.vy -= (1 + BALL_ROBOT_E) * rel * ny
+                self._clamp_ball_speed()
+            lx, ly = r.to_local(b.x, b.y)
+
+    def _ball_walls(self) -> None:
+        b = self.ball
+        for x0, y0, x1, y1, e in self._walls:
+            dx, dy = x1 - x0, y1 - y0
+            den = dx * dx + dy * dy
+            t = max(0.0, min(1.0, ((b.x - x0) * dx + (b.y - y0) * dy) / den))
+            ex, ey = b.x - (x0 + t * dx), b.y - (y0 + t * dy)
+            d2 = ex * ex + ey * ey
+            if d2 >= BALL_RADIUS * BALL_RADIUS:
+                continue
+            d = math.sqrt(d2)
+            if d < 1e-9:
+                ex, ey, d = -dy, dx, math.sqrt(den)
+            nx, ny = ex / d, ey / d
+            # the side of the wall the ball belongs on: towards the pitch's (or goal's) inside
+            if not self._inside(b.x + nx * 1e-3, b.y + ny * 1e-3):
+                nx, ny = -nx, -ny
+            pen = BALL_RADIUS - d if d < BALL_RADIUS else 0.0
+            b.x += nx * pen
+            b.y += ny * pen
+            rel = b.vx * nx + b.vy * ny
+            if rel < 0.0:
+                b.vx -= (1 + e) * rel * nx
+                b.vy -= (1 + e) * rel * ny
+        self._contain()
+
+    def _inside(self, x: float, y: float) -> bool:
+        f = self.field
+        if abs(x) <= f.half_length and abs(y) <= f.half_width:
+            return True
+        return abs(x) <= f.half_length + f.goal_depth and abs(y) <= f.goal_half
+
+    def _contain(self) -> None:
+        """Last line of defence: a ball squeezed out of the pitch comes back to the nearest point."""
+        b, f = self.ball, self.field
+        if self._inside(b.x, b.y):
+            return
+        if abs(b.y) <= f.goal_half and abs(b.x) > f.half_length:
+            b.x = math.copysign(min(abs(b.x), f.half_length + f.goal_depth - BALL_RADIUS), b.x)
+        else:
+            b.x = max(-f.half_length + BALL_RADIUS, min(f.half_length - BALL_RADIUS, b.x))
+            b.y = max(-f.half_width + BALL_RADIUS, min(f.half_width - BALL_RADIUS, b.y))
+        b.vx = b.vy = 0.0
+
+    # ------------------------------------------------------------------ queries
+
+    def ball_in_goal(self) -> str | None:
+        """'left' or 'right' once the whole ball is past the goal line inside a goal, else None."""
+        b, f = self.ball, self.field
+        if abs(b.y) < f.goal_half and abs(b.x) > f.half_length + BALL_RADIUS:
+            return "right" if b.x > 0 else "left"
+        return None
+
+    def ball_in_grabber(self, r: Robot) -> bool:
+        """What the light sensor sees: the ball in the mouth (held or not)."""
+        b = self.ball
+        return b.held_by == r.robot_id or (not r.lifted and r.in_mouth(b.x, b.y))
+
+    def sensor_on_line(self, r: Robot) -> bool:
+        sx, sy = r.to_world(ROBOT_HALF + 0.02, 0.0)
+        return self.field.on_line(sx, sy)
+
+    def energy(self) -> float:
+        """Kinetic energy of the ball [J] (robots are driven, not free bodies)."""
+        return self.ball.energy()

@@ -1,0 +1,106 @@
+"""The referee: goals, score, match time and the phase of play, in simulated time.
+
+Phases (schemas.messages.Referee): pre_game -> kickoff -> play -> goal -> kickoff -> ... -> ended;
+`paused` stops the clock. After a goal the team that conceded kicks off. The caller (engine.py)
+places the ball and robots when `update` reports "kickoff".
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from schemas.messages import Referee as RefereeMsg
+
+MATCH_S = 600.0  # ten minutes: about what one battery pack lasted
+GOAL_PAUSE_S = 2.0  # the ball sits in the net this long before the kick-off
+KICKOFF_S = 1.0  # robots stand at their kick-off places this long before play
+
+
+@dataclass
+class Referee:
+    match_s: float = MATCH_S
+    goal_pause_s: float = GOAL_PAUSE_S
+    kickoff_s: float = KICKOFF_S
+    left_team: str = "yellow"  # the team defending the left goal (x < 0)
+    phase: str = "pre_game"
+    score_yellow: int = 0
+    score_blue: int = 0
+    match_time_s: float = 0.0
+    kickoff_team: str = "yellow"
+    last_goal_team: str | None = None
+    _phase_s: float = 0.0
+    _before_pause: str = "play"
+
+    @property
+    def right_team(self) -> str:
+        return "blue" if self.left_team == "yellow" else "yellow"
+
+    def defending(self, team: str) -> str:
+        """'left' or 'right': the goal `team` defends."""
+        return "left" if team == self.left_team else "right"
+
+    def start(self, kickoff_team: str | None = None) -> str:
+        """Start (or restart) the match from a kick-off; returns the event 'kickoff'."""
+        self.score_yellow = self.score_blue = 0
+        self.match_time_s = 0.0
+        self.last_goal_team = None
+        self.kickoff_team = kickoff_team or self.kickoff_team
+        self._enter("kickoff")
+        return "kickoff"
+
+    def kickoff(self, team: str | None = None) -> str:
+        self.kickoff_team = team or self.kickoff_team
+        self._enter("kickoff")
+        return "kickoff"
+
+    def pause(self) -> None:
+        if self.phase not in ("paused", "ended"):
+            self._before_pause = self.phase
+            self.phase = "paused"
+
+    def resume(self) -> None:
+        if self.phase == "paused":
+            self.phase = self._before_pause
+
+    def _enter(self, phase: str) -> None:
+        self.phase = phase
+        self._phase_s = 0.0
+
+    def update(self, dt: float, ball_in_goal: str | None) -> str | None:
+        """Advance the clock by dt; `ball_in_goal` is 'left', 'right' or None.
+
+        Returns the event of this step: 'goal', 'kickoff', 'play', 'ended' or None."""
+        if self.phase in ("pre_game", "paused", "ended"):
+            return None
+        self._phase_s += dt
+        if self.phase in ("play", "kickoff"):
+            self.match_time_s = min(self.match_s, self.match_time_s + dt)
+            if self.match_time_s >= self.match_s:
+                self._enter("ended")
+                return "ended"
+        if self.phase == "kickoff" and self._phase_s >= self.kickoff_s:
+            self._enter("play")
+            return "play"
+        if self.phase in ("play", "kickoff") and ball_in_goal is not None:
+            scorer = self.right_team if ball_in_goal == "left" else self.left_team
+            if scorer == "yellow":
+                self.score_yellow += 1
+            else:
+                self.score_blue += 1
+            self.last_goal_team = scorer
+            self.kickoff_team = "blue" if scorer == "yellow" else "yellow"
+            self._enter("goal")
+            return "goal"
+        if self.phase == "goal" and self._phase_s >= self.goal_pause_s:
+            self._enter("kickoff")
+            return "kickoff"
+        return None
+
+    @property
+    def remaining_s(self) -> float:
+        return max(0.0, self.match_s - self.match_time_s)
+
+    def message(self, stamp_ns: int = 0) -> RefereeMsg:
+        return RefereeMsg(stamp_ns=stamp_ns, phase=self.phase, score_yellow=self.score_yellow,
+                          score_blue=self.score_blue, match_time_s=self.match_time_s,
+                          remaining_s=self.remaining_s, kickoff_team=self.kickoff_team,
+                          last_goal_team=self.last_goal_team)

@@ -1,0 +1,96 @@
+"""The headless step API: the referee's goals and kick-offs, the match clock, lifting in the frame."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from services.sim.engine import ROBOT_IDS, SimConfig, Simulation
+from services.sim.motors import MotorParams
+from services.sim.render import RenderOptions, render
+from venus.pitch import load_pitch
+
+
+def test_a_goal_is_scored_and_play_restarts_from_a_kickoff():
+    sim = Simulation(SimConfig(motors=MotorParams.ideal_motors()))
+    sim.start_match("yellow")
+    events = sim.run(1.5)
+    assert [e for _, e in events] == ["play"] and sim.referee.phase == "play"
+    # a shot into the right goal, which blue defends: a goal for yellow
+    f = sim.world.field
+    sim.place_ball(f.half_length - 0.3, 0.05, 3.0, 0.0)
+    for rid in ROBOT_IDS:
+        sim.place_robot(rid, -1.0 + 0.3 * ROBOT_IDS.index(rid), -0.8)
+    events = sim.run(1.0)
+    assert ("goal" in [e for _, e in events])
+    assert (sim.referee.score_yellow, sim.referee.score_blue) == (1, 0)
+    assert sim.referee.last_goal_team == "yellow" and sim.referee.kickoff_team == "blue"
+    assert sim.world.ball.x > f.half_length  # in the net during the pause
+    events = sim.run(2.5)
+    assert "kickoff" in [e for _, e in events]
+    b = sim.world.ball
+    assert math.hypot(b.x, b.y) < 1e-6 or sim.referee.phase == "play"
+    poses = sim.kickoff_poses("blue")
+    for rid, (x, y, h) in poses.items():
+        r = sim.robot(rid)
+        assert math.hypot(r.x - x, r.y - y) < 0.05
+        side = 1 if rid.startswith("blue") else -1
+        assert x * side > 0  # every robot in its own half
+    assert min(math.hypot(x, y) for x, y, _ in poses.values()) == abs(poses["blue-green"][0])
+    msg = sim.referee.message()
+    assert msg.score_yellow == 1 and msg.match_time_s > 2.0 and msg.remaining_s < 600
+
+
+def test_own_goal_counts_for_the_other_team_and_the_clock_ends_the_match():
+    sim = Simulation(SimConfig(motors=MotorParams.ideal_motors(), match_s=5.0))
+    sim.start_match()
+    f = sim.world.field
+    sim.run(1.2)
+    sim.place_ball(-f.half_length + 0.2, 0.0, -2.0, 0.0)  # into the left goal, yellow's own
+    for rid in ROBOT_IDS:
+        sim.place_robot(rid, 0.5 + 0.25 * ROBOT_IDS.index(rid), 0.8)
+    sim.run(0.5)
+    assert (sim.referee.score_yellow, sim.referee.score_blue) == (0, 1)
+    events = sim.run(6.0)
+    assert events[-1][1] == "ended" and sim.referee.phase == "ended" and sim.referee.remaining_s == 0
+
+
+def test_a_lifted_robot_disappears_from_the_frame():
+    pitch = load_pitch(0)
+    sim = Simulation(SimConfig(), pitch=pitch)
+    rid = "blue-pink"
+    opts = RenderOptions(noise_sigma=0.0, blur=False)
+    before = render(sim.truth(), pitch, np.random.default_rng(0), opts)
+    assert len([s for s in before.spots if s.robot_id == rid]) == 5
+    r = sim.robot(rid)
+    seen = next(t for t in sim.truth().robots if t.robot_id == rid)
+    u, v = int(round(seen.px)), int(round(seen.py))
+    sim.lift(rid)
+    sim.run(0.1)
+    after = render(sim.truth(), pitch, np.random.default_rng(0), opts)
+    assert not [s for s in after.spots if s.robot_id == rid]
+    patch_before = before.image[v - 12:v + 13, u - 12:u + 13].astype(int)
+    patch_after = after.image[v - 12:v + 13, u - 12:u + 13].astype(int)
+    assert patch_before.max(axis=2).max() > 200  # bright spots on the plate
+    assert patch_after.max(axis=2).max() < 200 and patch_after.mean() > patch_before.mean()  # carpet only
+    sim.put_back(rid)
+    back = render(sim.truth(), pitch, np.random.default_rng(0), opts)
+    assert len([s for s in back.spots if s.robot_id == rid]) == 5 and not r.lifted
+
+
+def test_headless_run_is_deterministic_for_a_seed():
+    def play(seed: int) -> tuple:
+        sim = Simulation(SimConfig(seed=seed))
+        sim.start_match()
+        rng = np.random.default_rng(seed)
+
+        def ctl(s: Simulation) -> None:
+            for rid in ROBOT_IDS:
+                s.drive(rid, rng.uniform(-3, 3), 80, rng.uniform(-20, 20))
+
+        sim.run(3.0, ctl, control_hz=10)
+        t = sim.truth()
+        return tuple((r.x, r.y, r.heading) for r in t.robots) + ((t.ball.x, t.ball.y),)
+
+    assert play(4) == play(4)
+    assert play(4) != play(5)

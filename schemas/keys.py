@@ -105,9 +105,13 @@ FIELD_MAP = Topic("field_map", "fieldmap/{robot}", m.FieldMap, 2.0, "fieldmap",
 HEARTBEAT = Topic("heartbeat", "heartbeat/{service}/{instance}", m.Heartbeat, 1.0, "every service",
                   "liveness and counters (received, dropped, errors) of one service instance")
 
+VISION_CALIBRATION = Topic("vision_calibration", "vision/calibration", m.VisionCalibration, 0.0, "vision",
+                           "vision's current thresholds, minimum areas and pitch geometry (set them with vision_control)")
+
 TOPICS: tuple[Topic, ...] = (
     CAMERA_FRAME, WORLD, FEED, VISION_CONTROL, TRUTH, REFEREE,
     ROBOT_CMD, ROBOT_STATUS, STRATEGY_STATUS, FIELD_MAP, HEARTBEAT,
+    VISION_CALIBRATION,
 )
 
 # Liveliness tokens are not messages: one per running service instance.

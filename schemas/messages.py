@@ -239,6 +239,24 @@ class Heartbeat(Message, kw_only=True):
     counters: dict[str, int] = field(default_factory=dict)
 
 
+class VisionCalibration(Message, kw_only=True):
+    """Vision's current calibration, published when it changes and on request (latest state).
+
+    thresholds: HSV boxes per colour (OpenCV ranges, H 0..180); min_area_px: per colour at
+    640x480; geometry_px: the pitch polygons in raw pixels (original pitchN.txt names);
+    capture: camera settings (brightness, contrast, hue, saturation).
+    """
+
+    pitch: int = 0
+    thresholds: dict[str, list[HsvRange]] = field(default_factory=dict)
+    min_area_px: dict[str, int] = field(default_factory=dict)
+    geometry_px: dict[str, list[tuple[int, int]]] = field(default_factory=dict)
+    capture: dict[str, int] = field(default_factory=dict)
+    undistort: bool = True
+    auto_calibrate: bool = False
+    source: str = ""  # "files", "auto", "operator"
+
+
 ALL_MESSAGES: tuple[type[Message], ...] = (
     CameraFrame,
     WorldState,
@@ -250,6 +268,7 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
     VisionControl,
     Referee,
     Heartbeat,
+    VisionCalibration,
 )
 
 _BY_NAME = {m.__name__: m for m in ALL_MESSAGES}

@@ -1,0 +1,130 @@
+"""Vision benchmark: ms per frame of the whole pipeline (decoded BGR frame -> WorldState) on one
+thread at 640x480 and 1280x720, beside the original K-means grouping in the same run, and the
+position / heading error and identity accuracy against the simulator's ground truth.
+
+    .venv/bin/python bench/vision.py [--frames 200]
+
+The last line is one JSON object with the figures.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import resource
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from schemas.messages import Ball, GroundTruth, Robot  # noqa: E402
+from services.sim.render import Renderer  # noqa: E402
+from services.vision.kmeans import kmeans_spots  # noqa: E402
+from services.vision.pipeline import Vision, VisionConfig  # noqa: E402
+from venus.pitch import load_pitch  # noqa: E402
+
+IDS = [("yellow", "green"), ("yellow", "pink"), ("blue", "green"), ("blue", "pink")]
+
+
+def random_truth(rng: np.random.Generator) -> GroundTruth:
+    robots: list[Robot] = []
+    while len(robots) < 4:
+        x, y = rng.uniform(-1.2, 1.2), rng.uniform(-0.9, 0.9)
+        if all(math.hypot(x - r.x, y - r.y) > 0.32 for r in robots):
+            t, m = IDS[len(robots)]
+            robots.append(Robot(team=t, marker=m, x=x, y=y, heading=rng.uniform(-math.pi, math.pi)))
+    while True:
+        bx, by = rng.uniform(-1.2, 1.2), rng.uniform(-0.9, 0.9)
+        if all(math.hypot(bx - r.x, by - r.y) > 0.2 for r in robots):
+            return GroundTruth(ball=Ball(x=bx, y=by), robots=robots)
+
+
+def run(size: tuple[int, int], n: int, seed: int) -> dict:
+    base = load_pitch(0)
+    pitch = base if size == (640, 480) else base.for_resolution(*size)
+    renderer = Renderer(pitch)
+    rng = np.random.default_rng(seed)
+    frames = [(t, renderer.render(t, rng).image) for t in (random_truth(rng) for _ in range(n))]
+    vision = Vision(VisionConfig.from_pitch(base))
+    ms, pos, head, ok, total, kms = [], [], [], 0, 0, []
+    for i, (truth, img) in enumerate(frames):
+        t0 = time.perf_counter()
+        world = vision.process(img, (i + 1) * 33_000_000)
+        ms.append((time.perf_counter() - t0) * 1e3)
+        t0 = time.perf_counter()
+        kmeans_spots(img, vision.config.thresholds)
+        kms.append((time.perf_counter() - t0) * 1e3)
+        found = {(r.team, r.marker): r for r in world.robots}
+        for g in truth.robots:
+            total += 1
+            r = found[(g.team, g.marker)]
+            d = math.hypot(r.x - g.x, r.y - g.y)
+            if r.visible and d < 0.05:
+                ok += 1
+                pos.append(d * 1e3)
+                dh = math.atan2(math.sin(r.heading - g.heading), math.cos(r.heading - g.heading))
+                head.append(abs(math.degrees(dh)))
+    return {"ms_p50": float(np.median(ms)), "ms_p99": float(np.percentile(ms, 99)),
+            "kmeans_spots_ms_p50": float(np.median(kms)), "pos_err_mm_median": float(np.median(pos)),
+            "heading_err_deg_p95": float(np.percentile(head, 95)), "id_accuracy": ok / total}
+
+
+def kmeans_accuracy(n: int, seed: int) -> dict:
+    """Identities and position error when the original K-means grouping feeds the same pipeline."""
+    base = load_pitch(0)
+    renderer = Renderer(base)
+    rng = np.random.default_rng(seed)
+    vision = Vision(VisionConfig.from_pitch(base))
+    ours = Vision(VisionConfig.from_pitch(base))
+    vision.finder.find = lambda img: kmeans_spots(img, vision.config.thresholds)  # type: ignore[method-assign]
+    res = {"kmeans": [0, 0, []], "ours": [0, 0, []]}
+    for i in range(n):
+        truth = random_truth(rng)
+        # one robot in four loses a corner spot under an arm or a hand: K is then wrong
+        img = renderer.render(truth, rng).image
+        for name, v in (("kmeans", vision), ("ours", ours)):
+            w = v.process(img, (i + 1) * 33_000_000)
+            f = {(r.team, r.marker): r for r in w.robots}
+            for g in truth.robots:
+                r = f[(g.team, g.marker)]
+                d = math.hypot(r.x - g.x, r.y - g.y)
+                res[name][1] += 1
+                if r.visible and d < 0.05:
+                    res[name][0] += 1
+                    res[name][2].append(d * 1e3)
+    return {k: {"id_accuracy": a / t, "pos_err_mm_median": float(np.median(e)) if e else None}
+            for k, (a, t, e) in res.items()}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--frames", type=int, default=200)
+    args = ap.parse_args()
+    cv2.setNumThreads(1)
+    r640 = run((640, 480), args.frames, 1)
+    r1280 = run((1280, 720), max(50, args.frames // 2), 2)
+    km = kmeans_accuracy(max(40, args.frames // 4), 3)
+    rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"640x480   whole pipeline: {r640['ms_p50']:.3f} ms median, {r640['ms_p99']:.3f} ms p99; "
+          f"K-means spot grouping alone: {r640['kmeans_spots_ms_p50']:.3f} ms median")
+    print(f"1280x720  whole pipeline: {r1280['ms_p50']:.3f} ms median, {r1280['ms_p99']:.3f} ms p99; "
+          f"K-means spot grouping alone: {r1280['kmeans_spots_ms_p50']:.3f} ms median")
+    print(f"accuracy (640x480): position {r640['pos_err_mm_median']:.2f} mm median, heading "
+          f"{r640['heading_err_deg_p95']:.2f} deg p95, identities {100 * r640['id_accuracy']:.1f}%")
+    print(f"grouping on the same frames: ours {km['ours']}, K-means {km['kmeans']}")
+    print(f"peak RSS {rss_mb:.0f} MB")
+    print(json.dumps({"ms_p50_640": round(r640["ms_p50"], 3), "ms_p99_640": round(r640["ms_p99"], 3),
+                      "ms_p50_1280": round(r1280["ms_p50"], 3), "ms_p99_1280": round(r1280["ms_p99"], 3),
+                      "kmeans_ms_p50_640": round(r640["kmeans_spots_ms_p50"], 3),
+                      "kmeans_id_accuracy": km["kmeans"]["id_accuracy"],
+                      "pos_err_mm_median": round(r640["pos_err_mm_median"], 3),
+                      "heading_err_deg_p95": round(r640["heading_err_deg_p95"], 3),
+                      "id_accuracy": r640["id_accuracy"], "peak_rss_mb": round(rss_mb, 1)}))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,184 @@
+"""`python -m services.vision`: the world state every frame, from a camera, a file or Zenoh.
+
+    python -m services.vision --source zenoh                 # the simulator's frames
+    python -m services.vision --source camera:0 --pitch 0    # a camera, room0.txt applied
+    python -m services.vision --batch video.mp4 --out world.jsonl   # offline, no Zenoh
+
+Bad input (an unreadable or wrong-sized frame, a camera that goes away) is logged at a limited
+rate, counted in the heartbeat, and skipped; the camera is reopened by itself.
+"""
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import msgspec
+
+from schemas import keys
+from schemas.messages import CameraFrame, HsvRange, RobotStatus, VisionCalibration, VisionControl, now_ns
+from services.vision import autocal
+from services.vision.annotate import annotate, jpeg
+from services.vision.pipeline import Vision, VisionConfig
+from services.vision.sources import Camera, decode_frame, folder_frames, video_frames
+from venus import bus
+from venus.logs import RateLimitedLog, setup_logging
+from venus.pitch import BUNDLED, load_pitch
+
+log = logging.getLogger("venus.vision")
+
+
+def build(args: argparse.Namespace) -> Vision:
+    pitch = load_pitch(args.pitch, args.calibration)
+    kw = {"our_robot": args.our_robot, "camera_id": args.camera_id}
+    if args.no_thresholds:
+        kw["thresholds"] = {}
+    return Vision(VisionConfig.from_pitch(pitch, **kw))
+
+
+def frames_of(path: Path):
+    return folder_frames(path) if path.is_dir() else video_frames(path)
+
+
+def run_batch(args: argparse.Namespace) -> int:
+    """One WorldState per frame as JSON lines; unreadable frames give a line with valid=false."""
+    vision = build(args)
+    out = open(args.out, "w") if args.out and args.out != "-" else sys.stdout
+    bad = 0
+    try:
+        for frame, stamp, name in frames_of(Path(args.batch)):
+            if frame is None or frame.ndim != 3:
+                bad += 1
+                out.write(msgspec.json.encode({"valid": False, "frame": name}).decode() + "\n")
+                continue
+            if args.auto and (vision.seq == 0 or not vision.config.thresholds):
+                vision.set_thresholds(autocal.calibrate(frame, vision.pitch_for(frame), vision.config.thresholds))
+            world = vision.process(frame, stamp)
+            out.write(msgspec.json.encode(world).decode() + "\n")
+    finally:
+        if out is not sys.stdout:
+            out.close()
+    if bad:
+        log.warning("%d unreadable frames", bad)
+    return 0
+
+
+def calibration_message(vision: Vision, auto: bool, source: str) -> VisionCalibration:
+    files = vision.config.pitch.files
+    th = {k: [HsvRange(low=tuple(lo), high=tuple(hi)) for lo, hi in v] for k, v in vision.config.thresholds.items()}
+    return VisionCalibration(stamp_ns=now_ns(), pitch=vision.config.pitch.number, thresholds=th,
+                             min_area_px=dict(vision.finder.min_area),
+                             geometry_px={k: [tuple(p) for p in v] for k, v in vision.config.pitch.geometry_px.items()},
+                             capture=files.capture if files else {}, undistort=vision.undistort,
+                             auto_calibrate=auto, source=source)
+
+
+def run_service(args: argparse.Namespace) -> int:
+    vision = build(args)
+    state = {"auto": args.auto, "calibrated": bool(vision.config.thresholds), "changed": True}
+    with bus.Node("vision", bus.SessionOptions.from_args(args)) as node:
+        ratelog = RateLimitedLog(node.log)
+        world_pub = node.publisher(keys.WORLD)
+        feed_pub = node.publisher(keys.FEED)
+        cal_pub = node.publisher(keys.VISION_CALIBRATION)
+        status = node.latest(keys.ROBOT_STATUS, robot=args.our_robot)
+
+        def on_control(msg: VisionControl, key: str) -> None:
+            if msg.undistort is not None:
+                vision.set_undistort(msg.undistort)
+            if msg.thresholds is not None:
+                vision.set_thresholds({k: [(tuple(r.low), tuple(r.high)) for r in v] for k, v in msg.thresholds.items()})
+                state["calibrated"] = True
+            if msg.min_area_px is not None:
+                vision.finder.min_area.update(msg.min_area_px)
+            if msg.auto_calibrate is not None:
+                state["auto"] = msg.auto_calibrate
+                state["calibrated"] = state["calibrated"] and not msg.auto_calibrate
+            state["changed"] = True
+
+        node.subscribe(keys.VISION_CONTROL, on_control)
+        camera = None
+        frames = None
+        if args.source.startswith("camera:"):
+            files = vision.config.pitch.files
+            camera = Camera(args.source.split(":", 1)[1], files.capture if files else {})
+        elif args.source == "zenoh":
+            frames = node.latest(keys.CAMERA_FRAME, camera=args.camera_id)
+        feed_period = 1.0 / args.feed_hz if args.feed_hz > 0 else float("inf")
+        last_feed = 0.0
+        size = None
+        while node.running:
+            if camera is not None:
+                frame, stamp = camera.read()
+                if frame is None:
+                    node.counters.add("camera.lost")
+                    ratelog.warning("camera", "no frame from camera %s; reopening", args.source)
+                    continue
+            else:
+                msg = frames.wait(0.2)
+                if msg is None:  # wait() returns only a newly arrived frame
+                    continue
+                stamp = msg.stamp_ns or now_ns()
+                frame = decode_frame(msg)
+                if frame is None:
+                    node.counters.add("frames.bad")
+                    ratelog.warning("decode", "unreadable frame %d (%s, %d bytes)", msg.seq, msg.encoding, len(msg.data))
+                    continue
+            if size is not None and frame.shape[:2] != size and not args.any_size:
+                node.counters.add("frames.wrong_size")
+                ratelog.warning("size", "frame of %s, expected %s: skipped", frame.shape[:2], size)
+                continue
+            size = frame.shape[:2]
+            rs = status.poll()
+            vision.ball_sensor = bool(rs and status.fresh and rs.ball_sensor)
+            if state["auto"] and not state["calibrated"]:
+                vision.set_thresholds(autocal.calibrate(frame, vision.pitch_for(frame), vision.config.thresholds))
+                state["calibrated"] = state["changed"] = True
+            world = vision.process(frame, stamp)
+            world_pub.put(world)
+            node.counters.add("frames.processed")
+            if state["changed"]:
+                cal_pub.put(calibration_message(vision, state["auto"], "auto" if state["auto"] else "files"))
+                state["changed"] = False
+            now = time.monotonic()
+            if now - last_feed >= feed_period:
+                last_feed = now
+                img = annotate(frame, vision.last, args.our_robot)
+                if vision.undistort:
+                    p = vision.pitch_for(frame).camera
+                    img = cv2.undistort(img, p.matrix, p.distortion)
+                feed_pub.put(CameraFrame(stamp_ns=stamp, camera_id=args.camera_id, seq=world.frame_seq,
+                                         width_px=img.shape[1], height_px=img.shape[0], encoding="jpeg",
+                                         data=jpeg(img)))
+        if camera is not None:
+            camera.close()
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m services.vision", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--source", default="zenoh",
+                        help="zenoh (frames on camera_frame), or camera:INDEX|DEVICE (default: zenoh)")
+    parser.add_argument("--batch", metavar="VIDEO_OR_FOLDER", help="offline: process a video or a folder of images")
+    parser.add_argument("--out", default="-", help="batch output, JSON lines (default: stdout)")
+    parser.add_argument("--pitch", type=int, default=0, help="pitch number of the calibration files (default 0)")
+    parser.add_argument("--calibration", default=str(BUNDLED), help="folder of the original-format files")
+    parser.add_argument("--camera-id", default="cam0")
+    parser.add_argument("--our-robot", default="yellow-green", help="team-marker of the robot with the light sensor")
+    parser.add_argument("--auto", action="store_true", help="calibrate colours automatically from the first frame")
+    parser.add_argument("--no-thresholds", action="store_true", help="start from no thresholds (use with --auto)")
+    parser.add_argument("--feed-hz", type=float, default=10.0, help="annotated feed rate (0: off)")
+    parser.add_argument("--any-size", action="store_true", help="accept frames whose size changes")
+    bus.add_session_arguments(parser)
+    args = parser.parse_args(argv)
+    setup_logging()
+    cv2.setNumThreads(1)
+    return run_batch(args) if args.batch else run_service(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -29,6 +29,7 @@ import logging
 import os
 import signal
 import socket
+import sys
 import threading
 import time
 from collections import defaultdict
@@ -273,7 +274,7 @@ class Latest(_Decoding, Generic[M]):
                 return self.msg
             if time.monotonic() >= deadline or not self.node.running:
                 return None
-            time.sleep(0.0005)
+            time.sleep(0.001)
 
     @property
     def age_s(self) -> float:
@@ -295,7 +296,7 @@ class Node:
     """One running service instance: its session, liveliness token, heartbeat and counters."""
 
     def __init__(self, service: str, options: SessionOptions | None = None, instance: str | None = None,
-                 heartbeat: bool = True, handle_signals: bool = True) -> None:
+                 heartbeat: bool = True, handle_signals: bool = True, switch_interval_s: float | None = 0.0005) -> None:
         self.service = keys.check_segment(service, "service")
         self.instance = keys.check_segment(instance or f"{socket.gethostname().lower()}-{os.getpid()}", "instance")
         self.options = options or SessionOptions()
@@ -312,12 +313,17 @@ class Node:
         self._threads: list[threading.Thread] = []
         self._started = time.monotonic()
         self._token = None
+        # Zenoh runs each callback on its own thread; a busy main thread holds the GIL for the
+        # interpreter's switch interval (5 ms by default) before a callback gets to run.
+        self._switch_interval_s = switch_interval_s
 
     # -- lifecycle
     def __enter__(self) -> "Node":
         if self._handle_signals and threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
                 self._old_handlers[sig] = signal.signal(sig, self._on_signal)
+        if self._switch_interval_s is not None:
+            sys.setswitchinterval(self._switch_interval_s)
         self.session = zenoh.open(self.options.zenoh_config())
         self._token = self.session.liveliness().declare_token(
             keys.alive_key(self.namespace, self.service, self.instance))

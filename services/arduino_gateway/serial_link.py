@@ -17,7 +17,7 @@ from typing import Callable
 import serial
 from serial.tools import list_ports
 
-from services.arduino_gateway.link import Link
+from services.arduino_gateway.link import Link, Request
 
 log = logging.getLogger("venus.arduino_gateway.serial")
 
@@ -93,12 +93,23 @@ class SerialDriver:
         try:
             while running():
                 self.turn()
+            self.stop_motors()
         finally:
             self.close(time.monotonic(), "stopping")
 
-    def turn(self) -> None:
+    def stop_motors(self, timeout_s: float = 0.3) -> None:
+        """On the way out: a last S, so the robot does not wait for the firmware's watchdog."""
+        if self.port is None or not self.link.up:
+            return
+        self.link.submit(Request("S"))
+        deadline = time.monotonic() + timeout_s
+        while self.port is not None and self.link.busy and time.monotonic() < deadline:
+            self.turn(tick=False)
+
+    def turn(self, tick: bool = True) -> None:
         now = time.monotonic()
-        self.tick(now)
+        if tick:
+            self.tick(now)
         if self.port is None:
             if not self._open(now):
                 time.sleep(self.tick_s)

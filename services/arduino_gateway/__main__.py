@@ -1,0 +1,101 @@
+"""The Arduino gateway: the one process that opens a robot's serial port. One instance per robot.
+
+    python -m services.arduino_gateway --robot yellow-green --port '/dev/ttyACM*'
+    python -m services.arduino_gateway --robot blue-pink --port usb:2341:0043 --firmware original
+
+It takes MotionCommands from robot/<robot>/cmd (any number of sources; priority and lease
+decide who is in control), turns them into protocol lines on the serial port, and publishes
+RobotStatus on robot/<robot>/status at a fixed rate. The port is found again when it vanishes
+(by pattern or USB id), the board is handshaken and the commanded state restored.
+"""
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import time
+
+from schemas import keys
+from schemas.messages import MotionCommand
+from services.arduino_gateway.core import Gateway
+from services.arduino_gateway.link import Link
+from services.arduino_gateway.primitives import Calibration
+from services.arduino_gateway.serial_link import SerialDriver
+from venus import bus
+from venus.logs import setup_logging
+
+log = logging.getLogger("venus.arduino_gateway")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m services.arduino_gateway", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--robot", default="yellow-green", help="robot id, as in the keys (default: yellow-green)")
+    p.add_argument("--port", default="/dev/ttyACM*",
+                   help="serial port: a path, a glob (default: /dev/ttyACM*) or usb:VID:PID[:SERIAL]")
+    p.add_argument("--baud", type=int, default=None, help="baud rate (default: the protocol's, 115200)")
+    p.add_argument("--firmware", choices=("venus", "original", "auto"), default="auto",
+                   help="venus: CRC line check on at the handshake; original: the 2016 wire format; "
+                        "auto: find out at the handshake (default)")
+    p.add_argument("--calibration", help="calibration YAML (default: robots/<robot>.yaml, else robots/default.yaml)")
+    p.add_argument("--ack-margin-ms", type=float, default=20.0,
+                   help="ack timeout = the line's wire time + this (default: 20)")
+    p.add_argument("--retries", type=int, default=30, help="copies of a line before it fails (default: 30)")
+    p.add_argument("--confirm", choices=("never", "noisy", "always"), default="noisy",
+                   help="confirm acks by a duplicate copy: on a noisy link (default), always or never")
+    p.add_argument("--deadman-ms", type=float, default=250.0,
+                   help="a velocity command counts for at most this long (default: 250)")
+    p.add_argument("--status-hz", type=float, default=keys.ROBOT_STATUS.rate_hz,
+                   help=f"status rate (default: {keys.ROBOT_STATUS.rate_hz:g})")
+    p.add_argument("--log-level", default=None, help="DEBUG, INFO (default), WARNING")
+    bus.add_session_arguments(p)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    setup_logging(args.log_level)
+    sys.setswitchinterval(0.0005)  # measured-notes: callbacks wait a GIL switch otherwise
+    keys.check_segment(args.robot, "robot")
+    cal, cal_path = Calibration.for_robot(args.robot, args.calibration)
+    link = Link(firmware=args.firmware, margin_s=args.ack_margin_ms / 1000.0, retries=args.retries,
+                confirm=args.confirm)
+    gateway = Gateway(args.robot, cal, link, deadman_s=args.deadman_ms / 1000.0)
+    log.info("robot %s, port %s, firmware %s, calibration %s", args.robot, args.port, args.firmware, cal_path)
+
+    with bus.Node("arduino_gateway", bus.SessionOptions.from_args(args), instance=args.robot) as node:
+        status_pub = node.publisher(keys.ROBOT_STATUS, robot=args.robot)
+
+        def on_command(cmd: MotionCommand, key: str) -> None:
+            why = gateway.offer(cmd, time.monotonic())
+            if why is not None:
+                node.counters.add("robot_cmd.rejected")
+                node.ratelog.warning(f"reject:{cmd.source}", "refused a command from %r on %s: %s",
+                                     cmd.source, key, why)
+
+        node.subscribe(keys.ROBOT_CMD, on_command, robot=args.robot)
+        period = 1.0 / args.status_hz
+        next_status = [0.0]
+
+        def tick(now: float) -> None:
+            gateway.step(now)
+            if now >= next_status[0] or gateway.ball_fresh:
+                next_status[0] = max(next_status[0] + period, now) if now < next_status[0] + period else now + period
+                msg = gateway.status()
+                msg.rejected_commands += node.counters.get("robot_cmd.dropped")
+                status_pub.put(msg)
+
+        def on_open(path: str) -> None:
+            if driver.opens > 1:
+                gateway.reconnects += 1
+            gateway.port = path
+
+        driver = SerialDriver(link, args.port, tick, baud=args.baud, on_open=on_open)
+        node.spawn(lambda: driver.run(lambda: node.running), name="serial")
+        node.wait()
+    log.info("stopped")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,128 @@
+"""Fault runs shared by the tests and bench/gateway.py: many distinct commands through the fault
+relay, then the board's own record of what it ran, matched against what was asked.
+
+Command i is a V with four (motor power) pairs whose powers are a function of i alone, with both
+signs and never 0, so every execution leaves four `motor M P` events that name exactly one i. A
+set of four powers that is no command's is a corrupted command that the board ran.
+"""
+from __future__ import annotations
+
+import random
+import subprocess
+import sys
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from board import Board  # noqa: E402
+from services.arduino_gateway.link import Link, Request  # noqa: E402
+from services.arduino_gateway.serial_link import SerialDriver  # noqa: E402
+
+
+def powers_for(i: int) -> tuple[int, int, int, int]:
+    rng = random.Random(i * 7919 + 17)
+    return tuple(rng.choice((-1, 1)) * rng.randint(1, 100) for _ in range(4))
+
+
+def command(i: int) -> tuple[int, ...]:
+    p = powers_for(i)
+    return (0, p[0], 1, p[1], 2, p[2], 3, p[3])
+
+
+@dataclass
+class FaultResult:
+    commands: int
+    acked: int
+    failed: int
+    executed_exactly_once: int
+    executed_twice_or_more: int
+    never_executed: int
+    corrupted_executed: int
+    in_order: bool
+    seconds: float
+    link: dict = field(default_factory=dict)
+    relay: str = ""
+
+
+def match(board: Board, n: int) -> tuple[Counter, int, bool]:
+    want = {powers_for(i): i for i in range(n)}
+    runs: Counter = Counter()
+    corrupted = 0
+    order_ok = True
+    last = -1
+    current: dict[int, int] = {}
+    for word, args in board.motor_events():
+        if word != "motor":
+            continue
+        m, p = int(args[0]), int(args[1])
+        if m in current:  # a motor twice before all four: a broken command
+            corrupted += 1
+            current = {}
+        current[m] = p
+        if len(current) == 4:
+            key = tuple(current[k] for k in range(4))
+            current = {}
+            if key in want:
+                i = want[key]
+                runs[i] += 1
+                order_ok = order_ok and i > last
+                last = i
+            else:
+                corrupted += 1
+    return runs, corrupted, order_ok
+
+
+def run(n: int, drop: float, corrupt: float, dup: float = 0.0, delay_ms: float = 0.0, firmware: str = "venus",
+        kind: str = "host", margin_s: float = 0.003, seed: int = 1, timeout_s: float = 600.0,
+        confirm: str = "noisy") -> FaultResult:
+    board = Board(kind, extra=["--no-hold"] if False else None)
+    relay = subprocess.Popen([sys.executable, "-m", "services.arduino_gateway.fault_relay", "--board", board.pty,
+                              "--drop", str(drop), "--corrupt", str(corrupt), "--dup", str(dup),
+                              "--delay-ms", str(delay_ms), "--seed", str(seed)],
+                             cwd=ROOT, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        pty = relay.stdout.readline().split("=", 1)[1].strip()
+        link = Link(firmware=firmware, margin_s=margin_s, retries=500, confirm=confirm, probe_period_s=0)
+        driver = SerialDriver(link, pty, tick=lambda now: None, stuck_s=30.0)
+        results: list[str | None] = []
+        t0 = time.monotonic()
+        while not link.up and time.monotonic() - t0 < 30:
+            driver.turn()
+        t0 = time.monotonic()
+        i = 0
+        while len(results) < n and time.monotonic() - t0 < timeout_s:
+            if i < n and not link.busy and link.up:
+                link.submit(Request("V", command(i), on_done=results.append))
+                i += 1
+            driver.turn()
+        seconds = time.monotonic() - t0
+        driver.close(time.monotonic())
+        time.sleep(0.3)
+        runs, corrupted, in_order = match(board, n)
+        relay.send_signal(15)
+        out, _ = relay.communicate(timeout=5)
+        stats = link.stats
+        return FaultResult(
+            commands=n, acked=sum(r == "done" for r in results), failed=sum(r is None for r in results),
+            executed_exactly_once=sum(1 for i in range(n) if runs[i] == 1),
+            executed_twice_or_more=sum(1 for i in range(n) if runs[i] > 1),
+            never_executed=sum(1 for i in range(n) if runs[i] == 0), corrupted_executed=corrupted,
+            in_order=in_order, seconds=seconds,
+            link={k: v for k, v in vars(stats).items() if k != "rtts"}, relay=out.strip().splitlines()[-1] if out else "")
+    finally:
+        if relay.poll() is None:
+            relay.kill()
+            relay.wait()
+        board.stop()
+
+
+if __name__ == "__main__":
+    import json
+    n = int(sys.argv[1]) if len(sys.argv) > 1 else 1000
+    fw = sys.argv[2] if len(sys.argv) > 2 else "venus"
+    r = run(n, 0.05, 0.01, firmware=fw, delay_ms=float(sys.argv[3]) if len(sys.argv) > 3 else 0.0)
+    print(json.dumps(vars(r), indent=1))

@@ -1,0 +1,162 @@
+"""The link state machine with synthetic time and a few-line fake board: no ports, no threads."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from hypothesis import given, settings, strategies as st
+
+from services.arduino_gateway.link import Link, Request
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from fakeboard import FakeBoard  # noqa: E402
+
+
+class Wire:
+    """Link <-> fake board with a clock; `lose` decides which written lines vanish."""
+
+    def __init__(self, link: Link, board: FakeBoard, lose=lambda n, data: False, lose_reply=lambda n: False):
+        self.link, self.board, self.now = link, board, 0.0
+        self.lose, self.lose_reply = lose, lose_reply
+        self.written: list[bytes] = []
+        self.inflight_max = 0
+
+    def run(self, until: float, dt: float = 0.0005) -> None:
+        end = self.now + until
+        while self.now < end:
+            out = self.link.poll(self.now)
+            if out:
+                n = len(self.written)
+                self.written.append(out)
+                if not self.lose(n, out):
+                    reply = self.board.feed(out)
+                    if reply and not self.lose_reply(n):
+                        self.link.feed(reply, self.now + 0.0002)
+            self.now += dt
+
+    def up(self) -> None:
+        self.link.opened(self.now)
+        self.run(0.05)
+        assert self.link.up
+
+
+def test_handshake_switches_crc_on_with_venus_firmware():
+    w = Wire(Link(firmware="auto"), FakeBoard())
+    w.up()
+    assert w.written[0] == b"H 1\r" and w.written[1] == b"I\r"  # the bare probe is refused with C
+    assert w.link.detected == "venus" and w.link.codec.crc and w.board.crc
+
+
+def test_auto_falls_back_to_the_original_format():
+    w = Wire(Link(firmware="auto"), FakeBoard(original=True))
+    w.up()
+    assert w.link.detected == "original" and not w.link.codec.crc
+    done = []
+    for i in range(5):
+        w.link.submit(Request("V", (0, 10 + i), on_done=done.append))
+    w.run(0.2)
+    # the ten D's of each ack are let pass: every command ran once, in order, none taken for another
+    assert done == ["done"] * 5
+    assert w.board.executed == [b"V %d %d 0 %d" % (i + 1, 10 + i, 10 + i) for i in range(5)]
+
+
+def test_one_line_in_flight_and_seq_wraps_0_to_9():
+    w = Wire(Link(firmware="venus", confirm="never"), FakeBoard())
+    w.up()
+    for i in range(25):
+        w.link.submit(Request("V", (1, i + 1)))
+    sent = []
+    orig = w.board.feed
+
+    def feed(data):
+        sent.append(data)
+        assert w.link._inflight is not None  # a reply is only ever for the one line in flight
+        return orig(data)
+
+    w.board.feed = feed
+    w.run(0.3)
+    seqs = [int(s.split()[1]) for s in sent if s.startswith(b"V")]
+    assert len(w.board.executed) == 25
+    assert seqs == [(i + 1) % 10 for i in range(25)]
+
+
+def test_ack_timeout_is_the_wire_time_plus_margin_and_the_same_line_is_resent():
+    link = Link(firmware="venus", margin_s=0.01, confirm="never")
+    w = Wire(link, FakeBoard(), lose=lambda n, data: data.startswith(b"V") and n < 5)
+    w.up()
+    link.submit(Request("V", (0, 50, 1, -50)))
+    t0 = w.now
+    w.run(0.2)
+    copies = [d for d in w.written if d.startswith(b"V")]
+    assert len(set(copies)) == 1 and len(copies) >= 2
+    line = copies[0]
+    expected = (len(line) + 1) * 10 / 115200 + 0.01
+    assert link.stats.timeouts >= 1 and abs(link._timeout(link.codec.encode("V", (0, 50, 1, -50), 1)) - expected) < 1e-9
+    assert len(w.board.executed) == 1 and w.now - t0 > expected
+
+
+def test_lost_acks_never_run_a_command_twice():
+    w = Wire(Link(firmware="venus", confirm="never"), FakeBoard(), lose_reply=lambda n: n > 1 and n % 3 != 2)
+    w.up()
+    done = []
+    for i in range(10):
+        w.link.submit(Request("V", (2, i + 1), on_done=done.append))
+    w.run(2.0)
+    assert done == ["done"] * 10 and len(w.board.executed) == 10
+
+
+def test_retry_limit_fails_the_request_and_handshakes_again():
+    link = Link(firmware="venus", retries=3, margin_s=0.005)
+    w = Wire(link, FakeBoard(), lose=lambda n, data: data.startswith(b"S"))
+    w.up()
+    done = []
+    link.submit(Request("S", on_done=done.append))
+    w.run(0.3)
+    assert done == [None] and link.stats.failures == 1 and link.stats.handshakes == 2 and link.up
+
+
+def test_a_reset_board_is_found_by_the_probe_and_handshaken():
+    link = Link(firmware="venus", probe_period_s=0.05)
+    w = Wire(link, FakeBoard())
+    w.up()
+    gen = link.generation
+    w.board.reset()
+    w.run(0.2)
+    assert link.stats.resets_detected == 1 and link.generation == gen + 1 and w.board.crc
+
+
+def test_noisy_link_confirms_an_ack_with_a_duplicate():
+    """A 'C' garbled into 'D' would lose a command: on a noisy link each ack is confirmed."""
+    board = FakeBoard()
+    fake_ack = {"done": False}
+    orig = board.feed
+
+    def feed(data):
+        if data.startswith(b"V") and not fake_ack["done"]:
+            fake_ack["done"] = True
+            return b"D"  # as if the line arrived broken and its C became a D on the way back
+        return orig(data)
+
+    board.feed = feed
+    link = Link(firmware="venus", confirm="noisy")
+    w = Wire(link, board)
+    w.up()
+    link._mark_noisy(w.now)
+    link.submit(Request("V", (0, 40)))
+    w.run(0.2)
+    assert len(board.executed) == 1 and link.stats.confirms == 1
+
+
+@settings(max_examples=40, deadline=None)
+@given(losses=st.lists(st.booleans(), min_size=40, max_size=40), reply_losses=st.lists(st.booleans(), min_size=40, max_size=40))
+def test_any_pattern_of_lost_lines_and_replies_runs_each_command_once(losses, reply_losses):
+    link = Link(firmware="venus", margin_s=0.002, retries=100, confirm="never")
+    w = Wire(link, FakeBoard(), lose=lambda n, d: n > 1 and losses[n % 40],
+             lose_reply=lambda n: n > 1 and reply_losses[(n * 7) % 40] and reply_losses[n % 40])
+    w.up()
+    done = []
+    for i in range(8):
+        link.submit(Request("V", (3, i + 1), on_done=done.append))
+    w.run(3.0)
+    assert done == ["done"] * 8
+    assert [b.split()[-1] for b in w.board.executed] == [str(i + 1).encode() for i in range(8)]

@@ -1,0 +1,57 @@
+"""The service as a process: batch mode to JSON lines, and over real Zenoh with bad frames."""
+from __future__ import annotations
+
+import json
+import shutil
+import time
+
+import cv2
+import numpy as np
+
+from schemas import keys
+from schemas.messages import CameraFrame, VisionCalibration, VisionControl, WorldState
+from tests.conftest import PY, ROOT, SHARED
+from venus import bus
+
+
+def test_batch_mode_writes_one_world_per_frame(tmp_path, procs):
+    shutil.copy(SHARED / "data" / "pitch0.png", tmp_path / "a.png")
+    shutil.copy(SHARED / "data" / "pitch1.png", tmp_path / "b.png")
+    (tmp_path / "c.png").write_bytes(b"not an image")
+    out = tmp_path / "world.jsonl"
+    p = procs.python("-m", "services.vision", "--batch", str(tmp_path), "--out", str(out))
+    assert p.wait(60) == 0
+    lines = [json.loads(x) for x in out.read_text().splitlines()]
+    assert len(lines) == 3 and lines[0]["valid"] and lines[1]["valid"] and not lines[2]["valid"]
+    assert lines[0]["ball"]["visible"] and len(lines[0]["robots"]) == 4
+
+
+def test_service_over_zenoh_survives_bad_frames(router, procs):
+    proc = procs.python("-m", "services.vision", "--source", "zenoh", "--feed-hz", "50", *router.argv())
+    img = cv2.imread(str(SHARED / "data" / "pitch0.png"))
+    ok, jpg = cv2.imencode(".jpg", img)
+    worlds, feeds, cals = [], [], []
+    with bus.Node("probe", router.options(), heartbeat=False, handle_signals=False) as node:
+        node.subscribe(keys.WORLD, lambda m, k: worlds.append(m))
+        node.subscribe(keys.FEED, lambda m, k: feeds.append(m))
+        node.subscribe(keys.VISION_CALIBRATION, lambda m, k: cals.append(m))
+        pub = node.publisher(keys.CAMERA_FRAME, camera="cam0")
+        ctl = node.publisher(keys.VISION_CONTROL)
+        deadline = time.monotonic() + 30
+        seq = 0
+        while time.monotonic() < deadline and len(worlds) < 6:
+            seq += 1
+            bad = seq % 3 == 0
+            data = b"garbage" if bad else jpg.tobytes()
+            size = (640, 480) if seq % 5 else (320, 240)  # wrong size claimed: rejected
+            pub.put(CameraFrame(stamp_ns=time.time_ns(), seq=seq, width_px=size[0], height_px=size[1],
+                                encoding="jpeg", data=data))
+            if seq == 4:
+                ctl.put(VisionControl(undistort=False))
+            time.sleep(0.1)
+        assert proc.poll() is None
+        assert len(worlds) >= 6, proc.stderr.read1().decode() if proc.poll() is not None else "no worlds"
+    assert all(isinstance(w, WorldState) for w in worlds)
+    assert worlds[-1].stamp_ns > 0 and worlds[-1].ball.visible
+    assert feeds and feeds[0].encoding == "jpeg" and cv2.imdecode(np.frombuffer(feeds[0].data, np.uint8), 1) is not None
+    assert cals and isinstance(cals[0], VisionCalibration) and "red" in cals[0].thresholds

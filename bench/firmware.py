@@ -26,7 +26,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "firmware" / "simavr"))
-from simavr_board import VENUS_ELF, SimavrBoard, build_firmware, build_harness  # noqa: E402
+from simavr_board import TESTFW_ELF, VENUS_ELF, SimavrBoard, build_firmware, build_harness  # noqa: E402
 
 BAUD = 115200
 BITS_PER_BYTE = 10  # 8N1
@@ -110,17 +110,22 @@ def main() -> int:
     ap.add_argument("--warmup", type=int, default=50)
     ap.add_argument("--elf", type=Path, default=None,
                     help="AVR image (default: firmware/build/venus.elf, built first)")
+    ap.add_argument("--no-floor", action="store_true",
+                    help="skip the harness floor (the test sketch, which acks before its I2C)")
     args = ap.parse_args()
 
     try:
         if args.elf is None:
             build_firmware()
-        build_harness(testfw=args.elf is not None and "testfw" in args.elf.name)
+        build_harness(testfw=True)
     except subprocess.CalledProcessError as e:
         print(f"build failed: {' '.join(e.cmd)}\n{e.stdout}{e.stderr}", file=sys.stderr)
         return 1
     elf = args.elf or VENUS_ELF
 
+    floor = None
+    if not args.no_floor and elf != TESTFW_ELF:
+        floor = run(TESTFW_ELF, max(200, args.count // 2), args.warmup)
     r = run(elf, args.count, args.warmup)
     rtt = r["rtt_ms"]
     p50, p99 = statistics.median(rtt), percentile(rtt, 0.99)
@@ -134,6 +139,13 @@ def main() -> int:
           f"   = {share * 100:5.1f} % (target >= {TARGET * 100:.0f} %: "
           f"{'met' if share >= TARGET else 'NOT met'})")
     print(f"  simavr peak RSS {r['peak_rss_kb'] / 1024:7.1f} MB")
+    if floor:
+        f50 = statistics.median(floor["rtt_ms"])
+        print(f"  harness floor   median {f50:7.3f} ms, "
+              f"{floor['cmds_per_s'] / floor['wire_limit_cmds_per_s'] * 100:5.1f} % of the wire limit "
+              f"(the test sketch acks each V at once: pty, pacing and simavr without the firmware);")
+        print(f"                  the firmware adds {p50 - f50:6.3f} ms a command "
+              f"(parsing, and its I2C writes when they come before the ack)")
     print(json.dumps({
         "ack_rtt_p50_ms": round(p50, 3),
         "ack_rtt_p99_ms": round(p99, 3),

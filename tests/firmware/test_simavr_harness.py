@@ -252,3 +252,14 @@ def test_refuses_a_missing_elf(tmp_path):
     r = subprocess.run([str(BINARY), str(tmp_path / "nope.elf")], capture_output=True, text=True,
                        timeout=5)
     assert r.returncode == 2 and r.stdout == ""
+
+
+def test_the_avr_watchdog_resets_through_the_same_path(board):
+    port = booted(board)
+    time.sleep(0.1)
+    mark = board.mark()
+    assert ask(port, b"h") == b"hanging"
+    reset = board.wait_event("reset", since=mark)
+    assert reset.us == 0
+    assert port.readline() == b"boot\n"
+    assert int(ask(port, b"t").split()[1]) < 100  # millis() restarted with the board

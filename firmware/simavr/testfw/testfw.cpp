@@ -11,11 +11,17 @@
 //   V S C (M P)+  like the robot's V: reply the single byte 'D' (no line end), then run each
 //                 motor; for bench/firmware.py to measure the harness without the real firmware
 //   H          'D'; S ..: stop all motors, 'D' (the bench's handshake and its last line)
+//   h          hang with the AVR watchdog armed (60 ms): the watchdog resets the board
 //   anything else                                                             -> "echo <line>"
 // It prints "boot" once Serial is up.
 #include <Arduino.h>
 #include <Wire.h>
+#include <avr/wdt.h>
 #include <stdlib.h>
+
+// after a watchdog reset the watchdog stays armed: off before init(), or it fires again
+void testfw_wdt_off(void) __attribute__((naked, used, section(".init3")));
+void testfw_wdt_off(void) { MCUSR = 0; wdt_disable(); }
 
 static char line[128];
 static uint8_t line_len;
@@ -67,6 +73,7 @@ static void run_line() {
   case 'd': delay(next_number(&p)); Serial.print("slept\n"); break;
   case 't': Serial.print("ms "); Serial.print(millis()); Serial.print('\n'); break;
   case 'H': Serial.write('D'); break;
+  case 'h': Serial.print("hanging\n"); Serial.flush(); wdt_enable(WDTO_60MS); for (;;) {} break;
   case 'S': Serial.write('D'); one_byte(4, 1); break;
   case 'V': {
     next_number(&p); next_number(&p); /* seq and checksum, unchecked */

@@ -1,0 +1,106 @@
+"""The gateway core at a nominal time step, over the link to the fake board: no I/O."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from schemas.messages import PRIORITY_ESTOP, PRIORITY_TELEOP, MotionCommand
+from services.arduino_gateway.core import Gateway
+from services.arduino_gateway.link import Link
+from services.arduino_gateway.primitives import Calibration
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from fakeboard import FakeBoard  # noqa: E402
+from test_link import Wire  # noqa: E402
+
+
+def rig():
+    link = Link(firmware="venus", confirm="never")
+    w = Wire(link, FakeBoard())
+    w.up()
+    gw = Gateway("yellow-green", Calibration(ball_poll_hz=0, watchdog_ms=0), link)
+    return gw, w
+
+def run(gw, w, seconds, feed=None, dt=0.005):
+    t_end = w.now + seconds
+    while w.now < t_end:
+        if feed:
+            feed(w.now)
+        gw.step(w.now)
+        w.run(dt)
+
+
+def lines(w, letter):
+    return [l for l in w.board.executed if l.startswith(letter.encode())]
+
+
+def test_motors_stop_within_300ms_of_the_last_source_going_quiet():
+    gw, w = rig()
+    last = {"t": None}
+
+    def feed(now):
+        if now < 0.5:
+            gw.offer(MotionCommand(source="strategy", speed=0.3, lease_ms=300), now)
+            last["t"] = now
+
+    stop_at = None
+    run(gw, w, 0.5, feed)
+    assert gw.powers[:4] == [50, -50, -50, 50] and gw.in_control == "strategy"
+    while stop_at is None and w.now < 2.0:
+        run(gw, w, 0.005)
+        if lines(w, "S"):
+            stop_at = w.now
+    assert stop_at is not None and stop_at - last["t"] < 0.3
+    assert gw.powers == [0] * 6 and gw.in_control == "" and "lapsed" in gw.status().control_reason
+
+
+def test_priority_hand_over_between_two_sources():
+    gw, w = rig()
+
+    def both(now):
+        gw.offer(MotionCommand(source="strategy", speed=0.6), now)
+        if now < 0.3:
+            gw.offer(MotionCommand(source="teleop", priority=PRIORITY_TELEOP, speed=0.6, direction=3.14159265), now)
+
+    run(gw, w, 0.25, both)
+    assert gw.in_control == "teleop" and gw.powers[:4] == [-100, 100, 100, -100]
+    run(gw, w, 0.4, both)
+    assert gw.in_control == "strategy" and gw.powers[:4] == [100, -100, -100, 100]
+    gw.offer(MotionCommand(source="panic", priority=PRIORITY_ESTOP, stop=True, lease_ms=1000), w.now)
+    run(gw, w, 0.1, both)
+    assert gw.in_control == "panic" and gw.powers == [0] * 6 and lines(w, "S")
+
+
+def test_primitives_run_once_per_seq():
+    gw, w = rig()
+    for _ in range(5):
+        gw.offer(MotionCommand(source="strategy", seq=7, move_cm=10, grabber="open", lease_ms=2000), w.now)
+        run(gw, w, 0.02)
+    assert len(lines(w, "R")) == 1 and len(lines(w, "M")) == 1
+    gw.offer(MotionCommand(source="strategy", seq=8, kick="clockwise", lease_ms=2000), w.now)
+    run(gw, w, 0.05)
+    assert len(lines(w, "R")) == 2 and lines(w, "R")[-1].endswith(b"3 -100")
+
+
+def test_bad_commands_are_refused_counted_and_never_sent():
+    gw, w = rig()
+    bad = [MotionCommand(source="", speed=0.1), MotionCommand(source="x", lease_ms=0, speed=0.1),
+           MotionCommand(source="x", priority=PRIORITY_ESTOP, speed=0.3),
+           MotionCommand(source="x", speed=0.2, move_cm=10), MotionCommand(source="x", speed=float("nan"))]
+    for c in bad:
+        assert gw.offer(c, w.now) is not None
+    run(gw, w, 0.1)
+    assert gw.rejected == len(bad) and w.board.executed == [] and gw.status().rejected_commands == len(bad)
+
+
+def test_velocity_is_refreshed_for_the_watchdog_and_restored_after_a_reset():
+    gw, w = rig()
+    w.link.probe_period_s = 0.05
+    feed = lambda now: gw.offer(MotionCommand(source="s", speed=0.3, turn_rate=0.8), now)
+    run(gw, w, 0.5, feed)
+    n = len(lines(w, "V"))
+    assert 3 <= n <= 5  # once, then every refresh_s (0.15 s)
+    w.board.reset()
+    run(gw, w, 0.2, feed)
+    assert w.link.stats.resets_detected == 1 and w.board.crc
+    assert lines(w, "V")[-1].endswith(b"3 70")  # 50 + 20 turn

@@ -108,10 +108,16 @@ HEARTBEAT = Topic("heartbeat", "heartbeat/{service}/{instance}", m.Heartbeat, 1.
 VISION_CALIBRATION = Topic("vision_calibration", "vision/calibration", m.VisionCalibration, 0.0, "vision",
                            "vision's current thresholds, minimum areas and pitch geometry (set them with vision_control)")
 
+SIM_BOARD = Topic("sim_board", "sim/board/{robot}", m.SimBoard, 1.0, "sim",
+                  "one simulated robot's serial port (pty) for its gateway, and its board's health")
+SIM_CONTROL = Topic("sim_control", "sim/control", m.SimControl, 0.0, "operator, tests",
+                    "orders to the simulator: lift / put back / place a robot, place the ball, reset, kick-off",
+                    latest_only=False)
+
 TOPICS: tuple[Topic, ...] = (
     CAMERA_FRAME, WORLD, FEED, VISION_CONTROL, TRUTH, REFEREE,
     ROBOT_CMD, ROBOT_STATUS, STRATEGY_STATUS, FIELD_MAP, HEARTBEAT,
-    VISION_CALIBRATION,
+    VISION_CALIBRATION, SIM_BOARD, SIM_CONTROL,
 )
 
 # Liveliness tokens are not messages: one per running service instance.

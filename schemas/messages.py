@@ -257,6 +257,48 @@ class VisionCalibration(Message, kw_only=True):
     source: str = ""  # "files", "auto", "operator"
 
 
+# --------------------------------------------------------------------------- simulator
+
+
+class SimBoard(Message, kw_only=True):
+    """One simulated robot's board: the serial port its gateway opens, and the board's health.
+
+    `port` is a stable symlink to the pty (kept across board restarts); `pty` the pty itself.
+    """
+
+    robot: str = ""
+    port: str = ""
+    pty: str = ""
+    firmware: Literal["simavr", "host", "none"] = "none"
+    pid: NonNeg = 0
+    alive: bool = False
+    client_open: bool = False
+    restarts: NonNeg = 0
+    bad_lines: NonNeg = 0
+
+
+SimAction = Literal["lift", "put_back", "place_robot", "place_ball", "reset", "start", "kickoff",
+                    "pause", "resume"]
+
+
+class SimControl(Message, kw_only=True):
+    """An order to the simulator, as the operator's hands on the pitch.
+
+    lift / put_back / place_robot take `robot` (put_back without a pose puts it where it was);
+    place_robot and put_back use x, y, heading; place_ball uses x, y, vx, vy; start and kickoff
+    take `team` (who kicks off); reset puts everything back to before the match.
+    """
+
+    action: SimAction = "reset"
+    robot: str = ""
+    team: Team = "yellow"
+    x: float | None = None
+    y: float | None = None
+    heading: float | None = None
+    vx: float = 0.0
+    vy: float = 0.0
+
+
 ALL_MESSAGES: tuple[type[Message], ...] = (
     CameraFrame,
     WorldState,
@@ -269,6 +311,8 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
     Referee,
     Heartbeat,
     VisionCalibration,
+    SimBoard,
+    SimControl,
 )
 
 _BY_NAME = {m.__name__: m for m in ALL_MESSAGES}

@@ -34,6 +34,7 @@ import threading
 import time
 from collections import defaultdict
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Callable, Generic, TypeVar
 
 import zenoh
@@ -64,6 +65,8 @@ class SessionOptions:
     namespace: str = field(default_factory=keys.default_namespace)
     config_file: str | None = None
     scouting: bool = False
+    user: str | None = None  # credentials for a router with `transport/auth/usrpwd`
+    password_file: str | None = None
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> "SessionOptions":
@@ -74,6 +77,8 @@ class SessionOptions:
             namespace=keys.check_namespace(args.namespace),
             config_file=args.config,
             scouting=args.scouting,
+            user=args.user,
+            password_file=args.password_file,
         )
 
     def to_argv(self) -> list[str]:
@@ -87,6 +92,10 @@ class SessionOptions:
             argv += ["--config", self.config_file]
         if self.scouting:
             argv.append("--scouting")
+        if self.user:
+            argv += ["--user", self.user]
+        if self.password_file:
+            argv += ["--password-file", self.password_file]
         return argv
 
     def zenoh_config(self) -> zenoh.Config:
@@ -113,6 +122,11 @@ class SessionOptions:
         if self.mode != "client":
             conf.insert_json5("connect/retry", json.dumps({"period_init_ms": 200, "period_max_ms": 1000}))
         conf.insert_json5("scouting/multicast/enabled", json.dumps(self.scouting))
+        if self.user:
+            if not self.password_file:
+                raise ValueError("--user needs --password-file")
+            password = Path(self.password_file).read_text().strip()
+            conf.insert_json5("transport/auth/usrpwd", json.dumps({"user": self.user, "password": password}))
         return conf
 
 
@@ -129,6 +143,8 @@ def add_session_arguments(parser: argparse.ArgumentParser) -> None:
                    help=f"key namespace (default: ${keys.NAMESPACE_ENV} or {keys.DEFAULT_NAMESPACE})")
     g.add_argument("--config", metavar="FILE", help="a Zenoh JSON5 config file; flags override it")
     g.add_argument("--scouting", action="store_true", help="turn multicast scouting on (off by default)")
+    g.add_argument("--user", help="user name for a router that asks for credentials")
+    g.add_argument("--password-file", metavar="FILE", help="file holding the password for --user")
 
 
 # --------------------------------------------------------------------------- counters
@@ -324,7 +340,11 @@ class Node:
                 self._old_handlers[sig] = signal.signal(sig, self._on_signal)
         if self._switch_interval_s is not None:
             sys.setswitchinterval(self._switch_interval_s)
-        self.session = zenoh.open(self.options.zenoh_config())
+        try:
+            self.session = zenoh.open(self.options.zenoh_config())
+        except (zenoh.ZError, ValueError, OSError) as exc:
+            self.close()
+            raise SystemExit(f"{self.service}: cannot join the bus: {exc}") from None
         self._token = self.session.liveliness().declare_token(
             keys.alive_key(self.namespace, self.service, self.instance))
         if self._heartbeat_enabled:

@@ -91,3 +91,16 @@ def test_every_reply_code_and_command_is_covered():
     letters = {s["send"].split()[0] for c in CASES for s in c["steps"]
                if "send" in s and s["send"].strip() and s["reply"] in ("D", "N", "X")}
     assert set(protocol.COMMANDS) <= letters
+
+
+def test_firmware_reply_header_matches_protocol_json():
+    """firmware/src/proto_codes.h is generated from protocol.json; fail when they drift."""
+    import subprocess
+
+    gen = ROOT / "firmware" / "tools" / "gen_protocol.py"
+    header = ROOT / "firmware" / "src" / "proto_codes.h"
+    r = subprocess.run([sys.executable, str(gen), "check", str(header)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    text = header.read_text()
+    for rep in protocol.PROTOCOL["replies"]:
+        assert f"#define PROTO_REPLY_{rep['name'].upper()} '{rep['code']}'" in text

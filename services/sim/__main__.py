@@ -1,0 +1,74 @@
+"""The Venus simulator: the pitch, four robots running their own firmware, a camera, a referee.
+
+    python -m services.sim                        # AVR firmware in simavr, real time, 30 Hz camera
+    python -m services.sim --fast-firmware --speed 4 --fps 60
+    python -m services.sim --firmware none --start
+
+Each robot's serial port is a pty behind a stable symlink (`--link-dir`, default
+/tmp/venus-sim/<namespace>/<robot>), published on sim/board/<robot> for its gateway. Frames go
+to camera/<camera-id>/frame (JPEG), the exact world to sim/truth, the score to referee; orders
+(lift, put back, place, reset, kick-off) come in on sim/control.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from venus import bus
+from venus.logs import setup_logging
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="python -m services.sim", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--pitch", type=int, choices=(0, 1), default=0, help="which pitch's geometry and camera (default 0)")
+    p.add_argument("--fps", type=float, choices=(30.0, 60.0), default=30.0, help="camera frame rate (default 30)")
+    p.add_argument("--camera-id", default="cam0", help="camera id in the frame key (default cam0)")
+    p.add_argument("--size", default="640x480", help="frame size WxH (default 640x480)")
+    p.add_argument("--speed", type=float, default=1.0,
+                   help="run N times faster than real time (needs --fast-firmware or --firmware none)")
+    p.add_argument("--firmware", choices=("simavr", "host", "none"), default="simavr",
+                   help="what drives the motors: the AVR image in simavr (default), the host build, or nothing")
+    p.add_argument("--fast-firmware", action="store_true", help="same as --firmware host")
+    p.add_argument("--elf", help="the AVR image for simavr (default firmware/build/venus.elf)")
+    p.add_argument("--link-dir", help="where the per-robot pty symlinks go")
+    p.add_argument("--seed", type=int, default=0, help="random seed (motor spread, noise)")
+    p.add_argument("--match-s", type=float, default=600.0, help="match length in seconds (default 600)")
+    p.add_argument("--left-team", choices=("yellow", "blue"), default="yellow", help="who defends the left goal")
+    p.add_argument("--no-render", action="store_true", help="publish ground truth only, no frames")
+    p.add_argument("--ideal-motors", action="store_true", help="no dead band, spread or acceleration limit")
+    p.add_argument("--start", action="store_true", help="start the match (kick-off) at once")
+    bus.add_session_arguments(p)
+    args = p.parse_args(argv)
+    if args.fast_firmware:
+        args.firmware = "host"
+    if args.speed <= 0:
+        p.error("--speed must be positive")
+    if args.speed != 1.0 and args.firmware == "simavr":
+        p.error("--speed needs --fast-firmware (the simavr board runs at real time)")
+    try:
+        w, h = (int(v) for v in args.size.lower().split("x"))
+    except ValueError:
+        p.error("--size is WxH, e.g. 640x480")
+    args.width, args.height = w, h
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    setup_logging()
+    sys.setswitchinterval(0.0005)  # keep board and Zenoh threads prompt beside the physics loop
+    from services.sim.service import ServiceOptions, SimService
+
+    opts = ServiceOptions(pitch=args.pitch, fps=args.fps, camera_id=args.camera_id, width=args.width,
+                          height=args.height, speed=args.speed, firmware=args.firmware, elf=args.elf,
+                          link_dir=args.link_dir, seed=args.seed, match_s=args.match_s,
+                          left_team=args.left_team, render=not args.no_render, start=args.start,
+                          ideal_motors=args.ideal_motors)
+    with bus.Node("sim", bus.SessionOptions.from_args(args)) as node:
+        SimService(node, opts).run()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

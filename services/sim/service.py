@@ -1,0 +1,190 @@
+"""The simulator as a service: the pure core (engine, render, referee, boards) wired to the bus.
+
+Publishes, from schemas.keys: CAMERA_FRAME (JPEG at --fps), TRUTH (with every frame), REFEREE
+(10 Hz), SIM_BOARD per robot (1 Hz and on change: the pty path for that robot's gateway).
+Listens to SIM_CONTROL (lift / put back / place / reset / kick-off).
+"""
+from __future__ import annotations
+
+import logging
+import queue
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from schemas import keys
+from schemas.messages import CameraFrame, SimBoard, SimControl, now_ns
+from services.sim.boards import Boards, BoardSpec
+from services.sim.engine import SimConfig, Simulation
+from services.sim.field import Field
+from services.sim.motors import MotorParams
+from services.sim.render import RenderOptions, Renderer
+from services.sim.runner import Runner
+from venus.pitch import load_pitch
+
+log = logging.getLogger("venus.sim")
+
+
+@dataclass
+class ServiceOptions:
+    pitch: int = 0
+    fps: float = 30.0
+    camera_id: str = "cam0"
+    width: int = 640
+    height: int = 480
+    speed: float = 1.0
+    firmware: str = "simavr"  # simavr, host or none
+    elf: str | None = None
+    link_dir: str | None = None
+    seed: int = 0
+    match_s: float = 600.0
+    left_team: str = "yellow"
+    render: bool = True
+    jpeg_quality: int = 80
+    start: bool = False  # start the match (kick-off) at once
+    ideal_motors: bool = False
+
+
+class SimService:
+    def __init__(self, node, opts: ServiceOptions) -> None:
+        self.node = node
+        self.opts = opts
+        base = load_pitch(opts.pitch)
+        self.pitch = base.for_resolution(opts.width, opts.height) if (opts.width, opts.height) != base.camera.size else base
+        motors = MotorParams.ideal_motors() if opts.ideal_motors else MotorParams()
+        self.sim = Simulation(SimConfig(field=Field.from_pitch(base), motors=motors, seed=opts.seed,
+                                        match_s=opts.match_s, left_team=opts.left_team), pitch=self.pitch)
+        self.rng = np.random.default_rng(opts.seed + 1)
+        self.renderer = Renderer(self.pitch, self.sim.world.field, RenderOptions(seed=opts.seed + 7)) if opts.render else None
+        self.boards: Boards | None = None
+        if opts.firmware != "none":
+            spec = BoardSpec(kind=opts.firmware, speed=opts.speed if opts.firmware == "host" else 1.0,
+                             **({"elf": Path(opts.elf)} if opts.elf else {}))
+            if not spec.available():
+                raise SystemExit(f"sim: the {opts.firmware} firmware is not built (make -C firmware all)")
+            link_dir = opts.link_dir or f"/tmp/venus-sim/{node.namespace.replace('/', '-')}"
+            self.boards = Boards(self.sim, spec, link_dir=link_dir, ratelog=node.ratelog)
+        self.runner = Runner(self.sim, self.boards, speed=opts.speed)
+        self.controls: queue.SimpleQueue[SimControl] = queue.SimpleQueue()
+        self.frame_pub = node.publisher(keys.CAMERA_FRAME, camera=opts.camera_id)
+        self.truth_pub = node.publisher(keys.TRUTH)
+        self.referee_pub = node.publisher(keys.REFEREE)
+        self.board_pubs = {rid: node.publisher(keys.SIM_BOARD, robot=rid) for rid in self.sim.robot_ids}
+        node.subscribe(keys.SIM_CONTROL, lambda msg, key: self.controls.put(msg))
+        self.frame_seq = 0
+        self._next_frame = self._next_ref = self._next_board = 0.0
+        self._board_state: dict[str, tuple] = {}
+
+    # ------------------------------------------------------------------ the loop
+
+    def run(self) -> None:
+        if self.boards is not None:
+            self.boards.start()
+        if self.opts.start:
+            self.sim.start_match()
+        self.runner.rebase()
+        try:
+            while self.node.running:
+                self.runner.tick(idle=self._idle)
+        finally:
+            if self.boards is not None:
+                self.boards.stop()
+
+    def _idle(self, wait_s: float) -> None:
+        """Between physics steps: orders, the camera, the referee, board status; then sleep."""
+        deadline = time.monotonic() + wait_s
+        self._apply_controls()
+        now = time.monotonic()
+        if now >= self._next_frame:
+            self._next_frame = max(self._next_frame + 1.0 / self.opts.fps, now)
+            self._publish_frame()
+        if now >= self._next_ref:
+            self._next_ref = now + 1.0 / keys.REFEREE.rate_hz
+            self.referee_pub.put(self.sim.referee.message(now_ns()))
+        self._publish_boards(now)
+        rest = deadline - time.monotonic()
+        if rest > 0:
+            time.sleep(rest)
+
+    def _publish_frame(self) -> None:
+        stamp = now_ns()
+        truth = self.sim.truth(stamp)
+        self.truth_pub.put(truth)
+        if self.renderer is None:
+            return
+        frame = self.renderer.render(truth, self.rng)
+        ok, jpeg = cv2.imencode(".jpg", frame.image, [cv2.IMWRITE_JPEG_QUALITY, self.opts.jpeg_quality])
+        if not ok:
+            self.node.counters.add("sim.jpeg_errors")
+            return
+        h, w = frame.image.shape[:2]
+        self.frame_pub.put(CameraFrame(stamp_ns=stamp, camera_id=self.opts.camera_id, seq=self.frame_seq,
+                                       width_px=w, height_px=h, encoding="jpeg", data=jpeg.tobytes()))
+        self.frame_seq += 1
+
+    def _publish_boards(self, now: float) -> None:
+        periodic = now >= self._next_board
+        if periodic:
+            self._next_board = now + 1.0 / keys.SIM_BOARD.rate_hz
+        for rid, pub in self.board_pubs.items():
+            b = self.boards.boards[rid] if self.boards is not None else None
+            if b is None:
+                msg = SimBoard(robot=rid, firmware="none")
+            else:
+                msg = SimBoard(robot=rid, port=b.link or b.pty, pty=b.pty, firmware=b.spec.kind, pid=b.pid,
+                               alive=b.alive, client_open=b.client_open, restarts=b.restarts,
+                               bad_lines=b.bad_lines, valid=bool(b.pty) and b.alive)
+            state = (msg.port, msg.pty, msg.pid, msg.alive, msg.client_open, msg.restarts, msg.bad_lines)
+            if periodic or self._board_state.get(rid) != state:
+                self._board_state[rid] = state
+                msg.stamp_ns = now_ns()
+                pub.put(msg)
+        if self.boards is not None and periodic:
+            for rid, b in self.boards.boards.items():
+                self.node.counters.add(f"board.{rid}.bad_lines", b.bad_lines - self.node.counters.get(f"board.{rid}.bad_lines"))
+                self.node.counters.add(f"board.{rid}.restarts", b.restarts - self.node.counters.get(f"board.{rid}.restarts"))
+
+    # ------------------------------------------------------------------ orders
+
+    def _apply_controls(self) -> None:
+        while True:
+            try:
+                c = self.controls.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                apply_control(self.sim, c)
+                self.node.counters.add("sim.controls")
+            except (KeyError, ValueError) as exc:
+                self.node.counters.add("sim.controls.rejected")
+                self.node.ratelog.warning("control", "sim control %s rejected: %r", c.action, exc)
+
+
+def apply_control(sim: Simulation, c: SimControl) -> None:
+    """Carry out one SimControl order on the simulation (KeyError: no such robot)."""
+    if c.action == "lift":
+        sim.lift(c.robot)
+    elif c.action == "put_back":
+        sim.put_back(c.robot, c.x, c.y, c.heading)
+    elif c.action == "place_robot":
+        r = sim.robot(c.robot)
+        sim.place_robot(c.robot, r.x if c.x is None else c.x, r.y if c.y is None else c.y,
+                        r.heading if c.heading is None else c.heading)
+    elif c.action == "place_ball":
+        sim.place_ball(c.x or 0.0, c.y or 0.0, c.vx, c.vy)
+    elif c.action == "reset":
+        sim.reset()
+    elif c.action == "start":
+        sim.start_match(c.team)
+    elif c.action == "kickoff":
+        sim.referee.kickoff(c.team)
+        sim.place_kickoff(c.team)
+    elif c.action == "pause":
+        sim.referee.pause()
+    elif c.action == "resume":
+        sim.referee.resume()
+    else:
+        raise ValueError(f"unknown action {c.action!r}")

@@ -1,0 +1,101 @@
+"""`python -m services.sim` over a real router: frames, truth, referee and pty paths published;
+a gateway-like client drives a robot through its published pty; sim/control lifts a robot out
+of the frame."""
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+import time
+
+import cv2
+import numpy as np
+import pytest
+import serial
+
+from schemas import keys
+from schemas.messages import SimControl
+from services.sim.boards import BoardSpec
+from services.sim.motors import spec_powers
+from venus import bus
+from venus.pitch import PLATE_HEIGHT_M, load_pitch
+
+from tests.conftest import ROOT
+
+pytestmark = pytest.mark.skipif(not BoardSpec(kind="host").available(), reason="venus_host not built")
+
+
+def wait_for(pred, timeout_s: float = 10.0, period_s: float = 0.02):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        value = pred()
+        if value:
+            return value
+        time.sleep(period_s)
+    raise TimeoutError("condition not met")
+
+
+def test_help():
+    out = subprocess.run([sys.executable, "-m", "services.sim", "--help"], cwd=ROOT, capture_output=True,
+                         text=True, timeout=30)
+    assert out.returncode == 0 and "--fast-firmware" in out.stdout and "--speed" in out.stdout
+
+
+def test_speed_needs_the_host_build():
+    out = subprocess.run([sys.executable, "-m", "services.sim", "--speed", "4"], cwd=ROOT, capture_output=True,
+                         text=True, timeout=30)
+    assert out.returncode == 2 and "--fast-firmware" in out.stderr
+
+
+def test_the_sim_service_end_to_end(router, procs, tmp_path):
+    procs.python("-m", "services.sim", "--fast-firmware", "--link-dir", str(tmp_path), "--start",
+                 *router.argv(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    rid = "yellow-green"
+    pitch = load_pitch(0)
+    with bus.Node("simtest", router.options(), heartbeat=False, handle_signals=False) as node:
+        board = node.latest(keys.SIM_BOARD, robot=rid)
+        truth = node.latest(keys.TRUTH)
+        frames = node.latest(keys.CAMERA_FRAME, camera="cam0")
+        referee = node.latest(keys.REFEREE)
+        control = node.publisher(keys.SIM_CONTROL)
+
+        info = wait_for(lambda: (m := board.poll()) is not None and m.valid and m)
+        assert info.port == str(tmp_path / rid) and info.firmware == "host" and info.alive
+        f = wait_for(frames.poll)
+        img = cv2.imdecode(np.frombuffer(f.data, np.uint8), cv2.IMREAD_COLOR)
+        assert img.shape == (480, 640, 3) and f.encoding == "jpeg"
+        assert wait_for(referee.poll).phase in ("kickoff", "play")
+
+        def me(t):
+            return next(r for r in t.robots if r.robot_id == rid)
+
+        # drive the robot through the published port, as its gateway would
+        with serial.Serial(info.port, 115200, timeout=0.05) as port:
+            wait_for(lambda: (m := board.poll()) is not None and m.client_open)
+            time.sleep(0.3)
+            port.write(b"H\r")
+            assert wait_for(lambda: port.read(1)) == b"D"
+            start = me(wait_for(truth.poll))
+            powers = spec_powers(0.0)  # straight ahead
+            params = [v for m, p in enumerate(powers) for v in (m, p)]
+            port.write(f"V 1 {sum(abs(v) for v in params)} {' '.join(map(str, params))}\r".encode())
+            assert wait_for(lambda: port.read(1)) == b"D"
+            time.sleep(0.35)
+            now = me(truth.wait(1.0))
+            moved = math.atan2(now.y - start.y, now.x - start.x)
+            assert math.hypot(now.x - start.x, now.y - start.y) > 0.1
+            assert abs((moved - start.heading + math.pi) % (2 * math.pi) - math.pi) < math.radians(8)
+
+        # lift it: gone from the truth and from the frame
+        node_truth = me(wait_for(truth.poll))
+        u, v = pitch.pitch_to_pixel([[node_truth.x, node_truth.y]], PLATE_HEIGHT_M)[0]
+        control.put(SimControl(action="lift", robot=rid))
+        wait_for(lambda: (t := truth.poll()) is not None and me(t).ghost)
+        time.sleep(0.15)
+        f = frames.wait(1.0) or frames.poll()
+        img = cv2.imdecode(np.frombuffer(f.data, np.uint8), cv2.IMREAD_COLOR)
+        hsv = cv2.cvtColor(img[int(v) - 15:int(v) + 16, int(u) - 15:int(u) + 16], cv2.COLOR_BGR2HSV)
+        saturated = (hsv[..., 1] > 120) & (hsv[..., 2] > 100)
+        assert saturated.sum() < 5  # no spots left where the plate was
+        control.put(SimControl(action="put_back", robot=rid))
+        wait_for(lambda: (t := truth.poll()) is not None and not me(t).ghost)

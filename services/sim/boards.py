@@ -123,6 +123,11 @@ class Board:
         self._backoff = 0.5
         self._started_at = 0.0
         self._last_light = -1
+        # (monotonic wall time, board clock in us) of the first line since the board's last reset
+        # and of the latest line: how fast the board's clock runs against the wall
+        self.clock_first: tuple[float, int] | None = None
+        self.clock_last: tuple[float, int] | None = None
+        self.clock_samples: deque[tuple[float, int]] = deque(maxlen=4096)  # since the last reset
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -216,6 +221,12 @@ class Board:
                     self.ratelog.warning(f"bad:{self.robot_id}", "%s: bad side-channel line %r (%s)",
                                          self.robot_id, line.strip()[:80], exc)
                     continue
+                stamp = (time.monotonic(), ev.board_us)
+                if ev.word == "reset" or self.clock_first is None:
+                    self.clock_first = stamp
+                    self.clock_samples.clear()
+                self.clock_last = stamp
+                self.clock_samples.append(stamp)
                 if ev.word == "ready":
                     self.pty = ev.args[0][4:]
                     self._ready.set()

@@ -95,6 +95,7 @@ class Gateway:
         if not self.link.up:
             self._drive_pending = False
             self._ball_pending = False
+            self.powers = [0] * len(self.powers)  # unknown: the board is out of reach
             return
         if self.link.generation != self._generation:
             self._link_came_up()

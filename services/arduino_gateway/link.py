@@ -28,6 +28,13 @@ from typing import Callable
 from services.arduino_gateway.protocol import Codec, Line, ProtocolError, reply_name
 
 DAMAGED = {"checksum", "unknown", "bad_token", "count", "too_long", "range"}
+# The answers each command can give when its line arrived whole; any other byte is noise.
+OUTCOMES = {"I": {"done", "no"}, "Y": {"done", "no"}, "A": {"done", "no", "bus"}, "T": {"done", "bus"},
+            "J": {"done", "full"}}
+
+
+def outcomes(letter: str) -> set[str]:
+    return OUTCOMES.get(letter, {"done"})
 
 
 @dataclass
@@ -251,7 +258,7 @@ class Link:
                 self.stats.stray_bytes += 1
                 self._mark_noisy(now)
             return
-        if name is None or (name == "no" and req.line.state_changing):
+        if name is None or (name not in DAMAGED and name not in outcomes(req.letter)):
             self.stats.stray_bytes += 1
             self._mark_noisy(now)
             return

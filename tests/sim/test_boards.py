@@ -184,3 +184,42 @@ def test_parse_line():
     for bad in ("", "motor 1 2", "5 motor 1", "5 motor 6 10", "5 float x", "5 unknown", "-1 reset"):
         with pytest.raises(ValueError):
             parse_line(bad)
+
+
+@needs_host
+def test_fast_host_firmware_and_the_sim_share_one_clock(one_robot_sim, tmp_path):
+    """--speed 4: the host board's millis() and the physics both run four times faster, so a
+    timed M move of 600 board-ms drives for 600 simulated ms (150 ms of wall time)."""
+    sim = one_robot_sim
+    rid = ROBOT_IDS[0]
+    speed = 4.0
+    boards = Boards(sim, BoardSpec(kind="host", speed=speed), link_dir=str(tmp_path))
+    boards.boards = {rid: boards.boards[rid]}
+    boards.start()
+    try:
+        board = boards.boards[rid]
+        port = open_port(board, str(tmp_path / rid))
+        runner = Runner(sim, boards, speed=speed)
+        runner.run_for(0.05)
+        assert ask(port, b"H\r").startswith(b"D")
+        r = sim.robot(rid)
+        x0, y0 = r.x, r.y
+        t0 = sim.time_s
+        assert ask(port, line("M", 1, 600, *pairs(spec_powers(0.0, 60)))).startswith(b"D")
+        started = None
+        stopped = None
+        wall0 = time.monotonic()
+        while time.monotonic() - wall0 < 1.0:
+            runner.tick()
+            running = any(p != 0 for p in r.drive.power[:4])
+            if running and started is None:
+                started = sim.time_s
+            if started is not None and not running and stopped is None:
+                stopped = sim.time_s
+        assert sim.time_s - t0 > 0.8 * speed * 1.0  # the physics kept up with 4x
+        assert started is not None and stopped is not None
+        assert abs((stopped - started) - 0.6) < 0.1, stopped - started
+        assert math.hypot(r.x - x0, r.y - y0) > 0.1
+        port.close()
+    finally:
+        boards.stop()

@@ -40,7 +40,8 @@ class Arbiter:
     def __init__(self, deadman_s: float = 0.25) -> None:
         self.deadman_s = deadman_s
         self.sources: dict[str, Source] = {}
-        self._last: str | None = None
+        self._last: str | None = None  # the source in control at the last decision
+        self._note = ""
 
     def offer(self, cmd: MotionCommand, now: float) -> Source:
         """Record a command from its source (a source's newest command replaces its last)."""
@@ -56,9 +57,10 @@ class Arbiter:
         for name in [n for n, s in self.sources.items() if s.expires <= now and now - s.expires > 60.0]:
             del self.sources[name]  # forget sources quiet for a minute
         if not live:
-            last = self.sources.get(self._last) if self._last else None
-            reason = f"no live source ({last.name} lease lapsed)" if last else "no source yet"
-            self._last = None
+            if self._last:
+                reason = f"no live source: motors stopped ({self._last}'s lease lapsed)"
+            else:
+                reason = "no live source: motors stopped" if self.sources else "no source yet"
             return Decision(None, reason)
         best = max(live, key=lambda s: (s.priority, s.received))
         if best.priority >= PRIORITY_ESTOP:
@@ -68,9 +70,9 @@ class Arbiter:
         else:
             others = sorted((s for s in live if s is not best), key=lambda s: -s.priority)
             reason = f"highest live priority {best.priority} over {others[0].name} ({others[0].priority})"
-        if self._last and self._last != best.name:
-            prev = self.sources.get(self._last)
-            if prev is not None and prev.expires <= now:
-                reason += f"; took over when {prev.name}'s lease lapsed"
+        if self._last != best.name:
+            prev = self.sources.get(self._last) if self._last else None
+            self._note = f"; took over when {prev.name}'s lease lapsed" if prev and prev.expires <= now else ""
+        reason += self._note
         self._last = best.name
         return Decision(best, reason)

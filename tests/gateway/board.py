@@ -36,6 +36,7 @@ class Board:
         self.proc = start(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
                           text=True, bufsize=1)
         self._events: list[tuple[int, str, tuple[str, ...]]] = []
+        self.arrived: list[float] = []  # monotonic time each event was read
         self._cond = threading.Condition()
         self.pty = ""
         self._reader = threading.Thread(target=self._read, daemon=True)
@@ -50,6 +51,7 @@ class Board:
             if len(parts) < 2:
                 continue
             with self._cond:
+                self.arrived.append(time.monotonic())
                 self._events.append((int(parts[0]), parts[1], tuple(parts[2:])))
                 self._cond.notify_all()
 

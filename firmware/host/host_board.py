@@ -55,8 +55,10 @@ class HostBoard:
     def start(self) -> "HostBoard":
         self.proc = subprocess.Popen(self.args, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=subprocess.PIPE, text=True, bufsize=1)
-        threading.Thread(target=self._read_stdout, daemon=True).start()
-        threading.Thread(target=self._read_stderr, daemon=True).start()
+        self._threads = [threading.Thread(target=self._read_stdout, daemon=True),
+                         threading.Thread(target=self._read_stderr, daemon=True)]
+        for t in self._threads:
+            t.start()
         ready = self.wait_event("ready", timeout_s=5)
         self.pty = ready.args[0].split("=", 1)[1]
         return self
@@ -101,6 +103,8 @@ class HostBoard:
             except subprocess.TimeoutExpired:
                 self.proc.kill()          # this process only, by its own handle
                 self.proc.wait(timeout=3)
+        for t in getattr(self, "_threads", []):
+            t.join(timeout=2)         # the readers end at EOF, now that the process has gone
         for f in (self.proc.stdin, self.proc.stdout, self.proc.stderr):
             try:
                 if f:

@@ -73,6 +73,7 @@ def test_the_original_pc_software_drives_it_unchanged(robot):
     assert pc.query("I") == "D"
     assert pc.command("T", 42) == "D"
     robot.send("light 90")
+    time.sleep(0.05)   # stdin and the pty are two channels: let the order settle
     assert pc.query("A", 50) == "D"
     assert pc.query("A", 95) == "N"
     assert pc.command("V", 2, 30) == "D"

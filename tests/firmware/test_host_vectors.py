@@ -77,7 +77,7 @@ def test_shared_vector(robot, case):
             time.sleep(0.02)
         elif "light" in step:
             robot.board.send(f"light {step['light']}")
-            time.sleep(0.01)
+            time.sleep(0.05)   # stdin and the pty are two channels: let the order settle
         else:
             pytest.fail(f"unknown step {step}")
         assert robot.take(len(want)) == want, where

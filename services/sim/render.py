@@ -37,7 +37,7 @@ from schemas.messages import GroundTruth
 from services.sim.field import Field
 from venus.pitch import BALL_CENTRE_HEIGHT_M, BALL_RADIUS_M, PLATE_HEIGHT_M, Pitch
 
-SPOT_OFFSET_M = 0.045  # corner spots' offset from the plate centre, along x and y [m]
+SPOT_OFFSET_M = 0.045  # corner spots' offset from the plate centre, along x and y [m] (vision's PlateLayout uses it)
 SPOT_RADIUS_M = 0.017  # spot radius [m]
 PLATE_HALF_M = 0.07  # the dark top plate carrying the spots (half side) [m]
 CHASSIS_HALF_M = 0.10  # the chassis under it (half side) [m]
@@ -60,9 +60,10 @@ COLOURS_BGR: dict[str, tuple[int, int, int]] = {
     "green": (34, 215, 76),
     "pink": (131, 78, 235),
 }
-CHASSIS_BGR = (42, 40, 40)
-PLATE_BGR = (28, 26, 26)
-ARM_BGR = (70, 70, 72)
+BALL_SHINE_BGR = (40, 50, 235)
+CHASSIS_BGR = (58, 54, 52)  # dark, close to the carpet: the real robots hardly show
+PLATE_BGR = (34, 32, 31)
+ARM_BGR = (72, 70, 70)
 
 
 @dataclass(frozen=True)
@@ -147,6 +148,8 @@ class Renderer:
                           bool(in_frame and not hidden)))
         rad = self._px_radius(b.x, b.y, BALL_CENTRE_HEIGHT_M, BALL_RADIUS_M)
         _circle(img, ball_px, rad, self._lit(COLOURS_BGR["red"], *ball_px))
+        # the shine on top of the ball, as in the real frames
+        _circle(img, ball_px + (-0.25 * rad, -0.25 * rad), 0.45 * rad, self._lit(BALL_SHINE_BGR, *ball_px))
         if self.options.blur:
             blur_jobs.append(self._blur_job(b.x, b.y, b.vx, b.vy, BALL_CENTRE_HEIGHT_M, rad + 2))
 
@@ -286,10 +289,10 @@ def _make_background(pitch: Pitch, f: Field, opt: RenderOptions) -> _Background:
     img[goal] = (150, 185, 205)
     inside = (np.abs(x) <= hl) & (np.abs(y) <= hw)
     # carpet tiles of 0.25 m in a few greys, with a fine grain
-    tile = rng.uniform(78, 112, size=(64, 64))
+    tile = rng.uniform(64, 94, size=(64, 64))
     ti = (np.floor(x / 0.25).astype(np.int64) % 64, np.floor(y / 0.25).astype(np.int64) % 64)
     grey = tile[ti[0], ti[1]] + rng.normal(0, 5.0, size=(h, w))
-    carpet = np.stack((grey + 6, grey, grey - 4), axis=-1)
+    carpet = np.stack((grey + 14, grey + 4, grey - 3), axis=-1)  # the carpet's blue-grey
     img[inside] = carpet[inside]
     img[f.line_mask(x, y) & inside] = (240, 236, 232)
     # lighting: brightest a little left of the centre, falling off towards the corners

@@ -40,9 +40,11 @@
  * in a stop-and-wait exchange the AVR is then ahead when the next line comes and behind when
  * its reply leaves: the round trip grew by 0.25 ms with a 0.5 ms threshold. So after every
  * slice we wait for the wall clock, and a byte from the client wakes the wait at once.) */
-/* when the host falls behind by more than this, carry on from now instead of catching up in a
- * burst: a burst would hand the firmware its bytes faster than the wire does */
-#define MAX_LAG_NS   (2 * 1000 * 1000LL)
+/* When the host falls behind (a late wakeup on a loaded machine), the AVR runs unpaced until
+ * it has caught up, so that its clock keeps tracking the wall clock; the firmware still sees
+ * its bytes a byte time apart in its own time. Beyond this lag (the process was stopped, the
+ * host is overloaded) it gives up the lost time and carries on from now. */
+#define MAX_LAG_NS   (20 * 1000 * 1000LL)
 /* how often a closed port is checked for a new client, and the longest idle wait */
 #define OPEN_CHECK_NS (5 * 1000 * 1000LL)
 
@@ -159,10 +161,7 @@ static void on_order(char *line)
 			v[0] >= 0 && v[0] <= 255) {
 		i2c_bus_set_light((uint8_t)v[0]);
 	} else if (!strcmp(line, "reset")) {
-		if (!held)
-			board_reset();
-		else
-			fprintf(stderr, "venus_simavr: reset while held in reset: nothing to do\n");
+		board_reset(); /* a power cycle: the board runs from now on, held or not (as venus_host) */
 	} else if (!strcmp(line, "quit")) {
 		quit_order = 1;
 	} else {

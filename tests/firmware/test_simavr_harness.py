@@ -80,7 +80,7 @@ def test_no_hold_runs_at_once_and_first_open_does_not_reset():
         board.wait_event("open")
         assert len(board.events_of("reset")) == 1
         ms = int(ask(port, b"t").split()[1])
-        assert ms >= 90  # it kept its clock
+        assert ms >= 50  # it kept its clock (slept 100 ms; a loaded host may lose some)
         port.close()
         board.wait_event("close")
         booted(board)
@@ -94,14 +94,23 @@ def test_uart_both_ways(board):
 
 
 def test_input_is_paced_at_wire_speed(board):
+    """On the board's own clock: 120 bytes after the first take 120 byte times, not less."""
+    port = booted(board)
+    for _ in range(3):
+        reply = ask(port, b"p" + b"x" * 119)
+        us = int(reply.split()[1])
+        assert 0.99 * 120 * BYTE_S * 1e6 <= us <= 1.03 * 120 * BYTE_S * 1e6
+
+
+def test_round_trip_takes_the_wire_time(board):
+    """And on the wall clock, loosely (a loaded host's late wakeups are caught up)."""
     port = booted(board)
     line = b"x" * 120
     t0 = time.monotonic()
     reply = ask(port, line)
     dt = time.monotonic() - t0
     wire = (len(line) + 1 + len(reply) + 1) * BYTE_S
-    # the board sends at 117647 baud (Serial.begin(115200) with U2X), 2 % above the wire
-    assert wire * 0.95 < dt < wire * 1.3 + 0.01
+    assert wire * 0.7 < dt < wire * 1.5 + 0.02
 
 
 def test_bytes_sent_while_the_sketch_is_busy_overflow_its_64_byte_buffer(board):
@@ -201,7 +210,7 @@ def test_freerun_is_faster_than_real_time():
         t0, ms0 = time.monotonic(), int(ask(port, b"t").split()[1])
         time.sleep(0.5)
         t1, ms1 = time.monotonic(), int(ask(port, b"t").split()[1])
-        assert (ms1 - ms0) > 1.5 * (t1 - t0) * 1000
+        assert (ms1 - ms0) > 1.2 * (t1 - t0) * 1000  # 5.5x here when the host is idle
 
 
 def test_no_whole_core_when_idle(board):
@@ -258,8 +267,18 @@ def test_the_avr_watchdog_resets_through_the_same_path(board):
     port = booted(board)
     time.sleep(0.1)
     mark = board.mark()
-    assert ask(port, b"h") == b"hanging"
+    assert ask(port, b"z") == b"hanging"
     reset = board.wait_event("reset", since=mark)
     assert reset.us == 0
     assert port.readline() == b"boot\n"
     assert int(ask(port, b"t").split()[1]) < 100  # millis() restarted with the board
+
+
+def test_reset_order_while_held_powers_the_board_up(board):
+    board.send("reset")
+    assert board.wait_event("reset").us == 0
+    time.sleep(0.1)
+    port = board.open_serial()
+    board.wait_event("open")
+    assert int(ask(port, b"t").split()[1]) >= 50  # the open did not reset it again
+    assert len(board.events_of("reset")) == 1

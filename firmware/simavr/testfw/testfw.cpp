@@ -11,7 +11,8 @@
 //   V S C (M P)+  like the robot's V: reply the single byte 'D' (no line end), then run each
 //                 motor; for bench/firmware.py to measure the harness without the real firmware
 //   H          'D'; S ..: stop all motors, 'D' (the bench's handshake and its last line)
-//   h          hang with the AVR watchdog armed (60 ms): the watchdog resets the board
+//   p...       "p US": board microseconds from reading this line's first byte to its end
+//   z          hang with the AVR watchdog armed (60 ms): the watchdog resets the board
 //   anything else                                                             -> "echo <line>"
 // It prints "boot" once Serial is up.
 #include <Arduino.h>
@@ -25,6 +26,7 @@ void testfw_wdt_off(void) { MCUSR = 0; wdt_disable(); }
 
 static char line[128];
 static uint8_t line_len;
+static unsigned long line_t0, line_us; /* micros() at a line's first byte; first to last byte */
 
 static long next_number(char **p) { return strtol(*p, p, 10); }
 
@@ -72,8 +74,9 @@ static void run_line() {
   }
   case 'd': delay(next_number(&p)); Serial.print("slept\n"); break;
   case 't': Serial.print("ms "); Serial.print(millis()); Serial.print('\n'); break;
+  case 'p': Serial.print("p "); Serial.print(line_us); Serial.print('\n'); break;
   case 'H': Serial.write('D'); break;
-  case 'h': Serial.print("hanging\n"); Serial.flush(); wdt_enable(WDTO_60MS); for (;;) {} break;
+  case 'z': Serial.print("hanging\n"); Serial.flush(); wdt_enable(WDTO_60MS); for (;;) {} break;
   case 'S': Serial.write('D'); one_byte(4, 1); break;
   case 'V': {
     next_number(&p); next_number(&p); /* seq and checksum, unchecked */
@@ -97,9 +100,11 @@ void loop() {
   while (Serial.available()) {
     char c = Serial.read();
     if (c == '\n' || c == '\r') {
+      line_us = micros() - line_t0;
       if (line_len) run_line();
       line_len = 0;
     } else if (line_len < sizeof(line) - 1) {
+      if (!line_len) line_t0 = micros();
       line[line_len++] = c;
     }
   }

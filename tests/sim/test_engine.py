@@ -94,3 +94,36 @@ def test_headless_run_is_deterministic_for_a_seed():
 
     assert play(4) == play(4)
     assert play(4) != play(5)
+
+
+def pusher(team_goal_x: dict[str, float]):
+    """A crude strategy: get behind the ball on the line to the goal being attacked, then push."""
+    def control(sim: Simulation) -> None:
+        b = sim.world.ball
+        for rid in ROBOT_IDS:
+            r = sim.robot(rid)
+            gx = team_goal_x[r.team]
+            ax, ay = gx - b.x, 0.0 - b.y
+            n = math.hypot(ax, ay) or 1.0
+            bx, by = b.x - 0.16 * ax / n, b.y - 0.16 * ay / n  # behind the ball
+            behind = math.hypot(r.x - bx, r.y - by) < 0.06
+            tx, ty = (b.x + 0.3 * ax / n, b.y + 0.3 * ay / n) if behind else (bx, by)
+            face = math.atan2(ay, ax) - r.heading
+            face = (face + math.pi) % (2 * math.pi) - math.pi
+            sim.drive(rid, math.atan2(ty - r.y, tx - r.x) - r.heading, 100, max(-40.0, min(40.0, 60 * face)))
+    return control
+
+
+def test_strategies_can_be_played_for_simulated_minutes():
+    sim = Simulation(SimConfig(seed=9))
+    sim.start_match()
+    f = sim.world.field
+    yellow_only = pusher({"yellow": f.half_length + 0.05, "blue": f.half_length + 0.05})
+    for rid in ("blue-green", "blue-pink"):
+        sim.lift(rid)  # an empty-net exercise: yellow attacks the right goal
+    events = sim.run(180.0, yellow_only, control_hz=30)
+    goals = [e for _, e in events if e == "goal"]
+    assert sim.referee.score_yellow == len(goals) >= 2
+    assert sim.referee.score_blue == 0
+    assert [e for _, e in events].count("kickoff") >= len(goals) - 1
+    assert abs(sim.referee.match_time_s - 180.0 + 2.0 * len(goals)) < 2.0 * len(goals) + 0.1

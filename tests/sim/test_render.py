@@ -140,3 +140,21 @@ def test_other_resolutions(pitch):
     assert frame.image.shape == (720, 1280, 3)
     s = frame.spots[1]
     assert np.allclose((s.px, s.py), big.pitch_to_pixel([[s.x_m, s.y_m]], PLATE_HEIGHT_M)[0])
+
+
+def test_motion_blur_smears_a_fast_ball_along_its_path(pitch):
+    opts = RenderOptions(noise_sigma=0.0, blur=True)
+
+    def red_extent(vx: float) -> tuple[int, int]:
+        truth = GroundTruth(ball=Ball(x=0.3, y=0.2, vx=vx, vy=0.0))
+        frame = render(truth, pitch, np.random.default_rng(0), opts)
+        b = frame.spots[0]
+        roi = frame.image[int(b.py) - 25:int(b.py) + 26, int(b.px) - 25:int(b.px) + 26].astype(int)
+        reddish = (roi[..., 2] - roi[..., :2].max(axis=2)) > 40
+        ys, xs = np.nonzero(reddish)
+        return xs.max() - xs.min() + 1, ys.max() - ys.min() + 1
+
+    still_w, still_h = red_extent(0.0)
+    fast_w, fast_h = red_extent(3.0)  # 5 cm over a 1/60 s exposure
+    assert abs(still_w - still_h) <= 2
+    assert fast_w >= still_w + 5 and abs(fast_h - still_h) <= 2

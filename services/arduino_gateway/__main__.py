@@ -78,7 +78,12 @@ def main(argv: list[str] | None = None) -> int:
         next_status = [0.0]
 
         def tick(now: float) -> None:
-            gateway.step(now)
+            try:
+                gateway.step(now)
+            except Exception as exc:  # a bug on one step must not leave the robot without a gateway
+                node.counters.add("arduino_gateway.errors")
+                node.ratelog.warning("step", "gateway step failed: %r", exc)
+                log.debug("step traceback", exc_info=True)
             if now >= next_status[0] or gateway.ball_fresh:
                 next_status[0] = max(next_status[0] + period, now) if now < next_status[0] + period else now + period
                 msg = gateway.status()

@@ -6,6 +6,7 @@ them from one thread; `offer` is also safe from Zenoh's threads (it only queues)
 """
 from __future__ import annotations
 
+import logging
 import math
 import threading
 from collections import deque
@@ -14,7 +15,10 @@ from schemas.messages import PRIORITY_ESTOP, MotionCommand, RobotStatus, now_ns
 from services.arduino_gateway import primitives as prim
 from services.arduino_gateway.arbiter import Arbiter, is_primitive
 from services.arduino_gateway.link import Link, Request
+from services.arduino_gateway.protocol import ProtocolError
+from venus.logs import RateLimitedLog
 
+log = RateLimitedLog(logging.getLogger("venus.arduino_gateway"))
 IDLE_POLL_S = 0.05  # how often a running primitive is asked whether it has finished (I)
 
 
@@ -53,7 +57,7 @@ class Gateway:
         self.ball_fresh = False  # a reading arrived since the last status
         self.reason = "no source yet"
         self.in_control = ""
-        self._inbox: deque[tuple[MotionCommand, float]] = deque()
+        self._inbox: deque[tuple[MotionCommand, float]] = deque(maxlen=1000)
         self._lock = threading.Lock()
         self._mode = "stopped"  # stopped, velocity, primitive
         self._prim_owner = ""
@@ -83,7 +87,8 @@ class Gateway:
     def step(self, now: float) -> None:
         self._now = now
         with self._lock:
-            inbox, self._inbox = list(self._inbox), deque()
+            inbox = list(self._inbox)
+            self._inbox.clear()
         for cmd, t in inbox:
             self.arbiter.offer(cmd, t)
             if cmd.query_ball and (cmd.source, cmd.seq, "ball") not in self._done_keys:
@@ -204,9 +209,14 @@ class Gateway:
                 if drive and last:
                     self._drive_pending = False
 
+            try:
+                self.link.submit(Request(letter, params, on_done=done))
+            except ProtocolError as exc:  # a calibration that asks for what the board refuses
+                self.send_errors += 1
+                log.warning(f"refused:{letter}", "not sent to the board: %s", exc)
+                return
             if drive and last:
                 self._drive_pending = True
-            self.link.submit(Request(letter, params, on_done=done))
 
     def _in_force(self, letter: str, params: tuple[int, ...]) -> None:
         if letter == "S":

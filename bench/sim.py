@@ -173,6 +173,69 @@ def bench_simavr4(wall_s: float) -> dict:
             boards.stop()
 
 
+def bench_service(wall_s: float, fps: float) -> dict:
+    """`python -m services.sim` as deployed (four simavr boards, the camera at `fps`) behind a
+    router: simulated seconds per wall second from its truth, frames per second received."""
+    import signal
+    import socket
+    import subprocess
+
+    from schemas import keys
+    from venus import bus
+
+    if not BoardSpec(kind="simavr").available():
+        return {"available": False}
+    with socket.socket() as sk:
+        sk.bind(("127.0.0.1", 0))
+        port = sk.getsockname()[1]
+    ep, ns = f"tcp/127.0.0.1:{port}", f"venus/bench{port}"
+    root = Path(__file__).resolve().parents[1]
+    procs = []
+    with tempfile.TemporaryDirectory() as tmp:
+        try:
+            procs.append(subprocess.Popen([sys.executable, "-m", "services.router", "--listen", ep, "--namespace", ns],
+                                          cwd=root, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+            deadline = time.monotonic() + 10
+            while time.monotonic() < deadline:
+                with socket.socket() as sk:
+                    if sk.connect_ex(("127.0.0.1", port)) == 0:
+                        break
+                time.sleep(0.05)
+            procs.append(subprocess.Popen([sys.executable, "-m", "services.sim", "--fps", f"{fps:g}", "--start",
+                                           "--link-dir", tmp, "--connect", ep, "--namespace", ns],
+                                          cwd=root, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+            with bus.Node("simbench", bus.SessionOptions(connect=[ep], namespace=ns), heartbeat=False,
+                          handle_signals=False) as node:
+                truths, frames = [], []
+                node.subscribe(keys.TRUTH, lambda m, k: truths.append((time.monotonic(), m.sim_time_s)))
+                node.subscribe(keys.CAMERA_FRAME, lambda m, k: frames.append((time.monotonic(), len(m.data))),
+                               camera="cam0")
+                deadline = time.monotonic() + 15
+                while len(truths) < 30 and time.monotonic() < deadline:
+                    time.sleep(0.05)
+                time.sleep(1.0)  # boards booted, steady state
+                t0 = time.monotonic()
+                time.sleep(wall_s)
+                t1 = time.monotonic()
+                win = [(w, st) for w, st in list(truths) if t0 <= w <= t1]
+                fr = [w for w, _ in list(frames) if t0 <= w <= t1]
+                pid_rss = rss_mb_pid(procs[1].pid)
+            ratio = (win[-1][1] - win[0][1]) / (win[-1][0] - win[0][0]) if len(win) > 2 else float("nan")
+            gaps = np.diff(fr) * 1e3 if len(fr) > 2 else np.array([float("nan")])
+            return {"available": True, "ratio": ratio, "fps": len(fr) / (t1 - t0), "gap_ms_p50": pct(gaps, 50),
+                    "gap_ms_p99": pct(gaps, 99), "rss_mb": pid_rss, "load": os.getloadavg()[0]}
+        finally:
+            for p in reversed(procs):
+                if p.poll() is None:
+                    p.send_signal(signal.SIGTERM)
+            for p in reversed(procs):
+                try:
+                    p.wait(10)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    p.wait()
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="shorter runs")
@@ -203,6 +266,12 @@ def main() -> int:
         print("peak RSS of the boards: " + ", ".join(f"{k} {v:.0f} MB" for k, v in s4["rss_mb"].items()))
     else:
         print("four simavr boards: not built (make -C firmware all)")
+    svc = bench_service(wall_s, 30.0)
+    if svc["available"]:
+        print(f"the service (four simavr boards, camera 30 Hz, Zenoh via a router, {wall_s:.0f} s): "
+              f"{svc['ratio']:.3f}x real time, {svc['fps']:.1f} frames/s received, frame gaps median "
+              f"{svc['gap_ms_p50']:.1f} ms p99 {svc['gap_ms_p99']:.1f} ms, sim process peak RSS {svc['rss_mb']:.0f} MB, "
+              f"load average {svc['load']:.2f}")
     print(json.dumps({"headless_speedup": round(pct(real, 50), 1), "render_ms_p50": round(pct(render_ms, 50), 2),
                       "simavr4_speedup": None if simavr4 is None else round(simavr4, 3)}))
     return 0

@@ -37,6 +37,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--left-team", choices=("yellow", "blue"), default="yellow", help="who defends the left goal")
     p.add_argument("--no-render", action="store_true", help="publish ground truth only, no frames")
     p.add_argument("--ideal-motors", action="store_true", help="no dead band, spread or acceleration limit")
+    p.add_argument("--battery-drain", type=float, default=0.0, metavar="FRACTION_PER_S",
+                   help="speed lost per second of driving, e.g. 0.0004 (about 20%% over a match; default off)")
     p.add_argument("--start", action="store_true", help="start the match (kick-off) at once")
     bus.add_session_arguments(p)
     args = p.parse_args(argv)
@@ -64,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
                           height=args.height, speed=args.speed, firmware=args.firmware, elf=args.elf,
                           link_dir=args.link_dir, seed=args.seed, match_s=args.match_s,
                           left_team=args.left_team, render=not args.no_render, start=args.start,
-                          ideal_motors=args.ideal_motors)
+                          ideal_motors=args.ideal_motors, battery_drain_per_s=args.battery_drain)
     with bus.Node("sim", bus.SessionOptions.from_args(args)) as node:
         SimService(node, opts).run()
     return 0

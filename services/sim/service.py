@@ -46,6 +46,7 @@ class ServiceOptions:
     jpeg_quality: int = 80
     start: bool = False  # start the match (kick-off) at once
     ideal_motors: bool = False
+    battery_drain_per_s: float = 0.0
 
 
 class SimService:
@@ -54,7 +55,7 @@ class SimService:
         self.opts = opts
         base = load_pitch(opts.pitch)
         self.pitch = base.for_resolution(opts.width, opts.height) if (opts.width, opts.height) != base.camera.size else base
-        motors = MotorParams.ideal_motors() if opts.ideal_motors else MotorParams()
+        motors = MotorParams.ideal_motors() if opts.ideal_motors else MotorParams(battery_drain_per_s=opts.battery_drain_per_s)
         self.sim = Simulation(SimConfig(field=Field.from_pitch(base), motors=motors, seed=opts.seed,
                                         match_s=opts.match_s, left_team=opts.left_team), pitch=self.pitch)
         self.rng = np.random.default_rng(opts.seed + 1)

@@ -35,6 +35,7 @@ MAX_BOXES_PER_COLOUR = 2  # red needs two (its hue wraps round 180 -> 0)
 MIN_AREA_RANGE = (1, 5000)  # px at 640x480
 SAMPLE_RADIUS_MAX = 10  # px
 SAMPLE_MARGIN = (4, 30, 30)  # widened by this beyond what the sampled pixels span (H, S, V)
+MIN_OUTLINE_AREA_PX = 20000  # a pitch outline smaller than this (px at 640x480) is a slip of the mouse
 SAMPLE_HUE_SPREAD = 12  # sampled pixels whose hue is farther than this from the click's are not the spot's
 
 
@@ -254,6 +255,18 @@ def read_min_area(folder: str | Path, number: int) -> dict[str, int]:
     return area
 
 
+def check_outline(points: list[tuple[int, int]]) -> None:
+    """The pitch outline must stay a convex quadrilateral in the files' order (top-left, top-right,
+    bottom-right, bottom-left: clockwise on the image) and span a real part of the frame."""
+    pts = np.array(points, np.float32).reshape(-1, 2)
+    if len(pts) != 4:
+        raise ValueError(f"the pitch outline needs 4 corners, not {len(pts)}")
+    area = cv2.contourArea(pts, oriented=True)  # positive for the files' order (y down)
+    if area < MIN_OUTLINE_AREA_PX or not cv2.isContourConvex(pts.reshape(-1, 1, 2)):
+        raise ValueError("the pitch outline must be a convex quadrilateral, corners clockwise from the "
+                         f"top-left, of at least {MIN_OUTLINE_AREA_PX} px (it is {abs(area):.0f} px)")
+
+
 def save(cal: Calibration, folder: str | Path) -> list[Path]:
     """Write colorN.txt and pitchN.txt (and the other three original files, unchanged, and
     min_areaN.txt) into `folder`; the pitch must still fit a camera, and what is written must
@@ -262,6 +275,7 @@ def save(cal: Calibration, folder: str | Path) -> list[Path]:
         raise ValueError("no original files to write back into (room, intrinsics, distortion)")
     files = replace(cal.files, number=cal.number, colors={k: list(v) for k, v in cal.thresholds.items()},
                     geometry={k: list(v) for k, v in cal.geometry.items()})
+    check_outline(files.geometry.get("pitch", []))
     try:
         pitch_from_files(files)
     except (ValueError, KeyError, cv2.error) as exc:

@@ -34,7 +34,7 @@ GEOMETRY_NAMES = ("pitch", "leftgoal", "rightgoal", "leftdefend", "rightdefend")
 MAX_BOXES_PER_COLOUR = 2  # red needs two (its hue wraps round 180 -> 0)
 MIN_AREA_RANGE = (1, 5000)  # px at 640x480
 SAMPLE_RADIUS_MAX = 10  # px
-SAMPLE_MARGIN = (4, 30, 30)  # widened by this beyond what the sampled pixels span (H, S, V)
+SAMPLE_MARGIN = (3, 20, 20)  # widened by this beyond what the sampled pixels span (H, S, V)
 MIN_OUTLINE_AREA_PX = 20000  # a pitch outline smaller than this (px at 640x480) is a slip of the mouse
 SAMPLE_HUE_SPREAD = 12  # sampled pixels whose hue is farther than this from the click's are not the spot's
 

@@ -132,7 +132,7 @@ def test_save_writes_the_original_format_and_reloads(frame, cal, tmp_path):
                                          "distortion0.txt", "min_area0.txt"}
     text = (out / "color0.txt").read_text()
     assert text.startswith("{'blue': [((62, 138, 117), (94, 255, 255))], 'pink': [((162, 82, 135), (180, 255, 255))]")
-    assert f"'yellow': [({new.thresholds['yellow'][0][0]}, (44, 255, 255))]" in text  # the original's layout
+    assert f"'yellow': [{new.thresholds['yellow'][0]}]" in text  # the original's layout
     assert (out / "pitch0.txt").read_text().startswith("{'rightgoal': [(621, 182), (617, 240), (618, 301)]")
     files = read_original(out, 0)
     assert files.colors == new.thresholds and files.geometry["pitch"][1] == (610, 20)

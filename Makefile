@@ -10,6 +10,7 @@ firmware: setup
 	$(MAKE) -C firmware all
 
 run: setup
+	$(MAKE) -s -C firmware avr simavr host
 	@bash scripts/run.sh
 
 test: setup

@@ -3,6 +3,7 @@
     python -m services.vision --source zenoh                 # the simulator's frames
     python -m services.vision --source camera:0 --pitch 0    # a camera, room0.txt applied
     python -m services.vision --batch video.mp4 --out world.jsonl   # offline, no Zenoh
+    python -m services.vision.calibrate --source zenoh       # the calibration page (its --help)
 
 Bad input (an unreadable or wrong-sized frame, a camera that goes away) is logged at a limited
 rate, counted in the heartbeat, and skipped; the camera is reopened by itself.
@@ -22,6 +23,7 @@ from schemas import keys
 from schemas.messages import CameraFrame, HsvRange, RobotStatus, VisionCalibration, VisionControl, now_ns
 from services.vision import autocal
 from services.vision.annotate import annotate, jpeg
+from services.vision.calibration import read_min_area
 from services.vision.pipeline import Vision, VisionConfig
 from services.vision.sources import Camera, decode_frame, folder_frames, video_frames
 from venus import bus
@@ -33,7 +35,8 @@ log = logging.getLogger("venus.vision")
 
 def build(args: argparse.Namespace) -> Vision:
     pitch = load_pitch(args.pitch, args.calibration)
-    kw = {"our_robot": args.our_robot, "camera_id": args.camera_id}
+    kw = {"our_robot": args.our_robot, "camera_id": args.camera_id,
+          "min_area": read_min_area(args.calibration, args.pitch)}  # min_areaN.txt, saved by the page
     if args.no_thresholds:
         kw["thresholds"] = {}
     return Vision(VisionConfig.from_pitch(pitch, **kw))

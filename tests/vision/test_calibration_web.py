@@ -184,7 +184,11 @@ def test_bad_requests_get_a_clear_400_and_the_page_lives_on(procs, tmp_path):
 
 
 def test_page_and_a_running_vision_service_agree_over_zenoh(browser, router, procs, tmp_path):
-    vision = procs.python("-m", "services.vision", "--source", "zenoh", "--feed-hz", "0", *router.argv())
+    # the service runs on the files with a minimum area saved by the page (min_area0.txt)
+    svc = files_copy(tmp_path / "service")
+    C.save(C.set_min_area(C.read(svc, 0), "pink", 9), svc)
+    vision = procs.python("-m", "services.vision", "--source", "zenoh", "--feed-hz", "0",
+                          "--calibration", str(svc), *router.argv())
     # the page starts from files whose blue differs from the service's: it must take the service's
     files = files_copy(tmp_path / "files")
     cal = C.set_boxes(C.read(files, 0), "blue", [[[70, 100, 100], [90, 255, 255]]])
@@ -211,6 +215,7 @@ def test_page_and_a_running_vision_service_agree_over_zenoh(browser, router, pro
             page.wait_for_function("document.getElementById('vision').dataset.agrees === 'true'", timeout=20000)
             s = state(base)
             assert s["source"] == "vision" and s["thresholds"]["blue"] == [[[62, 138, 117], [94, 255, 255]]]
+            assert s["min_area"]["pink"] == 9
             assert "in agreement" in page.inner_text("#vision")
 
             page.click("#targets button[data-name=yellow]")

@@ -1,102 +1,263 @@
 """Automatic colour calibration: the colour classes found from what a plate and the ball are.
 
 No thresholds are needed to start. From one frame with plates on the pitch:
-1. Candidate spots: small, bright, saturated discs. A white top-hat of S*V/255 with a kernel
-   wider than a spot keeps features smaller than it (spots, the ball) and drops large coloured
-   areas (a plate's background, walls); connected components of spot size remain.
-2. Plates: candidates linked within a plate's reach (metres at plate height) form groups; a
-   group of four or five is a plate. The spot nearest the group's middle is its team centre; with
-   only four corners the centre spot (faint ones are missed) is sampled at the corners' middle.
-3. Classes: corner hues split in two (three of one colour and one of the other on each plate),
-   named green and pink by the nearer prior hue; centre hues split into yellow and blue likewise;
-   the ball is the reddest saturated candidate outside every plate.
-4. Boxes: for each class, the hue range of its pixels (circular, wrapped ranges become two
-   boxes) and the saturation and value minima that best separate its pixels from the pixels
-   around every spot and across the frame (2-D histograms over S and V, cumulated).
-`adapt` refits from the spots of robots identified while running and moves the boxes a little.
+1. Candidate spots by local colour contrast: a difference of Gaussians at the spot's scale (its
+   radius in pixels from the pitch model) on the chroma channels of CIE Lab (and, weakly, its
+   lightness) responds to any small disc that differs in colour from what is around it. Local
+   maxima inside the pitch outline (seen at plate height) are kept only if they are disc-like:
+   the response on a ring around the peak never points the peak's way, which drops the white
+   lines' and walls' edges (a line's response runs along it).
+2. Plate hypotheses in pitch metres at plate height: a centre with corners at the known
+   distance, at right angles to each other (three or four of them); candidates left over that
+   form four (or three) corners of the known square are a plate whose centre spot is hidden.
+3. Classes: the corner hues split in two (three of one colour and one of the other on each
+   plate), the centre hues into one or two. The names come from the one common hue shift that
+   best maps every class onto its nominal hue (green/pink for corners, yellow/blue for centres,
+   red for the ball), so a camera with shifted hues is named right. The ball is the compact,
+   saturated blob off every plate whose hue is nearest the (shifted) red.
+4. Boxes: for each class, the hue range of its spots' pixels (circular; a range through 0 gives
+   two boxes), never past the midpoint to another class, and the saturation and value minima
+   that best separate its spots' pixels from those around every spot and across the pitch.
+
+`Adapter` keeps the boxes adapted while running: every few frames it refits each class on the
+spots of confidently identified robots and moves slow exponential averages of each class's
+statistics (hue centre and range, S and V minima) towards the refit, with guards against drift
+(a refit far from the current statistics, or with too few pixels, is ignored; each step is
+bounded; S and V minima never fall below floors, hue ranges never cross).
 Units: pixels, OpenCV HSV (H 0..180).
 """
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
 
 from services.vision.spots import COLOURS, Thresholds
-from venus.pitch import PLATE_HEIGHT_M, Pitch
+from venus.pitch import BALL_CENTRE_HEIGHT_M, BALL_RADIUS_M, PLATE_HEIGHT_M, Pitch
 
-PRIOR_HUE = {"red": 0.0, "yellow": 30.0, "green": 60.0, "blue": 105.0, "pink": 162.0}
+PRIOR_HUE = {"red": 178.0, "yellow": 30.0, "green": 60.0, "blue": 105.0, "pink": 162.0}
 SPOT_RADIUS_M = 0.017
+SIGMA = [0.5, 2.0]  # the difference of Gaussians: inner sigma in spot radii, outer / inner
+CORNER_M = 0.045 * math.sqrt(2.0)  # plate centre to a corner spot
+SIDE_M = 0.09  # between neighbouring corner spots
+S_FLOOR, V_FLOOR = 40, 40  # no box reaches below these (grey carpet, shadows)
 
 
-def _hue_dist(a: np.ndarray | float, b: float) -> np.ndarray:
-    d = np.abs(np.asarray(a, dtype=np.float64) - b) % 180.0
+def _hue_dist(a, b) -> np.ndarray:
+    d = np.abs(np.asarray(a, dtype=np.float64) - np.asarray(b, dtype=np.float64)) % 180.0
     return np.minimum(d, 180.0 - d)
 
 
-def _circ_mean(h: np.ndarray) -> float:
+def _hue_diff(a, b) -> np.ndarray:
+    """a - b on the hue circle, in (-90, 90]."""
+    return ((np.asarray(a, dtype=np.float64) - b + 90.0) % 180.0) - 90.0
+
+
+def _circ_mean(h, w=None) -> float:
     ang = np.asarray(h, dtype=np.float64) * (2 * np.pi / 180.0)
-    return float(np.arctan2(np.sin(ang).mean(), np.cos(ang).mean()) * 180.0 / (2 * np.pi)) % 180.0
+    w = np.ones_like(ang) if w is None else np.asarray(w, dtype=np.float64)
+    return float(np.arctan2((np.sin(ang) * w).sum(), (np.cos(ang) * w).sum()) * 180.0 / (2 * np.pi)) % 180.0
 
 
-def candidates(frame: np.ndarray, pitch: Pitch) -> tuple[np.ndarray, list[dict]]:
-    """Spot-like peaks: (hsv image, list of {x, y, area, h, s, v}), strongest first.
+@dataclass
+class Candidate:
+    x: float  # px
+    y: float
+    strength: float
+    h: float  # circular mean hue of the disc, saturation-weighted
+    s: float  # median saturation
+    v: float
+    mx: float = 0.0  # pitch metres at plate height
+    my: float = 0.0
 
-    Spots are small discs brighter than what is around them (a plate's background may be as
-    saturated as its spots, but it is darker) and clearly coloured: a white top-hat of V over
-    the coloured pixels, smoothed at the spot's scale; its local maxima are the candidates, so
-    spots that touch still give one peak each.
-    """
-    mpp = pitch.camera.metres_per_pixel(PLATE_HEIGHT_M)
-    r_px = SPOT_RADIUS_M / mpp
-    hsv = cv2.cvtColor(cv2.GaussianBlur(frame, (3, 3), 0), cv2.COLOR_BGR2HSV)
-    s_ch, v_ch = hsv[..., 1], hsv[..., 2]
-    score = np.where(s_ch >= 45, v_ch, 0).astype(np.uint8)
-    k = int(2 * 2.6 * r_px) | 1
-    top = cv2.morphologyEx(score, cv2.MORPH_TOPHAT, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
-    smooth = cv2.GaussianBlur(top.astype(np.float32), (0, 0), max(1.0, r_px / 1.5))
-    nms = int(1.6 * r_px) | 1
-    peaks = (smooth >= cv2.dilate(smooth, np.ones((nms, nms), np.uint8))) & (smooth > 8.0)
-    ys, xs = np.nonzero(peaks)
-    vals = smooth[ys, xs]
-    if len(vals) == 0:
-        return hsv, []
-    level = 0.3 * float(np.median(np.sort(vals)[-8:]))
+
+@dataclass
+class Found:
+    """What `find_classes` saw: spots per class (x, y, radius px), plates, the ball, the shift."""
+
+    classes: dict[str, list[tuple[float, float, float]]]
+    plates: list[dict]
+    ball: Candidate | None
+    hue_shift: float
+    candidates: list[Candidate] = field(default_factory=list)
+
+
+def spot_radius_px(pitch: Pitch) -> float:
+    return SPOT_RADIUS_M / pitch.camera.metres_per_pixel(PLATE_HEIGHT_M)
+
+
+_RING = np.exp(1j * np.linspace(0, 2 * np.pi, 16, endpoint=False))
+
+
+def candidates(frame: np.ndarray, pitch: Pitch, hsv: np.ndarray | None = None, min_s: float = 28.0,
+               max_candidates: int = 120, rel_strength: float = 0.4) -> list[Candidate]:
+    """Disc-like local colour-contrast peaks inside the pitch, strongest first."""
+    r = spot_radius_px(pitch)
+    lab = cv2.cvtColor(frame.astype(np.float32) * (1.0 / 255.0), cv2.COLOR_BGR2Lab)
+    lab[..., 0] *= 0.4  # lightness counts, but less than colour (lines, tiles are grey)
+    s1 = max(0.8, SIGMA[0] * r)
+    dog = cv2.GaussianBlur(lab, (0, 0), s1) - cv2.GaussianBlur(lab, (0, 0), SIGMA[1] * s1)
+    resp = np.sqrt((dog * dog).sum(axis=2))
+    h, w = resp.shape
+    inside = np.zeros((h, w), np.uint8)
+    for height, grow in ((PLATE_HEIGHT_M, 0.04), (BALL_CENTRE_HEIGHT_M, 0.0)):
+        half = np.array([pitch.length_m / 2 + grow, pitch.width_m / 2 + grow])
+        corners = np.array([[-1, 1], [1, 1], [1, -1], [-1, -1]]) * half
+        edge = np.concatenate([corners[k] + np.linspace(0, 1, 12)[:, None] * (corners[(k + 1) % 4] - corners[k])
+                               for k in range(4)])
+        poly = pitch.pitch_to_pixel(edge, height)
+        cv2.fillPoly(inside, [np.round(poly).astype(np.int32)], 1)
+    nms = int(2 * r) | 1
+    peak = (resp >= cv2.dilate(resp, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (nms, nms)))) & (inside > 0)
+    ys, xs = np.nonzero(peak & (resp > 4.0))
+    vals = resp[ys, xs]
     order = np.argsort(-vals)
-    out = []
-    h, w = hsv.shape[:2]
-    rr = max(1, int(round(0.6 * r_px)))
+    if hsv is None:
+        hsv = cv2.cvtColor(cv2.GaussianBlur(frame, (3, 3), 0), cv2.COLOR_BGR2HSV)
+    rr = max(1, int(round(0.55 * r)))
+    step = 1.0 * r
+    dirs = np.exp(1j * np.linspace(0, np.pi, 8, endpoint=False))
+    out: list[Candidate] = []
     for i in order:
-        if vals[i] < level:
-            break
         x, y = int(xs[i]), int(ys[i])
-        if any(abs(c["x"] - x) < 0.8 * r_px and abs(c["y"] - y) < 0.8 * r_px for c in out):
+        # a line or an edge: along it, the response stays high on both sides of the peak
+        ax = np.clip(np.round(x + step * dirs.real).astype(int), 0, w - 1)
+        ay = np.clip(np.round(y + step * dirs.imag).astype(int), 0, h - 1)
+        bx = np.clip(np.round(x - step * dirs.real).astype(int), 0, w - 1)
+        by = np.clip(np.round(y - step * dirs.imag).astype(int), 0, h - 1)
+        if float(np.minimum(resp[ay, ax], resp[by, bx]).max()) > 0.75 * float(vals[i]):
             continue
         patch = hsv[max(0, y - rr):y + rr + 1, max(0, x - rr):x + rr + 1].reshape(-1, 3)
-        if np.median(patch[:, 1]) < 45:
+        s_med = float(np.median(patch[:, 1]))
+        if s_med < min_s:
             continue
-        out.append({"x": float(x), "y": float(y), "area": float(vals[i]),
-                    "h": _circ_mean(patch[:, 0]), "s": float(np.median(patch[:, 1])),
-                    "v": float(np.median(patch[:, 2]))})
-    return hsv, out
+        out.append(Candidate(float(x), float(y), float(vals[i]), _circ_mean(patch[:, 0], patch[:, 1].astype(float) + 1),
+                             s_med, float(np.median(patch[:, 2]))))
+        if len(out) >= max_candidates:
+            break
+    if out:  # weak ones are texture, line crossings and fringes: spots stand out
+        top = np.sort([c.strength for c in out])[-12:]
+        out = [c for c in out if c.strength >= rel_strength * float(np.median(top))]
+        m = pitch.pixel_to_pitch([[c.x, c.y] for c in out], PLATE_HEIGHT_M)
+        for c, (mx, my) in zip(out, m):
+            c.mx, c.my = float(mx), float(my)
+    return out
 
 
-_RING = np.exp(1j * np.linspace(0, 2 * np.pi, 24, endpoint=False))
+def _angle_error(vecs: np.ndarray) -> float:
+    """RMS deviation (degrees) of the corner directions from a common right-angle grid."""
+    a = np.arctan2(vecs[:, 1], vecs[:, 0]) * 4.0  # right angles fold onto one direction
+    mean = math.atan2(float(np.sin(a).mean()), float(np.cos(a).mean()))
+    d = np.angle(np.exp(1j * (a - mean))) / 4.0
+    return float(np.degrees(np.sqrt((d * d).mean())))
 
 
-def _isolated(img: np.ndarray, x: int, y: int, radius: float, peak: float) -> bool:
-    """A disc-like peak: the ring around it is low all the way round (a line's edge is not)."""
-    h, w = img.shape
-    xs = np.clip(np.round(x + radius * _RING.real).astype(int), 0, w - 1)
-    ys = np.clip(np.round(y + radius * _RING.imag).astype(int), 0, h - 1)
-    ring = img[ys, xs]
-    return float(np.sort(ring)[-3]) < 0.6 * peak
+def find_plates(cands: list[Candidate], lo: float = 0.5, hi: float = 1.35, tol_deg: float = 20.0,
+                tol_r: float = 0.15) -> list[dict]:
+    """Plates as {'centre': index or None, 'corners': [indices], 'x', 'y' (px)}: best first.
+
+    The plate's size is only roughly known (the image scale is "about" known): corners are
+    taken between `lo` and `hi` times the nominal centre-corner distance, at consistent
+    distances from their centre and at right angles. Hypotheses: a centre candidate with 3 or
+    4 corners, or 3-4 corners of a square whose centre spot is hidden. Each scores its spots,
+    its strength and its geometry; candidates are used by one plate at most."""
+    n = len(cands)
+    if n == 0:
+        return []
+    m = np.array([[c.mx, c.my] for c in cands])
+    strength = np.array([c.strength for c in cands])
+    s_max = float(strength.max())
+    d = np.hypot(m[:, None, 0] - m[None, :, 0], m[:, None, 1] - m[None, :, 1])
+    hyps = []
+
+    def consider(centre_xy: np.ndarray, pts: list[int], centre: int | None) -> None:
+        vecs = m[pts] - centre_xy
+        rad = np.hypot(vecs[:, 0], vecs[:, 1])
+        if rad.min() < lo * CORNER_M or rad.max() > hi * CORNER_M:
+            return
+        rel = float(rad.std() / rad.mean())
+        ang = _angle_error(vecs)
+        if rel > tol_r or ang > tol_deg:
+            return
+        off = 0.0
+        if centre is not None:  # the centre spot sits in the middle of its corners' square
+            sq = _square_centre(m[pts], strict=False)
+            off = float(np.hypot(*(sq - centre_xy))) / float(rad.mean())
+            if off > 0.3:
+                return
+        idx = pts + ([centre] if centre is not None else [])
+        score = len(idx) + 0.6 * float(strength[idx].mean()) / s_max - 0.5 * (rel / tol_r + ang / tol_deg + off / 0.3)
+        hyps.append((score, centre, pts))
+
+    for i in range(n):  # i the centre
+        near = np.flatnonzero((d[i] > lo * CORNER_M) & (d[i] < hi * CORNER_M))
+        near = near[np.argsort(-strength[near])][:7].tolist()
+        for k in (4, 3):
+            for combo in _combos(near, k):
+                consider(m[i], combo, i)
+    for i in range(n):  # i a corner of a plate whose centre is hidden
+        near = [j for j in range(i + 1, n) if d[i, j] < 2 * hi * CORNER_M]
+        near = sorted(near, key=lambda j: -strength[j])[:7]
+        for k in (3, 2):
+            for combo in _combos(near, k):
+                pts = [i, *combo]
+                c = _square_centre(m[pts])
+                if c is not None:
+                    consider(c, pts, None)
+    used: set[int] = set()
+    plates = []
+    for sc, centre, pts in sorted(hyps, key=lambda t: -t[0]):
+        idx = pts + ([centre] if centre is not None else [])
+        if any(j in used for j in idx):
+            continue
+        used.update(idx)
+        plates.append({"centre": centre, "corners": list(pts), "score": sc})
+    for p in plates:
+        idx = [p["centre"]] if p["centre"] is not None else p["corners"]
+        p["x"] = float(np.mean([cands[j].x for j in idx]))
+        p["y"] = float(np.mean([cands[j].y for j in idx]))
+    return plates
 
 
-def _two_means(h: np.ndarray, a: float, b: float) -> np.ndarray:
-    """Split hues into the classes nearest two centres, refined a few times; 0 -> a, 1 -> b."""
-    for _ in range(5):
+def _combos(items: list[int], k: int):
+    from itertools import combinations
+    return [list(c) for c in combinations(items, k)]
+
+
+def _square_centre(pts: np.ndarray, strict: bool = True) -> np.ndarray | None:
+    """The centre of the square whose corners include `pts` (3 or 4 of them), or None when
+    they are no square's (`strict`; hand-placed spots are far from exact)."""
+    d = np.hypot(*(pts[:, None, :] - pts[None, :, :]).transpose(2, 0, 1))
+    if not strict:
+        if len(pts) == 4:
+            return pts.mean(axis=0)
+        i, j = np.unravel_index(int(np.argmax(d)), d.shape)
+        return (pts[i] + pts[j]) / 2.0
+    if len(pts) == 4:
+        c = pts.mean(axis=0)
+        e = np.sort(d[np.triu_indices(4, 1)])  # four sides, then two diagonals
+        if e[5] > 1.3 * e[4] or e[3] > 1.4 * e[0] or abs(e[4:].mean() / e[:4].mean() - math.sqrt(2)) > 0.3:
+            return None
+        return c
+    i, j = np.unravel_index(int(np.argmax(d)), d.shape)
+    k = 3 - i - j
+    a, b = d[i, k], d[j, k]
+    if max(a, b) > 1.25 * min(a, b) or abs(d[i, j] / ((a + b) / 2) - math.sqrt(2)) > 0.3:
+        return None
+    return (pts[i] + pts[j]) / 2.0
+
+
+def _two_means(h: np.ndarray) -> np.ndarray:
+    """Hues in two circular clusters (0/1), started from the two farthest apart."""
+    if len(h) < 2:
+        return np.zeros(len(h), int)
+    dd = _hue_dist(h[:, None], h[None, :])
+    i, j = np.unravel_index(int(np.argmax(dd)), dd.shape)
+    a, b = float(h[i]), float(h[j])
+    lab = np.zeros(len(h), int)
+    for _ in range(8):
         lab = (_hue_dist(h, b) < _hue_dist(h, a)).astype(int)
         if lab.min() == lab.max():
             break
@@ -104,79 +265,94 @@ def _two_means(h: np.ndarray, a: float, b: float) -> np.ndarray:
     return lab
 
 
-def find_classes(frame: np.ndarray, pitch: Pitch) -> tuple[np.ndarray, dict[str, list[tuple[float, float, float]]]]:
+def _naming(groups: list[tuple[list[str], list[float]]]) -> tuple[list[dict[int, str]], float]:
+    """For each group (candidate names, cluster mean hues), the naming and common hue shift that
+    best map the clusters onto the names' nominal hues."""
+    import itertools
+    options = []
+    for names, means in groups:
+        opts = [dict(zip(range(len(means)), p)) for p in itertools.permutations(names, len(means))]
+        options.append(opts)
+    best = None
+    for combo in itertools.product(*options):
+        obs, pri = [], []
+        for (names, means), naming in zip(groups, combo):
+            for k, mu in enumerate(means):
+                obs.append(mu)
+                pri.append(PRIOR_HUE[naming[k]])
+        diffs = _hue_diff(np.array(obs), np.array(pri))
+        shift = _circ_mean(diffs * 1.0 % 180.0)
+        shift = float(_hue_diff(shift, 0.0))
+        res = float((_hue_diff(diffs, shift) ** 2).sum())
+        if best is None or res < best[0]:
+            best = (res, list(combo), shift)
+    return best[1], best[2]
+
+
+def find_classes(frame: np.ndarray, pitch: Pitch, hsv: np.ndarray | None = None) -> Found:
     """Spots per colour class as (x px, y px, radius px), from the frame alone."""
-    hsv, cands = candidates(frame, pitch)
-    mpp = pitch.camera.metres_per_pixel(PLATE_HEIGHT_M)
-    r_px = SPOT_RADIUS_M / mpp
+    if hsv is None:
+        hsv = cv2.cvtColor(cv2.GaussianBlur(frame, (3, 3), 0), cv2.COLOR_BGR2HSV)
+    cands = candidates(frame, pitch, hsv)
+    r = spot_radius_px(pitch)
     classes: dict[str, list[tuple[float, float, float]]] = {c: [] for c in COLOURS}
-    if not cands:
-        return hsv, classes
-    xy = np.array([[c["x"], c["y"]] for c in cands])
-    m = pitch.pixel_to_pitch(xy, PLATE_HEIGHT_M)
-    link = 0.105  # centre-corner and side distances of a plate are below this, metres
-    n = len(cands)
-    parent = list(range(n))
-
-    def root(i: int) -> int:
-        while parent[i] != i:
-            i = parent[i]
-        return i
-
-    d = np.hypot(m[:, None, 0] - m[None, :, 0], m[:, None, 1] - m[None, :, 1])
-    for i in range(n):
-        for j in range(i + 1, n):
-            if d[i, j] < link:
-                parent[root(i)] = root(j)
-    groups: dict[int, list[int]] = {}
-    for i in range(n):
-        groups.setdefault(root(i), []).append(i)
-    plates, singles = [], []
-    for g in groups.values():
-        (plates if 4 <= len(g) <= 5 else singles if len(g) == 1 else []).append(g)
-    corners, centres = [], []  # (x, y, hue)
-    for g in plates:
-        mid = xy[g].mean(axis=0)
-        if len(g) == 5:
-            ci = min(g, key=lambda i: np.hypot(*(xy[i] - mid)))
-            centres.append((xy[ci, 0], xy[ci, 1], cands[ci]["h"]))
-            corner = [i for i in g if i != ci]
-        else:
-            corner = list(g)
-            mid = xy[corner].mean(axis=0)
-            x, y, rr = int(round(mid[0])), int(round(mid[1])), max(1, int(r_px * 0.5))
-            patch = hsv[max(0, y - rr):y + rr + 1, max(0, x - rr):x + rr + 1].reshape(-1, 3)
-            if len(patch) and np.median(patch[:, 1]) > 25:
-                centres.append((mid[0], mid[1], _circ_mean(patch[:, 0])))
-        corners.extend((xy[i, 0], xy[i, 1], cands[i]["h"]) for i in corner)
-    if corners:
-        h = np.array([c[2] for c in corners])
-        lab = _two_means(h, PRIOR_HUE["green"], PRIOR_HUE["pink"])
-        names = _name_pair(h, lab, "green", "pink")
-        for c, l in zip(corners, lab):
-            classes[names[l]].append((c[0], c[1], r_px))
-    if centres:
-        h = np.array([c[2] for c in centres])
-        lab = _two_means(h, PRIOR_HUE["yellow"], PRIOR_HUE["blue"])
-        names = _name_pair(h, lab, "yellow", "blue")
-        for c, l in zip(centres, lab):
-            classes[names[l]].append((c[0], c[1], r_px))
-    reds = [cands[g[0]] for g in singles if _hue_dist(cands[g[0]]["h"], 0.0) < 14 and cands[g[0]]["s"] > 60]
-    if reds:
-        ball = max(reds, key=lambda c: c["s"] * c["area"])
-        classes["red"].append((ball["x"], ball["y"], math.sqrt(ball["area"] / math.pi)))
-    return hsv, classes
-
-
-def _name_pair(h: np.ndarray, lab: np.ndarray, a: str, b: str) -> dict[int, str]:
-    """Name the two clusters by the nearer prior hue (one cluster: by its own nearer prior)."""
-    means = {l: _circ_mean(h[lab == l]) for l in set(lab.tolist())}
-    if len(means) == 1:
-        (l, mu), = means.items()
-        return {l: a if _hue_dist(mu, PRIOR_HUE[a]) <= _hue_dist(mu, PRIOR_HUE[b]) else b}
-    cost_ab = _hue_dist(means[0], PRIOR_HUE[a]) + _hue_dist(means[1], PRIOR_HUE[b])
-    cost_ba = _hue_dist(means[0], PRIOR_HUE[b]) + _hue_dist(means[1], PRIOR_HUE[a])
-    return {0: a, 1: b} if cost_ab <= cost_ba else {0: b, 1: a}
+    plates = find_plates(cands)
+    if not plates:
+        return Found(classes, [], None, 0.0, cands)
+    corners = [j for p in plates for j in p["corners"]]
+    centres = [p["centre"] for p in plates if p["centre"] is not None]
+    # a plate seen by its corners only: its centre spot sampled at the square's centre, unless
+    # that is pale (hidden, or too washed out to learn from)
+    s_corner = float(np.median([cands[j].s for j in corners]))
+    rc = max(1, int(round(0.4 * r)))
+    for p in plates:
+        if p["centre"] is not None:
+            continue
+        x, y = int(round(p["x"])), int(round(p["y"]))
+        patch = hsv[max(0, y - rc):y + rc + 1, max(0, x - rc):x + rc + 1].reshape(-1, 3)
+        if len(patch) and np.median(patch[:, 1]) >= 0.4 * s_corner:
+            cands.append(Candidate(p["x"], p["y"], 0.0, _circ_mean(patch[:, 0], patch[:, 1].astype(float) + 1),
+                                   float(np.median(patch[:, 1])), float(np.median(patch[:, 2]))))
+            p["centre"] = len(cands) - 1
+            p["sampled"] = True
+            centres.append(p["centre"])
+    ch = np.array([cands[j].h for j in corners])
+    clab = _two_means(ch)
+    groups = [(["green", "pink"], [_circ_mean(ch[clab == k]) for k in sorted(set(clab.tolist()))])]
+    c_ids = sorted(set(clab.tolist()))
+    th = np.array([cands[j].h for j in centres])
+    tlab = _two_means(th) if len(th) else np.zeros(0, int)
+    if len(th) >= 2 and len(set(tlab.tolist())) == 2:
+        m0, m1 = _circ_mean(th[tlab == 0]), _circ_mean(th[tlab == 1])
+        if _hue_dist(m0, m1) < 20:  # one team only
+            tlab[:] = 0
+    t_ids = sorted(set(tlab.tolist()))
+    if len(th):
+        groups.append((["yellow", "blue"], [_circ_mean(th[tlab == k]) for k in t_ids]))
+    namings, shift = _naming(groups)
+    for j, l in zip(corners, clab):
+        classes[namings[0][c_ids.index(l)]].append((cands[j].x, cands[j].y, r))
+    if len(th):
+        for j, l in zip(centres, tlab):
+            classes[namings[1][t_ids.index(l)]].append((cands[j].x, cands[j].y, r))
+    # the ball: a saturated disc off every plate, nearest the shifted red
+    on_plate = set(corners) | set(centres)
+    pm = [(p["x"], p["y"]) for p in plates]
+    red = (PRIOR_HUE["red"] + shift) % 180.0
+    mpp = pitch.camera.metres_per_pixel(BALL_CENTRE_HEIGHT_M)
+    plate_px = 0.12 / mpp
+    best, best_d = None, 22.0
+    sats = [cands[j].s for j in on_plate]
+    s_min = 0.5 * float(np.median(sats)) if sats else 60.0
+    for j, c in enumerate(cands):
+        if j in on_plate or c.s < s_min or any(math.hypot(c.x - x, c.y - y) < plate_px for x, y in pm):
+            continue
+        dh = float(_hue_dist(c.h, red))
+        if dh < best_d:
+            best, best_d = c, dh
+    if best is not None:
+        classes["red"].append((best.x, best.y, BALL_RADIUS_M / mpp))
+    return Found(classes, plates, best, shift, cands)
 
 
 def _disc_pixels(hsv: np.ndarray, spots: list[tuple[float, float, float]], r0: float, r1: float) -> np.ndarray:
@@ -186,55 +362,133 @@ def _disc_pixels(hsv: np.ndarray, spots: list[tuple[float, float, float]], r0: f
     for x, y, r in spots:
         R = int(math.ceil(r * r1)) + 1
         x0, y0, x1, y1 = max(0, int(x) - R), max(0, int(y) - R), min(w, int(x) + R + 1), min(h, int(y) + R + 1)
+        if x1 <= x0 or y1 <= y0:
+            continue
         yy, xx = np.mgrid[y0:y1, x0:x1]
         dd = np.hypot(xx - x, yy - y) / r
         out.append(hsv[y0:y1, x0:x1][(dd >= r0) & (dd < r1)])
     return np.concatenate(out) if out else np.empty((0, 3), np.uint8)
 
 
-def fit_boxes(hsv: np.ndarray, classes: dict[str, list[tuple[float, float, float]]],
-              rng: np.random.Generator | None = None) -> Thresholds:
-    """HSV boxes per class with spots: hue range of its pixels, S and V minima chosen against
-    the ring around every spot and a sample of the whole frame."""
+@dataclass
+class ClassStats:
+    """One colour class: hue centre and range (offsets from the centre), S and V minima."""
+
+    hue: float
+    lo: float  # offset below the centre (negative)
+    hi: float  # offset above the centre
+    s_lo: float
+    v_lo: float
+    n: int = 0  # pixels in the last fit
+
+    def boxes(self) -> list:
+        return _hue_boxes(self.hue + self.lo, self.hue + self.hi, int(round(self.s_lo)), int(round(self.v_lo)))
+
+
+def fit_stats(hsv: np.ndarray, classes: dict[str, list[tuple[float, float, float]]],
+              rng: np.random.Generator | None = None, negatives: np.ndarray | None = None,
+              protect: list[tuple[float, float, float]] = ()) -> dict[str, ClassStats]:
+    """Statistics per class with spots: hue range of its pixels, S and V minima chosen against
+    the ring around every spot and a sample of the whole frame. `protect`: more places (x, y,
+    radius px) that are no negatives (where a plate's unseen spots must be)."""
     rng = rng or np.random.default_rng(0)
     every = [s for v in classes.values() for s in v]
-    ring = _disc_pixels(hsv, every, 1.5, 2.6)
-    flat = hsv.reshape(-1, 3)
-    neg_all = np.concatenate([ring, flat[rng.integers(0, len(flat), 20000)]])
-    boxes: Thresholds = {}
+    h, w = hsv.shape[:2]
+    near = np.zeros((h, w), np.uint8)
+    spot = np.zeros((h, w), np.uint8)
+    for x, y, r in every:
+        c = (int(round(x)), int(round(y)))
+        cv2.circle(near, c, int(round(2.8 * r)), 1, -1)
+        cv2.circle(spot, c, int(round(1.8 * r)), 1, -1)
+    for x, y, r in protect:
+        cv2.circle(spot, (int(round(x)), int(round(y))), int(round(1.8 * r)), 1, -1)
+    ring = hsv[(near > 0) & (spot == 0)]  # around the spots, not on any of them
+    if negatives is None:
+        idx = rng.integers(0, h * w, 20000)
+        negatives = hsv.reshape(-1, 3)[idx[spot.reshape(-1)[idx] == 0]]
+    neg_all = np.concatenate([ring, negatives])
+    n_neg_px = len(ring) + len(negatives) * (h * w) / max(1, len(negatives)) * 0.5  # what they stand for
     mus = {}
     for name, spots in classes.items():
         if spots:
-            pos = _disc_pixels(hsv, spots, 0.0, 0.7)
+            pos = _disc_pixels(hsv, spots, 0.0, 0.6)
+            pos = pos[pos[:, 1] >= 20]
             if len(pos) >= 5:
-                mus[name] = (_circ_mean(pos[:, 0]), pos)
-    for name, (mu, pos) in mus.items():
-        dpos = ((pos[:, 0].astype(float) - mu + 90.0) % 180.0) - 90.0
-        lo_d, hi_d = np.percentile(dpos, 1) - 4.0, np.percentile(dpos, 99) + 4.0
-        for other, (mo, _) in mus.items():  # never reach past the midpoint to another class
-            if other == name:
-                continue
-            dd = ((mo - mu + 90.0) % 180.0) - 90.0
-            if dd > 0:
-                hi_d = min(hi_d, dd / 2.0 - 0.5)
-            else:
-                lo_d = max(lo_d, dd / 2.0 + 0.5)
-        dneg = ((neg_all[:, 0].astype(float) - mu + 90.0) % 180.0) - 90.0
+                mus[name] = (_circ_mean(pos[:, 0], pos[:, 1].astype(float)), pos, _disc_pixels(hsv, spots, 0.0, 1.0))
+    out: dict[str, ClassStats] = {}
+    for name, (mu, pos, disc) in mus.items():
+        dpos = _hue_diff(pos[:, 0].astype(float), mu)
+        lo_d, hi_d = np.percentile(dpos, 2) - 5.0, np.percentile(dpos, 98) + 5.0
+        lo_d, hi_d = _cap(name, mu, lo_d, hi_d, {k: v[0] for k, v in mus.items()})
+        dneg = _hue_diff(neg_all[:, 0].astype(float), mu)
         neg = neg_all[(dneg >= lo_d) & (dneg <= hi_d)]
-        s_lo, v_lo = _sv_minima(pos, neg)
-        boxes[name] = _hue_boxes(mu + lo_d, mu + hi_d, s_lo, v_lo)
-    return boxes
+        s_lo, v_lo = _sv_path(hsv, classes[name], mu + lo_d, mu + hi_d, pos, neg, n_neg_px)
+        out[name] = ClassStats(mu, float(lo_d), float(hi_d), float(s_lo), float(v_lo), len(pos))
+    return out
 
 
-def _sv_minima(pos: np.ndarray, neg: np.ndarray) -> tuple[int, int]:
-    bins = np.arange(0, 257, 8)
-    hp, _, _ = np.histogram2d(pos[:, 1], pos[:, 2], bins=(bins, bins))
-    hn, _, _ = np.histogram2d(neg[:, 1], neg[:, 2], bins=(bins, bins))
-    cp = hp[::-1, ::-1].cumsum(0).cumsum(1)[::-1, ::-1] / max(1, len(pos))  # fraction with S>=s, V>=v
-    cn = hn[::-1, ::-1].cumsum(0).cumsum(1)[::-1, ::-1] / max(1, len(pos))
-    score = cp - 3.0 * cn
-    i, j = np.unravel_index(int(np.argmax(score)), score.shape)
-    return int(bins[i]), int(bins[j])
+def _cap(name: str, mu: float, lo_d: float, hi_d: float, others: dict[str, float]) -> tuple[float, float]:
+    """Never reach past the midpoint to another class's hue."""
+    for other, mo in others.items():
+        if other == name:
+            continue
+        dd = float(_hue_diff(mo, mu))
+        if dd > 0:
+            hi_d = min(hi_d, dd / 2.0 - 0.5)
+        else:
+            lo_d = max(lo_d, dd / 2.0 + 0.5)
+    return min(lo_d, -1.0), max(hi_d, 1.0)
+
+
+def _hue_mask(hue: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    d = _hue_diff(hue.astype(np.float32), (lo + hi) / 2.0)
+    return np.abs(d) <= (hi - lo) / 2.0
+
+
+def _sv_path(hsv: np.ndarray, spots: list[tuple[float, float, float]], h_lo: float, h_hi: float,
+             core: np.ndarray, neg: np.ndarray, n_neg_px: float, steps: int = 20) -> tuple[int, int]:
+    """S and V minima: from the spots' median (strict) down towards the floors (loose), as far
+    as each spot stays a blob of its own size (a plate's background, or a neighbour, would join
+    it) and the pixels elsewhere in its hue range stay few; then back off part of the way for a
+    margin both ways."""
+    s_hi = float(np.percentile(core[:, 1], 40))
+    v_hi = float(np.percentile(core[:, 2], 40))
+    patches = []
+    h, w = hsv.shape[:2]
+    for x, y, r in spots:
+        R = int(math.ceil(3.0 * r))
+        x0, y0, x1, y1 = max(0, int(x) - R), max(0, int(y) - R), min(w, int(x) + R + 1), min(h, int(y) + R + 1)
+        if x1 - x0 < 3 or y1 - y0 < 3:
+            continue
+        p = hsv[y0:y1, x0:x1]
+        yy, xx = np.mgrid[y0:y1, x0:x1]
+        centre = np.hypot(xx - x, yy - y) <= max(1.0, 0.5 * r)
+        patches.append((p[..., 1], p[..., 2], _hue_mask(p[..., 0], h_lo, h_hi), centre, math.pi * r * r))
+    neg_h = neg[_hue_mask(neg[:, 0], h_lo, h_hi)]
+    scale = n_neg_px / max(1, len(neg))
+    t_ok = 0.0
+    for t in np.linspace(0.0, 1.0, steps + 1)[1:]:
+        s_min = s_hi - t * (s_hi - S_FLOOR)
+        v_min = v_hi - t * (v_hi - V_FLOOR)
+        bad = 0
+        for ps, pv, ph, centre, area in patches:
+            m = (ph & (ps >= s_min) & (pv >= v_min)).astype(np.uint8)
+            n, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+            ids = np.unique(lab[centre & (m > 0)])
+            ids = ids[ids > 0]
+            if len(ids) == 0:
+                continue
+            blob = stats[ids]
+            touches = ((blob[:, 0] == 0) | (blob[:, 1] == 0) | (blob[:, 0] + blob[:, 2] >= m.shape[1])
+                       | (blob[:, 1] + blob[:, 3] >= m.shape[0])).any()
+            if touches or blob[:, 4].sum() > 1.8 * area:
+                bad += 1
+        stray = np.count_nonzero((neg_h[:, 1] >= s_min) & (neg_h[:, 2] >= v_min)) * scale
+        if not patches or bad > 0.2 * len(patches) or stray > 2.0 * max(p[4] for p in patches):
+            break
+        t_ok = t
+    t_fin = 0.6 * t_ok
+    return int(round(s_hi - t_fin * (s_hi - S_FLOOR))), int(round(v_hi - t_fin * (v_hi - V_FLOOR)))
 
 
 def _hue_boxes(lo: float, hi: float, s_lo: int, v_lo: int) -> list:
@@ -246,26 +500,123 @@ def _hue_boxes(lo: float, hi: float, s_lo: int, v_lo: int) -> list:
     return [((lo_i, s_lo, v_lo), (hi_i, 255, 255))]
 
 
+def to_thresholds(stats: dict[str, ClassStats]) -> Thresholds:
+    return {name: st.boxes() for name, st in stats.items()}
+
+
+def calibrate_stats(frame: np.ndarray, pitch: Pitch) -> tuple[dict[str, ClassStats], Found]:
+    hsv = cv2.cvtColor(cv2.GaussianBlur(frame, (3, 3), 0), cv2.COLOR_BGR2HSV)
+    found = find_classes(frame, pitch, hsv)
+    return fit_stats(hsv, found.classes, protect=plate_slots(found, spot_radius_px(pitch))), found
+
+
+def plate_slots(found: Found, r: float) -> list[tuple[float, float, float]]:
+    """Every place a spot of a found plate may be (its corners turned by right angles, and the
+    centre), in pixels, with radius r."""
+    out = []
+    c = found.candidates
+    for p in found.plates:
+        cx, cy = p["x"], p["y"]
+        out.append((cx, cy, r))
+        for j in p["corners"]:
+            dx, dy = c[j].x - cx, c[j].y - cy
+            out.extend([(cx - dy, cy + dx, r), (cx - dx, cy - dy, r), (cx + dy, cy - dx, r)])
+    return out
+
+
 def calibrate(frame: np.ndarray, pitch: Pitch, start: Thresholds | None = None) -> Thresholds:
     """Thresholds for every colour found in `frame`; colours not found keep `start`'s boxes."""
-    hsv, classes = find_classes(frame, pitch)
+    stats, _ = calibrate_stats(frame, pitch)
     out = {k: list(v) for k, v in (start or {}).items()}
-    out.update(fit_boxes(hsv, classes))
+    out.update(to_thresholds(stats))
     return out
 
 
-def adapt(thresholds: Thresholds, frame: np.ndarray, spots_by_colour: dict[str, list[tuple[float, float, float]]],
-          rate: float = 0.2) -> Thresholds:
-    """Move each colour's boxes a step `rate` towards a refit on the spots identified in `frame`."""
-    hsv = cv2.cvtColor(cv2.GaussianBlur(frame, (3, 3), 0), cv2.COLOR_BGR2HSV)
-    fresh = fit_boxes(hsv, spots_by_colour)
-    out = {k: list(v) for k, v in thresholds.items()}
-    for name, boxes in fresh.items():
-        old = out.get(name)
-        if not old or len(old) != len(boxes):
-            out[name] = boxes
-            continue
-        out[name] = [(tuple(int(round((1 - rate) * a + rate * b)) for a, b in zip(lo0, lo1)),
-                      tuple(int(round((1 - rate) * a + rate * b)) for a, b in zip(hi0, hi1)))
-                     for (lo0, hi0), (lo1, hi1) in zip(old, boxes)]
-    return out
+class Adapter:
+    """Keeps thresholds adapted while running, from the spots of confidently identified robots.
+
+        adapter = Adapter()
+        th = adapter.calibrate(frame, pitch)          # from no thresholds at all
+        vision.set_thresholds(th)
+        ...every frame, after vision.process(frame):
+        th = adapter.observe(frame, vision.last)      # new thresholds, or None
+    """
+
+    def __init__(self, rate: float = 0.15, every: int = 5, max_hue_jump: float = 12.0,
+                 max_step: float = 12.0) -> None:
+        self.rate, self.every, self.max_hue_jump, self.max_step = rate, every, max_hue_jump, max_step
+        self.stats: dict[str, ClassStats] = {}
+        self.frames = 0
+        self.updates = 0
+        self.rejected = 0
+        self._rng = np.random.default_rng(1)
+
+    @property
+    def calibrated(self) -> bool:
+        return len(self.stats) >= 4
+
+    def calibrate(self, frame: np.ndarray, pitch: Pitch) -> Thresholds:
+        stats, _ = calibrate_stats(frame, pitch)
+        self.stats.update(stats)
+        return to_thresholds(self.stats)
+
+    def observe(self, frame: np.ndarray, result) -> Thresholds | None:
+        """Given a frame and its FrameResult (vision.last), maybe refit; new thresholds or None."""
+        self.frames += 1
+        if result is None or self.frames % self.every:
+            return None
+        spots = result.spots
+        good = [f for f in result.fits if f.filter <= 2 and len(f.spots) >= 4 and 0.85 < f.spacing < 1.15]
+        if len(good) < 1:
+            return None
+        h, w = frame.shape[:2]
+        r = 3.0 * math.sqrt((w * h) / (640.0 * 480.0))  # a spot's radius, roughly: only the core is sampled
+        classes: dict[str, list[tuple[float, float, float]]] = {c: [] for c in COLOURS}
+        boxes = []
+        for f in good:
+            for s in f.spots:
+                classes[s.colour].append((float(spots.x[s.index]), float(spots.y[s.index]), r * 1.2))
+        if len(spots):
+            red = spots.of("red")
+            for i in red[:1]:
+                x, y = float(spots.x[i]), float(spots.y[i])
+                if result.world.ball.visible and abs(result.world.ball.px - x) < 1 and abs(result.world.ball.py - y) < 1:
+                    classes["red"].append((x, y, r * 1.2))
+        xs = [x for v in classes.values() for x, _, _ in v]
+        ys = [y for v in classes.values() for _, y, _ in v]
+        if not xs:
+            return None
+        pad = int(8 * r)
+        x0, y0 = max(0, int(min(xs)) - pad), max(0, int(min(ys)) - pad)
+        x1, y1 = min(w, int(max(xs)) + pad), min(h, int(max(ys)) + pad)
+        # only the part of the frame around the spots, and a sparse sample of the rest
+        hsv = np.zeros((h, w, 3), np.uint8)
+        hsv[y0:y1, x0:x1] = cv2.cvtColor(cv2.GaussianBlur(frame[y0:y1, x0:x1], (3, 3), 0), cv2.COLOR_BGR2HSV)
+        sample = cv2.cvtColor(frame[::8, ::8].copy(), cv2.COLOR_BGR2HSV).reshape(-1, 3)
+        fresh = fit_stats(hsv, {k: v for k, v in classes.items() if v}, self._rng, sample)
+        changed = False
+        for name, new in fresh.items():
+            old = self.stats.get(name)
+            if old is None:
+                continue  # new classes only come from a calibration
+            if new.n < 15 or abs(float(_hue_diff(new.hue, old.hue))) > self.max_hue_jump:
+                self.rejected += 1
+                continue
+            a = self.rate
+
+            def step(o: float, n: float) -> float:
+                return o + max(-self.max_step, min(self.max_step, a * (n - o)))
+
+            old.hue = (old.hue + step(0.0, float(_hue_diff(new.hue, old.hue)))) % 180.0
+            old.lo, old.hi = step(old.lo, new.lo), step(old.hi, new.hi)
+            old.s_lo = max(S_FLOOR, step(old.s_lo, new.s_lo))
+            old.v_lo = max(V_FLOOR, step(old.v_lo, new.v_lo))
+            old.n = new.n
+            changed = True
+        if not changed:
+            return None
+        others = {k: v.hue for k, v in self.stats.items()}
+        for name, st in self.stats.items():
+            st.lo, st.hi = _cap(name, st.hue, st.lo, st.hi, others)
+        self.updates += 1
+        return to_thresholds(self.stats)

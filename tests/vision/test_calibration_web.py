@@ -1,6 +1,6 @@
 """The calibration page in a real headless Chromium (Debian's, driven by playwright), served by
-`python -m services.vision.calibrate` on a free loopback port, on the saved frame pitch0.png;
-and over a real Zenoh router with a running vision service."""
+`python -m services.vision.calibrate` on a free loopback port: on the saved frame pitch0.png,
+and live (frames on camera_frame) over a real Zenoh router with a running vision service."""
 from __future__ import annotations
 
 import json
@@ -54,9 +54,10 @@ def files_copy(folder):
     return folder
 
 
-def start_page(procs, tmp_path, *extra):
+def start_page(procs, tmp_path, *extra, frame=True):
     port = free_port()
-    proc = procs.python("-m", "services.vision.calibrate", "--frame", str(FRAME), "--http", f"127.0.0.1:{port}",
+    source = ["--frame", str(FRAME)] if frame else ["--source", "zenoh"]
+    proc = procs.python("-m", "services.vision.calibrate", *source, "--http", f"127.0.0.1:{port}",
                         "--calibration", str(files_copy(tmp_path / "files")), "--save-to", str(tmp_path / "saved"),
                         *extra)
     try:
@@ -193,7 +194,7 @@ def test_page_and_a_running_vision_service_agree_over_zenoh(browser, router, pro
     files = files_copy(tmp_path / "files")
     cal = C.set_boxes(C.read(files, 0), "blue", [[[70, 100, 100], [90, 255, 255]]])
     C.save(cal, files)
-    base, _ = start_page(procs, tmp_path, *router.argv())
+    base, _ = start_page(procs, tmp_path, *router.argv(), frame=False)  # live: the camera_frame topic
     img = cv2.imread(str(FRAME))
     jpg = cv2.imencode(".jpg", img)[1].tobytes()
     seen = []
@@ -212,6 +213,9 @@ def test_page_and_a_running_vision_service_agree_over_zenoh(browser, router, pro
         t.start()
         try:
             page, errors = open_page(browser, base)
+            n = int(page.get_attribute("#frame", "data-n"))
+            page.wait_for_function(f"Number(document.getElementById('frame').dataset.n) > {n + 3}")  # refreshed
+            assert "zenoh cam0 640x480" in page.inner_text("#source")
             page.wait_for_function("document.getElementById('vision').dataset.agrees === 'true'", timeout=20000)
             s = state(base)
             assert s["source"] == "vision" and s["thresholds"]["blue"] == [[[62, 138, 117], [94, 255, 255]]]

@@ -105,9 +105,11 @@ def run_service(args: argparse.Namespace) -> int:
         node.subscribe(keys.VISION_CONTROL, on_control)
         camera = None
         frames = None
+        raw_pub, next_raw = None, 0.0  # the camera's own frames on camera_frame, for the calibration page
         if args.source.startswith("camera:"):
             files = vision.config.pitch.files
             camera = Camera(args.source.split(":", 1)[1], files.capture if files else {})
+            raw_pub = node.publisher(keys.CAMERA_FRAME, camera=args.camera_id) if args.raw_hz > 0 else None
         elif args.source == "zenoh":
             frames = node.latest(keys.CAMERA_FRAME, camera=args.camera_id)
         feed_period = 1.0 / args.feed_hz if args.feed_hz > 0 else float("inf")
@@ -120,6 +122,10 @@ def run_service(args: argparse.Namespace) -> int:
                     node.counters.add("camera.lost")
                     ratelog.warning("camera", "no frame from camera %s; reopening", args.source)
                     continue
+                if raw_pub is not None and time.monotonic() >= next_raw:
+                    next_raw = time.monotonic() + 1.0 / args.raw_hz
+                    raw_pub.put(CameraFrame(stamp_ns=stamp, camera_id=args.camera_id, width_px=frame.shape[1],
+                                            height_px=frame.shape[0], encoding="jpeg", data=jpeg(frame, 90)))
             else:
                 msg = frames.wait(0.2)
                 if msg is None:  # wait() returns only a newly arrived frame
@@ -176,6 +182,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-thresholds", action="store_true", help="start from no thresholds (use with --auto)")
     parser.add_argument("--feed-hz", type=float, default=10.0, help="annotated feed rate (0: off)")
     parser.add_argument("--any-size", action="store_true", help="accept frames whose size changes")
+    parser.add_argument("--raw-hz", type=float, default=0.0,
+                        help="with a camera: publish its raw frames on camera_frame at this rate, for "
+                             "the calibration page (default 0: off)")
     bus.add_session_arguments(parser)
     args = parser.parse_args(argv)
     setup_logging()

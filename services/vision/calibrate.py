@@ -2,7 +2,10 @@
 
     python -m services.vision.calibrate --frame /work/shared/data/pitch0.png --no-bus
     python -m services.vision.calibrate --source zenoh --http 127.0.0.1:8765   # the camera_frame topic
-    python -m services.vision.calibrate --source camera:0                      # a camera of its own
+    python -m services.vision.calibrate --source camera:0 --no-bus             # a camera of its own
+
+With a camera that the vision service holds, run the service with `--raw-hz 5`: it then puts
+the camera's raw frames on camera_frame, where `--source zenoh` finds them.
 
 The page shows the frame (live, pushed over a WebSocket) and a mask per colour; a click samples
 the colour around it into the chosen colour's thresholds (set, or widen); thresholds and

@@ -239,3 +239,22 @@ def test_page_and_a_running_vision_service_agree_over_zenoh(browser, router, pro
         finally:
             stop.set()
             t.join()
+
+
+def test_a_vision_service_on_a_camera_shares_raw_frames_with_the_page(router, procs, tmp_path):
+    video = tmp_path / "camera.avi"  # OpenCV opens a video file where it opens a camera
+    out = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 10, (640, 480))
+    for _ in range(20):
+        out.write(cv2.imread(str(FRAME)))
+    out.release()
+    vision = procs.python("-m", "services.vision", "--source", f"camera:{video}", "--raw-hz", "20",
+                          "--feed-hz", "0", *router.argv())
+    base, _ = start_page(procs, tmp_path, *router.argv(), frame=False)
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and state(base)["frame"]["seq"] < 3:
+        time.sleep(0.1)
+    s = state(base)
+    assert s["frame"]["ready"] and s["frame"]["seq"] >= 3 and (s["frame"]["width"], s["frame"]["height"]) == (640, 480)
+    status, out = call(base + "/api/sample", json.dumps({"colour": "yellow", "x": 237, "y": 314}))
+    assert status == 200 and out["sampled"][0][0][0] > 15
+    assert vision.poll() is None

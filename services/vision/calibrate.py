@@ -154,7 +154,7 @@ def _need(body: dict, name: str) -> object:
 
 
 def _frame_xy(session: Session, body: dict) -> tuple[float, float]:
-    x, y = C._num(_need(body, "x"), "x"), C._num(_need(body, "y"), "y")
+    x, y = C.check_number(_need(body, "x"), "x"), C.check_number(_need(body, "y"), "y")
     w, h = session.size()
     if not (-0.5 <= x <= w - 0.5 and -0.5 <= y <= h - 0.5):
         raise ValueError(f"({x}, {y}) is outside the {w}x{h} frame")
@@ -326,7 +326,11 @@ async def serve(session: Session, host: str, port: int, running, tasks=()) -> No
     """Serve the page until `running()` turns false; `tasks` (coroutines) run beside it."""
     runner = web.AppRunner(make_app(session), handle_signals=False, access_log=None)
     await runner.setup()
-    await web.TCPSite(runner, host, port).start()
+    try:
+        await web.TCPSite(runner, host, port).start()
+    except OSError as exc:
+        await runner.cleanup()
+        raise SystemExit(f"calibrate: cannot serve on {host}:{port}: {exc}") from None
     bound = runner.addresses[0][1] if runner.addresses else port
     log.info("calibration page on http://%s:%d/ (%s)", host, bound, session.label)
     started = [asyncio.create_task(t) for t in tasks]

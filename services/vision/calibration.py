@@ -65,7 +65,7 @@ def _int(v: object, lo: int, hi: int, what: str) -> int:
     return int(v)
 
 
-def _num(v: object, what: str) -> float:
+def check_number(v: object, what: str) -> float:
     if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)) \
             or not np.isfinite(v):
         raise ValueError(f"{what} must be a number, not {v!r}")
@@ -138,8 +138,8 @@ def sample(frame_bgr: np.ndarray, x: float, y: float, radius: int = 3,
     or brighter than the sample is still that spot. A hue that wraps (red) gives two boxes.
     """
     h, w = frame_bgr.shape[:2]
-    x = _int(round(_num(x, "x")), 0, w - 1, "x")
-    y = _int(round(_num(y, "y")), 0, h - 1, "y")
+    x = _int(round(check_number(x, "x")), 0, w - 1, "x")
+    y = _int(round(check_number(y, "y")), 0, h - 1, "y")
     r = _int(radius, 0, SAMPLE_RADIUS_MAX, "radius")
     patch = hsv_image(frame_bgr[max(0, y - r - 2):y + r + 3, max(0, x - r - 2):x + r + 3])
     cy, cx = y - max(0, y - r - 2), x - max(0, x - r - 2)
@@ -228,7 +228,7 @@ def move_point(cal: Calibration, name: str, index: object, x: object, y: object)
     pts = list(cal.geometry[name])
     i = _int(index, 0, len(pts) - 1, f"{name} point index")
     w0, h0 = ORIGINAL_SIZE
-    pts[i] = (_int(round(_num(x, "x")), 0, w0 - 1, "x"), _int(round(_num(y, "y")), 0, h0 - 1, "y"))
+    pts[i] = (_int(round(check_number(x, "x")), 0, w0 - 1, "x"), _int(round(check_number(y, "y")), 0, h0 - 1, "y"))
     geo = dict(cal.geometry)
     geo[name] = pts
     return replace(cal, geometry=geo, source="operator")

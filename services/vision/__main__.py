@@ -81,7 +81,7 @@ def calibration_message(vision: Vision, auto: bool, source: str) -> VisionCalibr
 
 def run_service(args: argparse.Namespace) -> int:
     vision = build(args)
-    state = {"auto": args.auto, "calibrated": bool(vision.config.thresholds), "changed": True}
+    state = {"auto": args.auto, "calibrated": bool(vision.config.thresholds), "changed": True, "source": "files"}
     with bus.Node("vision", bus.SessionOptions.from_args(args)) as node:
         ratelog = RateLimitedLog(node.log)
         world_pub = node.publisher(keys.WORLD)
@@ -97,6 +97,8 @@ def run_service(args: argparse.Namespace) -> int:
                 state["calibrated"] = True
             if msg.min_area_px is not None:
                 vision.finder.min_area.update(msg.min_area_px)
+            if msg.thresholds is not None or msg.min_area_px is not None:
+                state["source"] = "operator"
             if msg.auto_calibrate is not None:
                 state["auto"] = msg.auto_calibrate
                 state["calibrated"] = state["calibrated"] and not msg.auto_calibrate
@@ -146,11 +148,12 @@ def run_service(args: argparse.Namespace) -> int:
             if state["auto"] and not state["calibrated"]:
                 vision.set_thresholds(autocal.calibrate(frame, vision.pitch_for(frame), vision.config.thresholds))
                 state["calibrated"] = state["changed"] = True
+                state["source"] = "auto"
             world = vision.process(frame, stamp)
             world_pub.put(world)
             node.counters.add("frames.processed")
             if state["changed"]:
-                cal_pub.put(calibration_message(vision, state["auto"], "auto" if state["auto"] else "files"))
+                cal_pub.put(calibration_message(vision, state["auto"], state["source"]))
                 state["changed"] = False
             now = time.monotonic()
             if now - last_feed >= feed_period:

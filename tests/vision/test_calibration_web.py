@@ -220,7 +220,7 @@ def test_page_and_a_running_vision_service_agree_over_zenoh(browser, router, pro
             s = state(base)
             assert s["source"] == "vision" and s["thresholds"]["blue"] == [[[62, 138, 117], [94, 255, 255]]]
             assert s["min_area"]["pink"] == 9
-            assert "in agreement" in page.inner_text("#vision")
+            assert "in agreement (files)" in page.inner_text("#vision")
 
             page.click("#targets button[data-name=yellow]")
             page.mouse.click(*screen_xy(page, *YELLOW_CENTRE))
@@ -234,6 +234,8 @@ def test_page_and_a_running_vision_service_agree_over_zenoh(browser, router, pro
             assert seen and [[list(r.low), list(r.high)] for r in seen[-1].thresholds["yellow"]] == mine, \
                 "the vision service did not take the page's yellow"
             page.wait_for_function("document.getElementById('vision').dataset.agrees === 'true'", timeout=5000)
+            assert seen[-1].source == "operator" and "in agreement (operator)" in page.inner_text("#vision")
+            page.screenshot(path=str(tmp_path / "calibration-page-live.png"))
             assert vision.poll() is None and not errors
             page.close()
         finally:

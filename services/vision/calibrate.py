@@ -31,6 +31,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import Callable
 
 import cv2
 import numpy as np
@@ -58,7 +59,7 @@ class Session:
     """The page's state, shared by the HTTP handlers, the frame source and Zenoh's callbacks."""
 
     def __init__(self, cal: C.Calibration, save_dir: Path, label: str,
-                 publish: "callable[[VisionControl], None] | None" = None) -> None:
+                 publish: Callable[[VisionControl], None] | None = None) -> None:
         self.cal = cal
         self.save_dir = save_dir
         self.label = label

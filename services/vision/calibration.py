@@ -18,7 +18,7 @@ show an operator; a Calibration is never changed in place.
 from __future__ import annotations
 
 import ast
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
@@ -49,7 +49,6 @@ class Calibration:
     geometry: dict[str, list[tuple[int, int]]]
     files: OriginalFiles | None = None  # room, intrinsics and distortion, written back unchanged
     source: str = "files"  # where the values came from: files, vision (the service), operator
-    meta: dict = field(default_factory=dict, compare=False)
 
 
 # --------------------------------------------------------------------------- validation

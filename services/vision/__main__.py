@@ -51,15 +51,18 @@ def run_batch(args: argparse.Namespace) -> int:
     vision = build(args)
     out = open(args.out, "w") if args.out and args.out != "-" else sys.stdout
     bad = 0
+    auto = autocal.AutoCalibration() if args.auto else None
     try:
         for frame, stamp, name in frames_of(Path(args.batch)):
             if frame is None or frame.ndim != 3:
                 bad += 1
                 out.write(msgspec.json.encode({"valid": False, "frame": name}).decode() + "\n")
                 continue
-            if args.auto and (vision.seq == 0 or not vision.config.thresholds):
-                vision.set_thresholds(autocal.calibrate(frame, vision.pitch_for(frame), vision.config.thresholds))
+            if auto is not None:
+                auto.before(vision, frame)
             world = vision.process(frame, stamp)
+            if auto is not None:
+                auto.after(vision, frame)
             out.write(msgspec.json.encode(world).decode() + "\n")
     finally:
         if out is not sys.stdout:
@@ -82,6 +85,7 @@ def calibration_message(vision: Vision, auto: bool, source: str) -> VisionCalibr
 def run_service(args: argparse.Namespace) -> int:
     vision = build(args)
     state = {"auto": args.auto, "calibrated": bool(vision.config.thresholds), "changed": True, "source": "files"}
+    auto = autocal.AutoCalibration()
     with bus.Node("vision", bus.SessionOptions.from_args(args)) as node:
         ratelog = RateLimitedLog(node.log)
         world_pub = node.publisher(keys.WORLD)
@@ -95,6 +99,7 @@ def run_service(args: argparse.Namespace) -> int:
             if msg.thresholds is not None:
                 vision.set_thresholds({k: [(tuple(r.low), tuple(r.high)) for r in v] for k, v in msg.thresholds.items()})
                 state["calibrated"] = True
+                auto.adopt(vision.config.thresholds)  # adapted from these while auto is on
             if msg.min_area_px is not None:
                 vision.finder.min_area.update(msg.min_area_px)
             if msg.thresholds is not None or msg.min_area_px is not None:
@@ -102,6 +107,8 @@ def run_service(args: argparse.Namespace) -> int:
             if msg.auto_calibrate is not None:
                 state["auto"] = msg.auto_calibrate
                 state["calibrated"] = state["calibrated"] and not msg.auto_calibrate
+                if msg.auto_calibrate:
+                    auto.reset()  # calibrate afresh from the next frames
             state["changed"] = True
 
         node.subscribe(keys.VISION_CONTROL, on_control)
@@ -145,11 +152,12 @@ def run_service(args: argparse.Namespace) -> int:
             size = frame.shape[:2]
             rs = status.poll()
             vision.ball_sensor = bool(rs and status.fresh and rs.ball_sensor)
-            if state["auto"] and not state["calibrated"]:
-                vision.set_thresholds(autocal.calibrate(frame, vision.pitch_for(frame), vision.config.thresholds))
+            if state["auto"] and auto.before(vision, frame):  # from no thresholds; missing colours later
                 state["calibrated"] = state["changed"] = True
                 state["source"] = "auto"
             world = vision.process(frame, stamp)
+            if state["auto"] and auto.after(vision, frame) and auto.adapter.updates % 10 == 1:
+                state["changed"] = True  # adapted: published now and then
             world_pub.put(world)
             node.counters.add("frames.processed")
             if state["changed"]:

@@ -387,7 +387,8 @@ class ClassStats:
 
 def fit_stats(hsv: np.ndarray, classes: dict[str, list[tuple[float, float, float]]],
               rng: np.random.Generator | None = None, negatives: np.ndarray | None = None,
-              protect: list[tuple[float, float, float]] = ()) -> dict[str, ClassStats]:
+              protect: list[tuple[float, float, float]] = (),
+              sample_xy: np.ndarray | None = None) -> dict[str, ClassStats]:
     """Statistics per class with spots: hue range of its pixels, S and V minima chosen against
     the ring around every spot and a sample of the whole frame. `protect`: more places (x, y,
     radius px) that are no negatives (where a plate's unseen spots must be)."""
@@ -406,8 +407,10 @@ def fit_stats(hsv: np.ndarray, classes: dict[str, list[tuple[float, float, float
     if negatives is None:
         idx = rng.integers(0, h * w, 20000)
         negatives = hsv.reshape(-1, 3)[idx[spot.reshape(-1)[idx] == 0]]
+    elif sample_xy is not None:  # pixels sampled at these places: leave out those on spots
+        negatives = negatives[spot[sample_xy[:, 1], sample_xy[:, 0]] == 0]
     neg_all = np.concatenate([ring, negatives])
-    n_neg_px = len(ring) + len(negatives) * (h * w) / max(1, len(negatives)) * 0.5  # what they stand for
+    weights = np.concatenate([np.ones(len(ring)), np.full(len(negatives), (h * w) / max(1, len(negatives)))])
     mus = {}
     for name, spots in classes.items():
         if spots:
@@ -421,8 +424,7 @@ def fit_stats(hsv: np.ndarray, classes: dict[str, list[tuple[float, float, float
         lo_d, hi_d = np.percentile(dpos, 2) - 5.0, np.percentile(dpos, 98) + 5.0
         lo_d, hi_d = _cap(name, mu, lo_d, hi_d, {k: v[0] for k, v in mus.items()})
         dneg = _hue_diff(neg_all[:, 0].astype(float), mu)
-        neg = neg_all[(dneg >= lo_d) & (dneg <= hi_d)]
-        s_lo, v_lo = _sv_path(hsv, classes[name], mu + lo_d, mu + hi_d, pos, neg, n_neg_px)
+        s_lo, v_lo = _sv_path(hsv, classes[name], mu + lo_d, mu + hi_d, pos, neg_all, weights)
         out[name] = ClassStats(mu, float(lo_d), float(hi_d), float(s_lo), float(v_lo), len(pos))
     return out
 
@@ -446,7 +448,7 @@ def _hue_mask(hue: np.ndarray, lo: float, hi: float) -> np.ndarray:
 
 
 def _sv_path(hsv: np.ndarray, spots: list[tuple[float, float, float]], h_lo: float, h_hi: float,
-             core: np.ndarray, neg: np.ndarray, n_neg_px: float, steps: int = 20) -> tuple[int, int]:
+             core: np.ndarray, neg: np.ndarray, weights: np.ndarray, steps: int = 20) -> tuple[int, int]:
     """S and V minima: from the spots' median (strict) down towards the floors (loose), as far
     as each spot stays a blob of its own size (a plate's background, or a neighbour, would join
     it) and the pixels elsewhere in its hue range stay few; then back off part of the way for a
@@ -464,8 +466,8 @@ def _sv_path(hsv: np.ndarray, spots: list[tuple[float, float, float]], h_lo: flo
         yy, xx = np.mgrid[y0:y1, x0:x1]
         centre = np.hypot(xx - x, yy - y) <= max(1.0, 0.5 * r)
         patches.append((p[..., 1], p[..., 2], _hue_mask(p[..., 0], h_lo, h_hi), centre, math.pi * r * r))
-    neg_h = neg[_hue_mask(neg[:, 0], h_lo, h_hi)]
-    scale = n_neg_px / max(1, len(neg))
+    in_hue = _hue_mask(neg[:, 0], h_lo, h_hi)
+    neg_h, w_h = neg[in_hue], weights[in_hue]
     t_ok = 0.0
     for t in np.linspace(0.0, 1.0, steps + 1)[1:]:
         s_min = s_hi - t * (s_hi - S_FLOOR)
@@ -483,7 +485,7 @@ def _sv_path(hsv: np.ndarray, spots: list[tuple[float, float, float]], h_lo: flo
                        | (blob[:, 1] + blob[:, 3] >= m.shape[0])).any()
             if touches or blob[:, 4].sum() > 1.8 * area:
                 bad += 1
-        stray = np.count_nonzero((neg_h[:, 1] >= s_min) & (neg_h[:, 2] >= v_min)) * scale
+        stray = float(w_h[(neg_h[:, 1] >= s_min) & (neg_h[:, 2] >= v_min)].sum())
         if not patches or bad > 0.2 * len(patches) or stray > 2.0 * max(p[4] for p in patches):
             break
         t_ok = t
@@ -542,7 +544,7 @@ class Adapter:
         th = adapter.observe(frame, vision.last)      # new thresholds, or None
     """
 
-    def __init__(self, rate: float = 0.15, every: int = 5, max_hue_jump: float = 12.0,
+    def __init__(self, rate: float = 0.25, every: int = 3, max_hue_jump: float = 12.0,
                  max_step: float = 12.0) -> None:
         self.rate, self.every, self.max_hue_jump, self.max_step = rate, every, max_hue_jump, max_step
         self.stats: dict[str, ClassStats] = {}
@@ -550,6 +552,7 @@ class Adapter:
         self.updates = 0
         self.rejected = 0
         self._rng = np.random.default_rng(1)
+        self.r_px, self.width_px = 4.4, 640
 
     @property
     def calibrated(self) -> bool:
@@ -557,6 +560,7 @@ class Adapter:
 
     def calibrate(self, frame: np.ndarray, pitch: Pitch) -> Thresholds:
         stats, _ = calibrate_stats(frame, pitch)
+        self.r_px, self.width_px = spot_radius_px(pitch), frame.shape[1]
         self.stats.update(stats)
         return to_thresholds(self.stats)
 
@@ -570,18 +574,18 @@ class Adapter:
         if len(good) < 1:
             return None
         h, w = frame.shape[:2]
-        r = 3.0 * math.sqrt((w * h) / (640.0 * 480.0))  # a spot's radius, roughly: only the core is sampled
+        r = self.r_px * w / self.width_px
         classes: dict[str, list[tuple[float, float, float]]] = {c: [] for c in COLOURS}
         boxes = []
         for f in good:
             for s in f.spots:
-                classes[s.colour].append((float(spots.x[s.index]), float(spots.y[s.index]), r * 1.2))
+                classes[s.colour].append((float(spots.x[s.index]), float(spots.y[s.index]), r))
         if len(spots):
             red = spots.of("red")
             for i in red[:1]:
                 x, y = float(spots.x[i]), float(spots.y[i])
                 if result.world.ball.visible and abs(result.world.ball.px - x) < 1 and abs(result.world.ball.py - y) < 1:
-                    classes["red"].append((x, y, r * 1.2))
+                    classes["red"].append((x, y, r * BALL_RADIUS_M / SPOT_RADIUS_M))
         xs = [x for v in classes.values() for x, _, _ in v]
         ys = [y for v in classes.values() for _, y, _ in v]
         if not xs:
@@ -592,9 +596,12 @@ class Adapter:
         # only the part of the frame around the spots, and a sparse sample of the rest
         hsv = np.zeros((h, w, 3), np.uint8)
         hsv[y0:y1, x0:x1] = cv2.cvtColor(cv2.GaussianBlur(frame[y0:y1, x0:x1], (3, 3), 0), cv2.COLOR_BGR2HSV)
-        sample = cv2.cvtColor(frame[::8, ::8].copy(), cv2.COLOR_BGR2HSV).reshape(-1, 3)
-        fresh = fit_stats(hsv, {k: v for k, v in classes.items() if v}, self._rng, sample)
+        xy = np.column_stack((self._rng.integers(1, w - 1, 6000), self._rng.integers(1, h - 1, 6000)))
+        px = sum(frame[xy[:, 1] + dy, xy[:, 0] + dx].astype(np.uint16) for dy in (-1, 0, 1) for dx in (-1, 0, 1))
+        sample = cv2.cvtColor((px // 9).astype(np.uint8).reshape(1, -1, 3), cv2.COLOR_BGR2HSV).reshape(-1, 3)
+        fresh = fit_stats(hsv, {k: v for k, v in classes.items() if v}, self._rng, sample, sample_xy=xy)
         changed = False
+        ratios = []  # the common change of S and V minima, for classes not seen this time
         for name, new in fresh.items():
             old = self.stats.get(name)
             if old is None:
@@ -607,12 +614,20 @@ class Adapter:
             def step(o: float, n: float) -> float:
                 return o + max(-self.max_step, min(self.max_step, a * (n - o)))
 
+            s0, v0 = old.s_lo, old.v_lo
             old.hue = (old.hue + step(0.0, float(_hue_diff(new.hue, old.hue)))) % 180.0
             old.lo, old.hi = step(old.lo, new.lo), step(old.hi, new.hi)
             old.s_lo = max(S_FLOOR, step(old.s_lo, new.s_lo))
             old.v_lo = max(V_FLOOR, step(old.v_lo, new.v_lo))
             old.n = new.n
+            ratios.append((old.s_lo / s0, old.v_lo / v0))
             changed = True
+        if len(ratios) >= 2:  # e.g. the ball, hidden or lost while the light changed
+            rs, rv = np.median(np.array(ratios), axis=0)
+            for name, st in self.stats.items():
+                if name not in fresh or fresh[name].n < 15:
+                    st.s_lo = max(S_FLOOR, st.s_lo * float(rs))
+                    st.v_lo = max(V_FLOOR, st.v_lo * float(rv))
         if not changed:
             return None
         others = {k: v.hue for k, v in self.stats.items()}
@@ -620,3 +635,88 @@ class Adapter:
             st.lo, st.hi = _cap(name, st.hue, st.lo, st.hi, others)
         self.updates += 1
         return to_thresholds(self.stats)
+
+
+def stats_from_thresholds(thresholds: Thresholds) -> dict[str, ClassStats]:
+    """Each colour's boxes as statistics (one hue range, its lowest S and V minima), so that
+    thresholds from files or an operator can be adapted too."""
+    out = {}
+    for name, boxes in thresholds.items():
+        if not boxes:
+            continue
+        (lo0, hi0) = boxes[0]
+        h_lo, h_hi = float(lo0[0]), float(hi0[0])
+        if len(boxes) == 2:  # a range through 0: (0..a) and (b..180)
+            (lo1, hi1) = boxes[1]
+            a, b = (h_hi, float(lo1[0])) if h_lo == 0 else (float(hi1[0]), h_lo)
+            h_lo, h_hi = b - 180.0, a
+        mu = ((h_lo + h_hi) / 2.0) % 180.0
+        half = (h_hi - h_lo) / 2.0
+        out[name] = ClassStats(mu, -half, half, float(min(b[0][1] for b in boxes)), float(min(b[0][2] for b in boxes)))
+    return out
+
+
+class AutoCalibration:
+    """The service's automatic calibration, around a `Vision`:
+
+        auto = AutoCalibration()
+        changed = auto.before(vision, frame)   # calibrate (first frames, or missing colours)
+        world = vision.process(frame, stamp)
+        changed = auto.after(vision, frame)    # adapt
+
+    It starts from no thresholds: the first frame whose plates give the marker colours and a
+    team colour sets them (colours it does not find keep what the vision had); colours still
+    missing (no ball in view, one team only) are looked for again every `retry` frames."""
+
+    def __init__(self, adapter: Adapter | None = None, retry: int = 30) -> None:
+        self.adapter = adapter or Adapter()
+        self.retry = retry
+        self.done = False
+        self._wait = 0
+
+    def reset(self) -> None:
+        self.done = False
+        self._wait = 0
+        self.adapter.stats.clear()
+
+    def adopt(self, thresholds: Thresholds) -> None:
+        """Thresholds set from outside (an operator): adapt from them from now on."""
+        self.adapter.stats = stats_from_thresholds(thresholds)
+        self.done = True
+
+    def before(self, vision, frame: np.ndarray) -> bool:
+        missing = [c for c in COLOURS if c not in self.adapter.stats]
+        if self.done and not missing:
+            return False
+        if self._wait > 0:
+            self._wait -= 1
+            return False
+        self._wait = self.retry
+        pitch = vision.pitch_for(frame)
+        stats, _ = calibrate_stats(frame, pitch)
+        self.adapter.r_px, self.adapter.width_px = spot_radius_px(pitch), frame.shape[1]
+        if not self.done:
+            if not ({"green", "pink"} <= set(stats) and {"yellow", "blue"} & set(stats)):
+                return False
+            self.adapter.stats = dict(stats)
+            self.done = True
+        else:
+            new = {k: v for k, v in stats.items() if k in missing}
+            if not new:
+                return False
+            self.adapter.stats.update(new)
+        th = {k: list(v) for k, v in vision.config.thresholds.items()}
+        th.update(to_thresholds(self.adapter.stats))
+        vision.set_thresholds(th)
+        return True
+
+    def after(self, vision, frame: np.ndarray) -> bool:
+        if not self.done:
+            return False
+        th = self.adapter.observe(frame, vision.last)
+        if th is None:
+            return False
+        merged = {k: list(v) for k, v in vision.config.thresholds.items()}
+        merged.update(th)
+        vision.set_thresholds(merged)
+        return True

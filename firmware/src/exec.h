@@ -1,5 +1,8 @@
 // exec.h - executor: a parsed line becomes motor orders and exactly one reply byte.
 //
+// The motor orders are only queued (motor.h): the caller sends the reply, then motor_flush()
+// writes them. A and T do their own I2C here, since their reply depends on it.
+//
 // Owns the protocol state a line can change: the last accepted seq (for duplicates) and the
 // CRC mode. A seq command whose seq equals the last accepted one is a resend of a line whose
 // reply was lost: it is answered D and not executed again. Only a command that was executed

@@ -66,7 +66,7 @@ static bool jobs_done(uint32_t now)
   return now - jobs_start >= jobs_cur.amount;
 }
 
-void jobs_tick(uint32_t now)
+static void jobs_step(uint32_t now)
 {
   if (jobs_running && jobs_done(now)) {
     if (jobs_count > 0) {
@@ -81,4 +81,10 @@ void jobs_tick(uint32_t now)
     return;
   }
   if (!jobs_running && jobs_count > 0) { jobs_start_next(now); }
+}
+
+void jobs_tick(uint32_t now)
+{
+  jobs_step(now);
+  motor_flush();        // a hand-over or an end goes to the motor board in this pass
 }

@@ -30,7 +30,7 @@ void jobs_init(void);
 bool jobs_push(const job_t *job);      // false when all PROTO_JOB_SLOTS are taken (running included)
 void jobs_flush(void);                 // drop the queued jobs; the running one goes on
 void jobs_clear(void);                 // drop all, running one too (after motor_stop_all)
-void jobs_tick(uint32_t now);
+void jobs_tick(uint32_t now);          // writes its motor orders before it returns
 bool jobs_busy(void);                  // a job runs or waits
 uint8_t jobs_queued(void);
 

@@ -22,12 +22,13 @@ void motor_init(void)
     motors[i].deadline = 0;
   }
   motor_rotary_on = false;
+  mboard_queue_init();
 }
 
 void motor_set(uint8_t motor, int8_t power, uint8_t mode, uint32_t deadline)
 {
   if (motor >= PROTO_MOTOR_COUNT) { return; }
-  mboard_run(motor, power);            // power 0 goes out as a float
+  mboard_queue_run(motor, power);      // power 0 goes out as a float
   motors[motor].power = power;
   motors[motor].mode = power == 0 ? (uint8_t)MOTOR_IDLE : mode;
   motors[motor].deadline = deadline;
@@ -36,14 +37,14 @@ void motor_set(uint8_t motor, int8_t power, uint8_t mode, uint32_t deadline)
 void motor_float(uint8_t motor)
 {
   if (motor >= PROTO_MOTOR_COUNT) { return; }
-  mboard_float(motor);
+  mboard_queue_float(motor);
   motors[motor].power = 0;
   motors[motor].mode = MOTOR_IDLE;
 }
 
 void motor_stop_all(void)
 {
-  mboard_stop_all();
+  mboard_queue_stop_all();
   for (uint8_t i = 0; i < PROTO_MOTOR_COUNT; i++) {
     motors[i].power = 0;
     motors[i].mode = MOTOR_IDLE;
@@ -70,7 +71,10 @@ void motor_tick(uint32_t now)
     if (!motor_any(MOTOR_ROTARY)) { motor_rotary_on = false; }
     else if (enc_progress(&motor_rotary_from) >= motor_rotary_goal) { motor_stop_all(); }
   }
+  mboard_flush();
 }
+
+void motor_flush(void) { mboard_flush(); }
 
 uint8_t motor_mode(uint8_t motor) { return motor < PROTO_MOTOR_COUNT ? motors[motor].mode : (uint8_t)MOTOR_IDLE; }
 int8_t motor_power(uint8_t motor) { return motor < PROTO_MOTOR_COUNT ? motors[motor].power : 0; }

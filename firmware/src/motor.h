@@ -8,6 +8,12 @@
 //   FOREVER  V: nothing here stops it; the watchdog (wdog.h) does when the host goes quiet
 //   JOB      a queued job runs it; the job runner (jobs.h) stops or hands it on
 // Setting a running motor only changes its power and mode: it is never stopped in between.
+//
+// motor_set, motor_float and motor_stop_all change the state here at once but only queue their
+// motor-board order (mboard.h); motor_flush() writes the queued orders, in order. The main loop
+// flushes right after a line's reply byte, so the reply does not wait for the I2C transfers;
+// motor_tick (and jobs_tick, wdog_tick) flush before returning, so what they stop is stopped in
+// the same pass.
 #ifndef MOTOR_H
 #define MOTOR_H
 
@@ -16,15 +22,16 @@
 
 enum motor_mode_t { MOTOR_IDLE = 0, MOTOR_TIMED, MOTOR_ROTARY, MOTOR_FOREVER, MOTOR_JOB };
 
-void motor_init(void);
+void motor_init(void);                       // also drops any queued motor-board order
 // Run motor at power in mode; power 0 floats it and leaves it IDLE. deadline only for TIMED.
 void motor_set(uint8_t motor, int8_t power, uint8_t mode, uint32_t deadline);
 void motor_float(uint8_t motor);
 void motor_stop_all(void);                   // stop-all byte, every motor IDLE, R cancelled
+void motor_flush(void);                      // write the queued motor-board orders now
 // Start R's stop condition for the motors just set ROTARY: stop when the mean of
 // |counts since now| over motors 0..3 reaches units.
 void motor_rotary_start(uint32_t units);
-void motor_tick(uint32_t now);
+void motor_tick(uint32_t now);               // flushes before it returns
 
 uint8_t motor_mode(uint8_t motor);
 int8_t motor_power(uint8_t motor);

@@ -22,7 +22,7 @@ void venus_boot(void)
   jobs_init();
   enc_init(now);
   wdog_init(now);
-  mboard_stop_all();
+  mboard_stop_all();     // written at once, the first I2C write after a reset (not queued)
   light_setup();
 }
 
@@ -36,6 +36,9 @@ void venus_poll(void)
     if (st == LINE_READY) { reply = exec_line(venus_line.buf, venus_line.len, hal_millis()); }
     else if (st == LINE_TOO_LONG) { reply = PROTO_REPLY_TOO_LONG; }
     if (reply) { hal_serial_write((uint8_t)reply); }
+    // The line's motor-board orders were queued by exec_line: written now, after the reply byte
+    // is with the UART, so the host's next line is already on its way during the transfers.
+    mboard_flush();
   }
   uint32_t now = hal_millis();
   enc_poll(now);

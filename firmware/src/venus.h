@@ -6,6 +6,9 @@
 // venus_poll() is one pass of loop(): take what the UART has (never wait for more), answer
 // every complete line, then let the encoder poller, the motor scheduler, the job runner and the
 // watchdog look at the clock. No pass waits on anything but a short I2C transfer.
+// A line is answered as soon as it is checked and its reply known; its motor-board orders go
+// out right after the reply byte is handed to the UART (reply, then effect). Replies that need
+// a device (A's light reading, T's byte) still do that I2C before replying.
 #ifndef VENUS_H
 #define VENUS_H
 

@@ -25,6 +25,7 @@ bool wdog_tick(uint32_t now)
   if (now - wdog_last < wdog_ms || !motor_any(MOTOR_FOREVER)) { return false; }
   motor_stop_all();
   jobs_clear();
+  motor_flush();        // the stop-all goes out now, not after some later reply
   wdog_count++;
   return true;
 }

@@ -15,7 +15,7 @@ void wdog_init(uint32_t now);
 void wdog_set(uint32_t ms);
 uint32_t wdog_timeout(void);
 void wdog_feed(uint32_t now);
-bool wdog_tick(uint32_t now);          // true when it has just stopped the motors
+bool wdog_tick(uint32_t now);          // true when it has just stopped the motors (flushed)
 uint16_t wdog_trips(void);
 
 #endif

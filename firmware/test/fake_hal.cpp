@@ -10,6 +10,7 @@ static uint32_t now_ms;
 static std::deque<uint8_t> rx;
 static std::string tx;
 static std::vector<std::string> events;
+static std::vector<std::string> trace;
 static emu_boards_t emu;
 static bool nack[128];
 static uint32_t writes;
@@ -20,6 +21,7 @@ void reset()
   rx.clear();
   tx.clear();
   events.clear();
+  trace.clear();
   emu_init(&emu);
   for (bool &n : nack) { n = false; }
   writes = 0;
@@ -31,6 +33,7 @@ void feed(const std::string &bytes) { rx.insert(rx.end(), bytes.begin(), bytes.e
 size_t rx_pending() { return rx.size(); }
 std::string take_tx() { std::string t; t.swap(tx); return t; }
 std::vector<std::string> take_events() { std::vector<std::string> e; e.swap(events); return e; }
+std::vector<std::string> take_trace() { std::vector<std::string> t; t.swap(trace); return t; }
 emu_boards_t &boards() { return emu; }
 void set_nack(uint8_t addr, bool n) { nack[addr & 127] = n; }
 uint32_t i2c_writes() { return writes; }
@@ -40,6 +43,7 @@ Board::Board()
   reset();
   venus_boot();
   take_events();
+  take_trace();
 }
 
 std::string Board::send(const std::string &bytes)
@@ -70,7 +74,11 @@ int16_t hal_serial_read(void)
   return c;
 }
 
-void hal_serial_write(uint8_t c) { fake::tx.push_back((char)c); }
+void hal_serial_write(uint8_t c)
+{
+  fake::tx.push_back((char)c);
+  fake::trace.push_back(std::string("tx ") + (char)c);
+}
 
 bool hal_i2c_write(uint8_t addr, const uint8_t *buf, uint8_t len)
 {
@@ -79,11 +87,13 @@ bool hal_i2c_write(uint8_t addr, const uint8_t *buf, uint8_t len)
   char ev[EMU_EVENT_MAX];
   emu_i2c_write(&fake::emu, addr, buf, len, ev, sizeof ev);
   fake::events.push_back(ev);
+  fake::trace.push_back(ev);
   return true;
 }
 
 uint8_t hal_i2c_read(uint8_t addr, uint8_t *buf, uint8_t len)
 {
+  fake::trace.push_back("read " + std::to_string(addr));
   if (fake::nack[addr & 127]) { return 0; }
   return emu_i2c_read(&fake::emu, addr, buf, len);
 }

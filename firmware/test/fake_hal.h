@@ -19,13 +19,16 @@ void feed(const std::string &bytes);          // bytes the board will read
 size_t rx_pending();
 std::string take_tx();                        // bytes the board wrote
 std::vector<std::string> take_events();       // one entry per I2C write, as on the side channel
+// Serial bytes written, I2C writes and I2C reads, interleaved in the order they happened:
+// "tx D", "motor 0 50", "read 57".
+std::vector<std::string> take_trace();
 emu_boards_t &boards();
 void set_nack(uint8_t addr, bool nack);       // make a device ignore its address
 uint32_t i2c_writes();
 
 // A booted board driven by hand: the tests' and the vectors' view of the firmware.
 struct Board {
-  Board();                                    // reset + venus_boot, boot events dropped
+  Board();                                    // reset + venus_boot, boot events/trace dropped
   // Send bytes, poll until they are consumed, return what the board wrote back.
   std::string send(const std::string &bytes);
   // Advance the clock by ms, one millisecond and one venus_poll() at a time.

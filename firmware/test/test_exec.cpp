@@ -6,11 +6,22 @@
 
 #include "exec.h"
 #include "fake_hal.h"
+#include "mboard.h"
 #include "motor.h"
 #include "venus.h"
 #include "wdog.h"
 
 using Events = std::vector<std::string>;
+
+// The order of replies and I2C transfers, without the encoder poller's reads.
+static Events trace()
+{
+  Events out;
+  for (const std::string &t : fake::take_trace()) {
+    if (t != "read " + std::to_string(PROTO_I2C_ENCODER_BOARD)) { out.push_back(t); }
+  }
+  return out;
+}
 
 TEST(Boot, StopsEveryMotorFirstThenSetsUpTheLightSensor)
 {
@@ -20,6 +31,19 @@ TEST(Boot, StopsEveryMotorFirstThenSetsUpTheLightSensor)
   EXPECT_EQ(exec_last_seq(), -1);
   EXPECT_FALSE(exec_crc_mode());
   EXPECT_EQ(wdog_timeout(), PROTO_WDOG_DEFAULT_MS);
+}
+
+TEST(Boot, StopAllIsWrittenAtOnceAndNothingQueuedSurvivesAReset)
+{
+  fake::reset();
+  venus_boot();
+  fake::take_events();
+  motor_set(0, 50, MOTOR_FOREVER, 0);            // queued, never flushed: then a reset
+  venus_boot();
+  EXPECT_EQ(mboard_pending(), 0u);
+  EXPECT_EQ(fake::take_events(), (Events{"stopall", "i2c 57 43 18 03"}));
+  venus_poll();
+  EXPECT_TRUE(fake::take_events().empty());
 }
 
 TEST(Boot, ResetForgetsEverything)
@@ -67,6 +91,20 @@ TEST(Exec, MotorBoardSilentStillAnswersOncePerLine)
   EXPECT_EQ(b.send("V 0 50 0 50\rS 1 0\r"), "DD");
 }
 
+TEST(Exec, AnswersBeforeTheMotorBoardIsWritten)
+{
+  // exec_line changes the state and returns the reply; the motor orders wait for a flush.
+  fake::Board b;
+  EXPECT_EQ(exec_line("V 1 101 0 50 1 -50", 18, 0), 'D');
+  EXPECT_EQ(motor_mode(0), MOTOR_FOREVER);
+  EXPECT_EQ(motor_power(1), -50);
+  EXPECT_EQ(exec_last_seq(), 1);
+  EXPECT_TRUE(b.events().empty());
+  EXPECT_EQ(mboard_pending(), 2u);
+  motor_flush();
+  EXPECT_EQ(b.events(), (Events{"motor 0 50", "motor 1 -50"}));
+}
+
 TEST(Exec, BlankLineNoReply)
 {
   fake::Board b;
@@ -80,6 +118,47 @@ TEST(Loop, ManyLinesInOneBurstEachAnswered)
   std::string burst;
   for (int i = 0; i < 50; i++) { burst += "I\r"; }
   EXPECT_EQ(b.send(burst), std::string(50, 'D'));
+}
+
+TEST(Loop, ReplyFirstThenTheLinesMotorOrders)
+{
+  fake::Board b;
+  b.send("V 1 206 0 50 1 50 2 50 3 50\r");
+  EXPECT_EQ(trace(), (Events{"tx D", "motor 0 50", "motor 1 50", "motor 2 50", "motor 3 50"}));
+  // Two lines in one burst: each line's orders go out before the next line is executed.
+  b.send("V 2 101 0 60 1 40\rS 3 0\rR 4 50 0 0 50\r");
+  EXPECT_EQ(trace(), (Events{"tx D", "motor 0 60", "motor 1 40", "tx D", "stopall",
+                             "tx D", "motor 0 50", "stopall"}));
+  EXPECT_EQ(mboard_pending(), 0u);
+}
+
+TEST(Loop, DeviceRepliesStillReadTheDeviceFirst)
+{
+  fake::Board b;
+  b.send("T 42\r");
+  EXPECT_EQ(trace(), (Events{"i2c 69 2a", "tx D"}));
+  fake::boards().light = 200;
+  b.send("A 100\rM 1 150 100 0 50\rA 250\r");
+  EXPECT_EQ(trace(), (Events{"read 57", "tx D", "tx D", "motor 0 50", "read 57", "tx N"}));
+}
+
+TEST(Loop, SchedulerStopsAreWrittenInTheirOwnPass)
+{
+  // No later line is needed to push a scheduler's orders out: each tick flushes.
+  fake::Board b;
+  b.send("M 1 150 100 0 50\rV 2 51 1 50\r");
+  trace();
+  fake::set_ms(100);
+  venus_poll();                                   // M's deadline
+  EXPECT_EQ(trace(), (Events{"float 0"}));
+  fake::set_ms(600);
+  venus_poll();                                   // V unfed for 500 ms: the watchdog
+  EXPECT_EQ(trace(), (Events{"stopall"}));
+  b.send("J 3 172 0 100 2 70\r");
+  EXPECT_EQ(trace(), (Events{"tx D", "motor 2 70"}));   // the job starts in the pass
+  b.run_ms(100);
+  EXPECT_EQ(trace(), (Events{"float 2"}));
+  EXPECT_EQ(mboard_pending(), 0u);
 }
 
 TEST(Loop, TimersRunBetweenBurstsOfInput)

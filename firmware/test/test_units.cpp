@@ -43,6 +43,51 @@ TEST(MotorBoard, EveryPowerRoundTripsThroughTheDecoder)
   EXPECT_EQ(fake::take_events(), (Events{"stopall", "float 4"}));
 }
 
+TEST(MotorBoard, QueueWritesInOrderOnlyWhenFlushed)
+{
+  fake::reset();
+  mboard_queue_init();
+  mboard_queue_stop_all();                      // a stop-all, then runs, in one line (R 0)
+  mboard_queue_run(0, 50);
+  mboard_queue_run(0, -20);                     // the same motor twice: both go, in order
+  mboard_queue_float(3);
+  mboard_queue_run(2, 0);
+  EXPECT_EQ(mboard_pending(), 5u);
+  EXPECT_TRUE(fake::take_events().empty());
+  EXPECT_TRUE(mboard_flush());
+  EXPECT_EQ(mboard_pending(), 0u);
+  EXPECT_EQ(fake::take_events(),
+            (Events{"stopall", "motor 0 50", "motor 0 -20", "float 3", "float 2"}));
+  EXPECT_TRUE(mboard_flush());                  // nothing left: nothing written
+  EXPECT_EQ(fake::i2c_writes(), 5u);
+}
+
+TEST(MotorBoard, FullQueueIsWrittenOutFirstSoOrderHolds)
+{
+  fake::reset();
+  mboard_queue_init();
+  Events want;
+  for (int i = 0; i < 3 * MBOARD_QUEUE_LEN + 1; i++) {
+    mboard_queue_run((uint8_t)(i % 6), (int8_t)(i + 1));
+    want.push_back("motor " + std::to_string(i % 6) + " " + std::to_string(i + 1));
+  }
+  EXPECT_LE(mboard_pending(), (unsigned)MBOARD_QUEUE_LEN);
+  mboard_flush();
+  EXPECT_EQ(fake::take_events(), want);
+}
+
+TEST(MotorBoard, FlushReportsASilentBoardButSendsEveryOrder)
+{
+  fake::reset();
+  mboard_queue_init();
+  fake::set_nack(PROTO_I2C_MOTOR_BOARD, true);
+  mboard_queue_run(0, 10);
+  mboard_queue_run(1, 10);
+  EXPECT_FALSE(mboard_flush());
+  EXPECT_EQ(fake::i2c_writes(), 2u);
+  EXPECT_EQ(mboard_pending(), 0u);
+}
+
 TEST(Encoder, PollsEveryFiveMs)
 {
   fake::reset();
@@ -114,7 +159,10 @@ TEST_F(Sched, TimedStopsEachMotorAtItsDeadline)
 {
   motor_set(0, 50, MOTOR_TIMED, 100);
   motor_set(1, 50, MOTOR_TIMED, 200);
-  fake::take_events();
+  EXPECT_EQ(motor_mode(1), MOTOR_TIMED);        // the state changes at once, the write waits
+  EXPECT_TRUE(fake::take_events().empty());
+  motor_flush();
+  EXPECT_EQ(fake::take_events(), (Events{"motor 0 50", "motor 1 50"}));
   tick(99);
   EXPECT_TRUE(fake::take_events().empty());
   tick(100);
@@ -140,6 +188,7 @@ TEST_F(Sched, RotaryUsesTheMeanOfAbsoluteCounts)
 {
   for (uint8_t m = 0; m < 4; m++) { motor_set(m, (int8_t)(m % 2 ? -60 : 60), MOTOR_ROTARY, 0); }
   motor_rotary_start(50);
+  motor_flush();
   fake::take_events();
   fake::boards().enc_pending[0] = 100;        // one wheel alone: mean 25
   fake::boards().enc_pending[1] = -99;        // mean 49.75
@@ -172,6 +221,7 @@ TEST_F(Sched, WatchdogStopsForeverMotorsOnly)
   tick(600);
   EXPECT_EQ(motor_mode(0), MOTOR_TIMED);       // no V motor: nothing to watch
   motor_set(1, 60, MOTOR_FOREVER, 0);
+  motor_flush();
   fake::take_events();
   wdog_feed(600);
   tick(1099);
@@ -213,6 +263,25 @@ TEST_F(Sched, JobRingHoldsTwentyTheRunningOneIncluded)
   for (uint32_t t = 1; t <= 100 * 22; t++) { tick(t); }
   EXPECT_FALSE(jobs_busy());
   EXPECT_EQ(motor_mode(0), MOTOR_IDLE);
+}
+
+TEST_F(Sched, EachSchedulerWritesBeforeItReturns)
+{
+  motor_set(0, 50, MOTOR_TIMED, 10);
+  motor_set(1, 50, MOTOR_FOREVER, 0);
+  motor_flush();
+  fake::take_events();
+  motor_tick(10);
+  EXPECT_EQ(fake::take_events(), (Events{"float 0"}));
+  EXPECT_TRUE(wdog_tick(600));
+  EXPECT_EQ(fake::take_events(), (Events{"stopall"}));
+  job_t j = {JOB_TIMED, 0x04, 50, {0, 0, 30, 0, 0, 0}};
+  ASSERT_TRUE(jobs_push(&j));
+  jobs_tick(600);
+  EXPECT_EQ(fake::take_events(), (Events{"motor 2 30"}));
+  jobs_tick(650);
+  EXPECT_EQ(fake::take_events(), (Events{"float 2"}));
+  EXPECT_EQ(mboard_pending(), 0u);
 }
 
 TEST_F(Sched, JobHandoverKeepsSharedMotorsRunning)

@@ -93,6 +93,7 @@ def test_lost_replies_make_the_original_pc_resend_and_each_command_runs_once(rob
     assert pc.writes == 3
     pc.drop = 1
     assert pc.command("V", 0, -40) == "D"
+    robot.wait_event("motor", lambda e: e.args == ["0", "-40"], since=mark)   # after the reply
     texts = [e.text for e in robot.since(mark, {"motor", "float", "stopall"})]
     assert texts == ["motor 0 40", "motor 0 -40"]   # the resends were acked, not run again
 

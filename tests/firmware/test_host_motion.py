@@ -35,6 +35,7 @@ def test_m_stops_each_motor_after_its_ms(robot):
     mark = robot.mark()
     assert robot.ask(protocol.line("M", 1, 300, 0, 30, 1, -30)) == "D"
     assert robot.ask(protocol.line("M", 2, 600, 4, 100)) == "D"
+    robot.wait_event("motor", lambda e: e.args[0] == "4", since=mark)   # written after the reply
     starts = {e.args[0]: e.us for e in robot.since(mark, {"motor"})}
     f0 = robot.wait_event("float", lambda e: e.args == ["0"], since=mark)
     f1 = robot.wait_event("float", lambda e: e.args == ["1"], since=mark)

@@ -51,7 +51,11 @@ class Robot:
             evs = self.board.events[start:]
         return [" ".join([e.word, *e.args]) for e in evs if e.word in BUS_WORDS]
 
-    def take_events(self) -> list[str]:
+    def take_events(self, n_expected: int = 0, timeout_s: float = 1.0) -> list[str]:
+        # A line's motor-board writes follow its reply byte: wait for the ones expected.
+        deadline = time.monotonic() + timeout_s
+        while len(self.bus_events()) < n_expected and time.monotonic() < deadline:
+            time.sleep(0.002)
         got = self.bus_events()
         self.mark = self.board.mark()
         return got
@@ -90,7 +94,7 @@ def test_shared_vector(robot, case):
             time.sleep(0.005)
         else:
             pytest.fail(f"unknown step {step}")
-        assert robot.take_events() == step["events"], where
+        assert robot.take_events(len(step["events"])) == step["events"], where
 
 
 def test_boot_stops_the_motors_and_sets_up_the_light_sensor():

@@ -62,12 +62,13 @@ def wire_run(kind: str, n: int) -> dict:
         i = 0
         t0 = time.monotonic()
         while len(done) < n and time.monotonic() - t0 < 120:
-            if i < n and not link.busy:
+            if i < n and link.queued() == 0:  # one waiting in the queue, one on the wire
                 link.submit(Request("V", faults.command(i), on_done=done.append))
                 i += 1
             driver.turn()
-            if link._inflight is not None and len(sizes) < i:
-                sizes.append(len(link._inflight.line.data))
+            inflight = link._inflight
+            if inflight is not None and inflight.letter == "V" and len(sizes) < i:
+                sizes.append(len(inflight.line.data))
         seconds = time.monotonic() - t0
         rss = vm_hwm_kb(board.proc.pid)
         driver.close(time.monotonic())

@@ -13,7 +13,8 @@ Rules (measured-notes: the Uno's 64-byte receive buffer loses bytes of lines sen
   next line. After any request that needed more than one copy, or saw a stray byte, the link
   waits until the last copy's timeout has run out ("settle") and throws away what arrives;
 - on a noisy link a single `C` can be corrupted into `D`. With `confirm="noisy"` an ack that
-  comes while the link has been noisy is confirmed by sending the line once more and getting a
+  comes while the link has shown corruption (a damaged-line reply, a byte that is no possible
+  answer) in the last `noisy_window_s` is confirmed by sending the line once more and getting a
   second ack (the board cannot run a duplicate twice), which costs one round trip;
 - CRC mode (Venus firmware): the handshake is `H 1`; a bare `I` without CRC must then be refused
   with `C`. The link sends that probe now and then: `D`/`N` means the board has reset (or left
@@ -103,6 +104,7 @@ class Link:
         self._seq = 0
         self._stage = ""  # handshake stage: "h" then "probe"
         self._why = ""  # why the in-flight line goes again at the next poll: damaged, confirm
+        self._prepared: tuple | None = None  # (request, seq, crc mode, Line) encoded ahead
 
     # -- owner's side
     @property
@@ -158,8 +160,7 @@ class Link:
             if not why:
                 if now < self._deadline:
                     return None
-                self.stats.timeouts += 1
-                self._mark_noisy(now)
+                self.stats.timeouts += 1  # lost bytes or a slow board: no sign of corruption
             return self._resend(now)
         if self._settle_until:
             if now < self._settle_until:
@@ -176,12 +177,28 @@ class Link:
         seq = None
         if cmd.state_changing:
             seq = self._seq = (self._seq + 1) % self.spec.seq_modulo
+        prepared, self._prepared = self._prepared, None
+        if prepared is not None and prepared[:3] == (req, seq, self.codec.crc):
+            return self._send(req, prepared[3], now)
         try:
             line = self.codec.encode(req.letter, tuple(req.params), seq)
         except ProtocolError:
             self._finish(req, None)
             return None
         return self._send(req, line, now)
+
+    def prepare(self) -> None:
+        """Encode the next queued line while one is in flight: CPU time off the wire's path."""
+        if self._prepared is not None or not self._queue or self.state != "up":
+            return
+        req = self._queue[0]
+        seq = None
+        if self.spec.commands[req.letter].state_changing:
+            seq = (self._seq + 1) % self.spec.seq_modulo
+        try:
+            self._prepared = (req, seq, self.codec.crc, self.codec.encode(req.letter, tuple(req.params), seq))
+        except ProtocolError:
+            pass
 
     def feed(self, data: bytes, now: float) -> None:
         for b in data:
@@ -256,7 +273,8 @@ class Link:
                 self._settle_until = max(self._settle_until, now + 3 * self.byte_s)
             if not self._settle_until or self.firmware != "original":
                 self.stats.stray_bytes += 1
-                self._mark_noisy(now)
+                if name is None or name in DAMAGED:  # a late valid reply is no sign of corruption
+                    self._mark_noisy(now)
             return
         if name is None or (name not in DAMAGED and name not in outcomes(req.letter)):
             self.stats.stray_bytes += 1

@@ -122,6 +122,7 @@ class SerialDriver:
             out = self.link.poll(now)
             if out:
                 self.port.write(out)
+                self.link.prepare()
             deadline = self.link.next_deadline()
             wait = self.tick_s if deadline is None else min(max(deadline - time.monotonic(), 0.0), self.tick_s)
             ready, _, _ = select.select([fd], [], [], wait)

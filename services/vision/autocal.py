@@ -92,10 +92,13 @@ _RING = np.exp(1j * np.linspace(0, 2 * np.pi, 16, endpoint=False))
 
 
 def candidates(frame: np.ndarray, pitch: Pitch, hsv: np.ndarray | None = None, min_s: float = 28.0,
-               max_candidates: int = 120, rel_strength: float = 0.4) -> list[Candidate]:
+               max_candidates: int = 120, rel_strength: float = 0.4,
+               min_chroma: float = 18.0) -> list[Candidate]:
     """Disc-like local colour-contrast peaks inside the pitch, strongest first."""
     r = spot_radius_px(pitch)
     lab = cv2.cvtColor(frame.astype(np.float32) * (1.0 / 255.0), cv2.COLOR_BGR2Lab)
+    ab = cv2.GaussianBlur(lab[..., 1:], (3, 3), 0)
+    ab_pitch = np.median(ab[::4, ::4].reshape(-1, 2), axis=0)  # the carpet's colour: most of the frame
     lab[..., 0] *= 0.4  # lightness counts, but less than colour (lines, tiles are grey)
     s1 = max(0.8, SIGMA[0] * r)
     dog = cv2.GaussianBlur(lab, (0, 0), s1) - cv2.GaussianBlur(lab, (0, 0), SIGMA[1] * s1)
@@ -128,6 +131,8 @@ def candidates(frame: np.ndarray, pitch: Pitch, hsv: np.ndarray | None = None, m
         bx = np.clip(np.round(x - step * dirs.real).astype(int), 0, w - 1)
         by = np.clip(np.round(y - step * dirs.imag).astype(int), 0, h - 1)
         if float(np.minimum(resp[ay, ax], resp[by, bx]).max()) > 0.75 * float(vals[i]):
+            continue
+        if float(np.hypot(*(ab[y, x] - ab_pitch))) < min_chroma:  # white, grey: a line or the carpet
             continue
         patch = hsv[max(0, y - rr):y + rr + 1, max(0, x - rr):x + rr + 1].reshape(-1, 3)
         s_med = float(np.median(patch[:, 1]))
@@ -168,6 +173,7 @@ def find_plates(cands: list[Candidate], lo: float = 0.5, hi: float = 1.35, tol_d
         return []
     m = np.array([[c.mx, c.my] for c in cands])
     strength = np.array([c.strength for c in cands])
+    hue = np.array([c.h for c in cands])
     s_max = float(strength.max())
     d = np.hypot(m[:, None, 0] - m[None, :, 0], m[:, None, 1] - m[None, :, 1])
     hyps = []
@@ -187,6 +193,13 @@ def find_plates(cands: list[Candidate], lo: float = 0.5, hi: float = 1.35, tol_d
             off = float(np.hypot(*(sq - centre_xy))) / float(rad.mean())
             if off > 0.3:
                 return
+        # colours: a plate's corners are of two marker colours far apart on the hue circle (unless
+        # its lone corner is unseen), and its centre differs from them; grey squares (where
+        # lines cross) and wall edges do not
+        hc = hue[pts]
+        split = float(_hue_dist(hc[:, None], hc[None, :]).max()) >= 35.0
+        if not split and (centre is None or float(_hue_dist(hc, hue[centre]).min()) < 8.0):
+            return
         idx = pts + ([centre] if centre is not None else [])
         score = len(idx) + 0.6 * float(strength[idx].mean()) / s_max - 0.5 * (rel / tol_r + ang / tol_deg + off / 0.3)
         hyps.append((score, centre, pts))

@@ -23,7 +23,7 @@ from venus.pitch import BALL_CENTRE_HEIGHT_M, PLATE_HEIGHT_M, Pitch
 
 BALL_CANDIDATES = 10  # red spots tried, in descending area
 BALL_NEAR_ROBOT_M = 0.08  # a red spot this close to a robot's centre is a pink, not the ball
-BALL_IN_RANGE_M = 0.22  # a robot this close to the ball may hide it
+BALL_IN_RANGE_M = 0.25  # a robot this close to the ball may hide it (arms reach 0.17, the ball 0.025 more)
 BALL_AHEAD_M = 0.13  # the imaginary ball: this far along the heading of the robot hiding it
 GHOST_AFTER_S = 1.0  # a robot unseen this long is taken as lifted off the pitch
 LIFTED_SPACING = 1.25  # a plate this much bigger than its layout is closer to the camera

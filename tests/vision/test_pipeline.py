@@ -10,7 +10,7 @@ import pytest
 from schemas.messages import Ball, GroundTruth, Robot
 from services.sim.render import RenderOptions, Renderer
 from services.vision.pipeline import Vision, VisionConfig
-from tests.conftest import SHARED
+from tests.conftest import ROOT, SHARED
 from venus.pitch import load_pitch
 
 IDS = [("yellow", "green"), ("yellow", "pink"), ("blue", "green"), ("blue", "pink")]
@@ -100,24 +100,24 @@ def test_velocity_from_the_tracking_filter(pitch):
 
 
 # Read off the real frames by eye: (team, marker) -> plate centre in raw pixels; the ball.
+# Each frame has three robots: pitch 0 has no blue-pink, pitch 1 no yellow-green (not in view).
+# Pitch 1's blue-pink is in the top-left corner, its centre spot pale (S about 35) and half hidden;
+# the blue ball at the bottom of pitch 0 is no robot's spot.
 REAL = {
     0: ({("blue", "green"): (306, 222), ("yellow", "green"): (395, 182), ("yellow", "pink"): (238, 314)},
         (600, 314)),
+    1: ({("blue", "pink"): (61, 36), ("blue", "green"): (310, 108), ("yellow", "pink"): (498, 410)},
+        (450, 355)),
 }
+TUNED = ROOT / "services" / "vision" / "tuned"  # the thresholds tuned by hand on these frames
 
 
-def real_thresholds():
-    # tuned by hand for pitch0.png (the original color0.txt misses its blue, pink and yellow spots)
-    return {"blue": [((88, 150, 180), (125, 255, 255))], "yellow": [((24, 100, 200), (42, 255, 255))],
-            "green": [((44, 110, 235), (70, 255, 255))], "pink": [((145, 100, 200), (173, 255, 255))],
-            "red": [((0, 150, 60), (8, 255, 255)), ((174, 150, 60), (180, 255, 255))]}
-
-
-def test_real_frame_identities_and_ball():
-    n = 0
+@pytest.mark.parametrize("n", [0, 1])
+def test_real_frame_identities_and_ball(n):
     img = cv2.imread(str(SHARED / "data" / f"pitch{n}.png"))
-    vision = Vision(VisionConfig.from_pitch(load_pitch(n, SHARED / "data"), thresholds=real_thresholds()))
-    world = vision.process(img, 1)
+    pitch = load_pitch(n, TUNED)  # the per-pitch calibration the service loads (--calibration)
+    assert pitch.files.colors != load_pitch(n).files.colors  # not the original thresholds
+    world = Vision(VisionConfig.from_pitch(pitch)).process(img, 1)
     robots, ball = REAL[n]
     found = {(r.team, r.marker): r for r in world.robots if r.visible}
     assert set(found) == set(robots)

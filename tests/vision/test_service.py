@@ -30,8 +30,9 @@ def test_service_over_zenoh_survives_bad_frames(router, procs):
     proc = procs.python("-m", "services.vision", "--source", "zenoh", "--feed-hz", "50", *router.argv())
     img = cv2.imread(str(SHARED / "data" / "pitch0.png"))
     ok, jpg = cv2.imencode(".jpg", img)
-    worlds, feeds, cals = [], [], []
+    worlds, feeds, cals, beats = [], [], [], []
     with bus.Node("probe", router.options(), heartbeat=False, handle_signals=False) as node:
+        node.subscribe(keys.HEARTBEAT, lambda m, k: beats.append(m), service="vision")
         node.subscribe(keys.WORLD, lambda m, k: worlds.append(m))
         node.subscribe(keys.FEED, lambda m, k: feeds.append(m))
         node.subscribe(keys.VISION_CALIBRATION, lambda m, k: cals.append(m))
@@ -51,7 +52,56 @@ def test_service_over_zenoh_survives_bad_frames(router, procs):
             time.sleep(0.1)
         assert proc.poll() is None
         assert len(worlds) >= 6, proc.stderr.read1().decode() if proc.poll() is not None else "no worlds"
+        # a payload that is no CameraFrame at all: dropped by the bus layer, counted
+        raw = node.session.declare_publisher(keys.CAMERA_FRAME.key(router.namespace, camera="cam0"))
+        raw.put(b"\xc1 not msgpack")
+        n_bad = sum(1 for k in range(1, seq + 1) if k % 3 == 0 or k % 5 == 0)
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and not (beats and beats[-1].counters.get("camera_frame.dropped", 0) >= 1):
+            time.sleep(0.1)
+        assert beats, "no heartbeat from vision"
+        c = beats[-1].counters
+        assert c.get("camera_frame.dropped", 0) >= 1, c
+        assert 1 <= c.get("frames.bad", 0) <= n_bad, c  # garbage JPEGs and wrong claimed sizes
+        assert c.get("frames.processed", 0) >= len(worlds) - 1, c
+        assert c.get("camera_frame.received", 0) >= c["frames.processed"] + c["frames.bad"] - 1, c
     assert all(isinstance(w, WorldState) for w in worlds)
     assert worlds[-1].stamp_ns > 0 and worlds[-1].ball.visible
     assert feeds and feeds[0].encoding == "jpeg" and cv2.imdecode(np.frombuffer(feeds[0].data, np.uint8), 1) is not None
     assert cals and isinstance(cals[0], VisionCalibration) and "red" in cals[0].thresholds
+
+
+def test_service_camera_that_vanishes_and_comes_back(router, procs, tmp_path):
+    """A real OpenCV source (a video file as the camera's device) that goes away and returns:
+    the service counts the loss in its heartbeat, reopens it and goes on."""
+    img = cv2.imread(str(SHARED / "data" / "pitch0.png"))
+    path = tmp_path / "cam.avi"
+    w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 30, (640, 480))
+    for _ in range(40):
+        w.write(img)
+    w.release()
+    away = tmp_path / "unplugged.avi"
+    proc = procs.python("-m", "services.vision", "--source", f"camera:{path}", "--feed-hz", "0", *router.argv())
+    worlds, beats = [], []
+    with bus.Node("probe", router.options(), heartbeat=False, handle_signals=False) as node:
+        node.subscribe(keys.WORLD, lambda m, k: worlds.append(time.monotonic()))
+        node.subscribe(keys.HEARTBEAT, lambda m, k: beats.append(m), service="vision")
+
+        def wait(cond, timeout_s=20.0):
+            deadline = time.monotonic() + timeout_s
+            while time.monotonic() < deadline and not cond():
+                assert proc.poll() is None, proc.stderr.read().decode()
+                time.sleep(0.05)
+            return cond()
+
+        assert wait(lambda: len(worlds) >= 5), "no worlds from the camera"
+        path.rename(away)  # unplugged (the open capture reads on to its end, then fails)
+        assert wait(lambda: beats and beats[-1].counters.get("camera.lost", 0) >= 3)
+        assert wait(lambda: worlds and time.monotonic() - worlds[-1] > 1.0)  # no frames now
+        lost = beats[-1].counters["camera.lost"]
+        processed = beats[-1].counters.get("frames.processed", 0)
+        away.rename(path)  # plugged back in
+        n = len(worlds)
+        assert wait(lambda: len(worlds) >= n + 5), "the camera was not reopened"
+        assert wait(lambda: beats[-1].counters.get("frames.processed", 0) > processed)
+        assert beats[-1].counters["camera.lost"] >= lost

@@ -58,7 +58,6 @@ def wire_run(kind: str, n: int) -> dict:
         assert link.up, "no handshake with the board"
         link.stats.rtts.clear()
         done: list[str | None] = []
-        sizes = []
         i = 0
         t0 = time.monotonic()
         while len(done) < n and time.monotonic() - t0 < 120:
@@ -66,14 +65,12 @@ def wire_run(kind: str, n: int) -> dict:
                 link.submit(Request("V", faults.command(i), on_done=done.append))
                 i += 1
             driver.turn()
-            inflight = link._inflight
-            if inflight is not None and inflight.letter == "V" and len(sizes) < i:
-                sizes.append(len(inflight.line.data))
         seconds = time.monotonic() - t0
         rss = vm_hwm_kb(board.proc.pid)
         driver.close(time.monotonic())
         time.sleep(0.3)
         runs, corrupted, in_order = faults.match(board, n)
+        sizes = [len(link.codec.encode("V", faults.command(k), (k + 1) % 10).data) for k in range(n)]
         line_bytes = statistics.mean(sizes)
         wire_limit = link.spec.baud / link.spec.bits_per_byte / line_bytes
         cps = len(done) / seconds

@@ -60,6 +60,8 @@ def main(argv: list[str] | None = None) -> int:
     cal, cal_path = Calibration.for_robot(args.robot, args.calibration)
     link = Link(firmware=args.firmware, margin_s=args.ack_margin_ms / 1000.0, retries=args.retries,
                 confirm=args.confirm)
+    if args.baud:
+        link.byte_s = link.spec.bits_per_byte / args.baud  # ack timeouts at the rate in use
     gateway = Gateway(args.robot, cal, link, deadman_s=args.deadman_ms / 1000.0)
     log.info("robot %s, port %s, firmware %s, calibration %s", args.robot, args.port, args.firmware, cal_path)
 

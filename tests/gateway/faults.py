@@ -79,7 +79,7 @@ def match(board: Board, n: int) -> tuple[Counter, int, bool]:
 def run(n: int, drop: float, corrupt: float, dup: float = 0.0, delay_ms: float = 0.0, firmware: str = "venus",
         kind: str = "host", margin_s: float = 0.003, seed: int = 1, timeout_s: float = 600.0,
         confirm: str = "noisy") -> FaultResult:
-    board = Board(kind, extra=["--no-hold"] if False else None)
+    board = Board(kind)
     relay = subprocess.Popen([sys.executable, "-m", "services.arduino_gateway.fault_relay", "--board", board.pty,
                               "--drop", str(drop), "--corrupt", str(corrupt), "--dup", str(dup),
                               "--delay-ms", str(delay_ms), "--seed", str(seed)],

@@ -3,9 +3,12 @@
 #include "hal.h"
 #include "proto_codes.h"
 
+// Kept as given and encoded at flush time: the encoding's division then runs after the reply.
+enum { MBOARD_OP_RUN, MBOARD_OP_FLOAT, MBOARD_OP_STOP_ALL };
 struct mboard_order_t {
-  uint8_t len;          // 1 or 2
-  uint8_t b[2];
+  uint8_t op;
+  uint8_t motor;
+  int8_t power;
 };
 
 static mboard_order_t mboard_q[MBOARD_QUEUE_LEN];
@@ -50,7 +53,11 @@ bool mboard_flush(void)
 {
   bool ok = true;
   for (uint8_t i = 0; i < mboard_n; i++) {
-    if (!hal_i2c_write(PROTO_I2C_MOTOR_BOARD, mboard_q[i].b, mboard_q[i].len)) { ok = false; }
+    const mboard_order_t *o = &mboard_q[i];
+    bool sent = o->op == MBOARD_OP_RUN ? mboard_run(o->motor, o->power)
+              : o->op == MBOARD_OP_FLOAT ? mboard_float(o->motor)
+              : mboard_stop_all();
+    if (!sent) { ok = false; }
   }
   mboard_n = 0;
   return ok;
@@ -63,22 +70,14 @@ static mboard_order_t *mboard_slot(void)
   return &mboard_q[mboard_n++];
 }
 
-void mboard_queue_run(uint8_t motor, int8_t power)
+static void mboard_queue(uint8_t op, uint8_t motor, int8_t power)
 {
   mboard_order_t *o = mboard_slot();
-  o->len = mboard_encode_run(motor, power, o->b);
+  o->op = op;
+  o->motor = motor;
+  o->power = power;
 }
 
-void mboard_queue_float(uint8_t motor)
-{
-  mboard_order_t *o = mboard_slot();
-  o->len = 1;
-  o->b[0] = (uint8_t)(motor << 5 | 16);
-}
-
-void mboard_queue_stop_all(void)
-{
-  mboard_order_t *o = mboard_slot();
-  o->len = 1;
-  o->b[0] = 1;
-}
+void mboard_queue_run(uint8_t motor, int8_t power) { mboard_queue(MBOARD_OP_RUN, motor, power); }
+void mboard_queue_float(uint8_t motor) { mboard_queue(MBOARD_OP_FLOAT, motor, 0); }
+void mboard_queue_stop_all(void) { mboard_queue(MBOARD_OP_STOP_ALL, 0, 0); }

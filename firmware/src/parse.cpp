@@ -46,17 +46,17 @@ static char parse_number(const char *s, uint8_t n, int32_t *out)
   bool neg = false;
   if (n > 0 && s[0] == '-') { neg = true; i = 1; }
   if (i >= n) { return PROTO_REPLY_BAD_TOKEN; }
-  int32_t v = 0;
-  bool too_long = false;
-  for (; i < n; i++) {
-    char c = s[i];
-    if (c < '0' || c > '9') { return PROTO_REPLY_BAD_TOKEN; }
-    if (!too_long) {
-      if ((uint8_t)(i - (neg ? 1 : 0)) >= PROTO_DIGITS_MAX) { too_long = true; }
-      else { v = v * 10 + (c - '0'); }
-    }
+  for (uint8_t j = i; j < n; j++) {
+    if (s[j] < '0' || s[j] > '9') { return PROTO_REPLY_BAD_TOKEN; }
   }
-  if (too_long) { return PROTO_REPLY_RANGE; }   // keep scanning first: "1234567890x" is a B
+  if (n - i > PROTO_DIGITS_MAX) { return PROTO_REPLY_RANGE; }   // all scanned: "1234567890x" is a B
+  // The first four digits in 16 bits, the rest (if any) in 32: the line is answered only after
+  // it is parsed, and 32-bit multiplies are slow on the AVR.
+  uint16_t head = 0;
+  uint8_t end4 = (uint8_t)(n - i > 4 ? i + 4 : n);
+  for (; i < end4; i++) { head = (uint16_t)(head * 10u + (uint8_t)(s[i] - '0')); }
+  int32_t v = head;
+  for (; i < n; i++) { v = v * 10 + (s[i] - '0'); }
   *out = neg ? -v : v;
   return PARSE_NUM_OK;
 }
@@ -68,9 +68,9 @@ static bool parse_in_range(int32_t v, uint8_t kind)
 
 char parse_letter(uint8_t cmd)
 {
-  parse_entry_t e;
-  rom_copy(&e, &parse_table[cmd], sizeof e);
-  return e.letter;
+  char c;
+  rom_copy(&c, &parse_table[cmd].letter, 1);
+  return c;
 }
 
 char parse_line(const char *buf, uint8_t len, bool crc_required, parse_msg_t *msg)

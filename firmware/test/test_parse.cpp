@@ -47,6 +47,27 @@ TEST(Parse, MoveTimedFields)
   EXPECT_FALSE(m.has_crc);
 }
 
+TEST(Parse, NumbersOfEveryLengthKeepTheirValue)
+{
+  // 1 to 9 digits (the first four are read in 16 bits, the rest in 32), with and without '-'.
+  parse_msg_t m;
+  ASSERT_EQ(parse("M 1 60050 60000 0 -50", &m), PARSE_OK);
+  EXPECT_EQ(m.fixed[0], 60000);
+  EXPECT_EQ(m.power[0], -50);
+  ASSERT_EQ(parse("M 1 000060051 000060000 1 -0050", &m), PARSE_OK);   // 9 digits, leading zeros
+  EXPECT_EQ(m.fixed[0], 60000);
+  EXPECT_EQ(m.power[0], -50);
+  ASSERT_EQ(parse("M 1 9 9 0 0", &m), PARSE_OK);
+  EXPECT_EQ(m.fixed[0], 9);
+  ASSERT_EQ(parse("M 1 10002 9999 2 -1", &m), PARSE_OK);
+  EXPECT_EQ(m.fixed[0], 9999);
+  EXPECT_EQ(m.power[0], -1);
+  EXPECT_EQ(parse("M 1 60051 60001 0 50"), PROTO_REPLY_RANGE);
+  EXPECT_EQ(parse("M 1 60050 -60000 0 50"), PROTO_REPLY_RANGE);
+  EXPECT_EQ(parse("V 0 999999999 0 999999999"), PROTO_REPLY_RANGE);
+  EXPECT_EQ(parse("V 0 1000000000 0 50"), PROTO_REPLY_RANGE);           // 10 digits
+}
+
 TEST(Parse, ChecksumIsTheSumOfAbsoluteValuesAfterIt)
 {
   EXPECT_EQ(parse("V 0 101 0 -50 1 50"), PARSE_OK);

@@ -94,8 +94,12 @@ class Vision:
         stamp_ns = now_ns() if stamp_ns is None else stamp_ns
         pitch = self.pitch_for(frame)
         spots = self.finder.find(frame)
-        fits = self._robots(spots, pitch, stamp_ns)
-        self._ball(spots, pitch, fits, stamp_ns)
+        # every spot undistorted at once, each cut with its own plane (plates, or the ball's centre)
+        red = spots.colour == COLOURS.index("red")
+        metres = pitch.pixel_to_pitch(spots.xy(), np.where(red, BALL_CENTRE_HEIGHT_M, self.config.plate_height_m)) \
+            if len(spots) else np.empty((0, 2))
+        fits = self._robots(spots, metres, pitch, stamp_ns)
+        self._ball(spots, metres, pitch, fits, stamp_ns)
         self.seq += 1
         world = WorldState(stamp_ns=stamp_ns, frame_seq=self.seq, camera_id=self.config.camera_id,
                            undistorted=True, ball=Ball(**{f: getattr(self.ball, f) for f in Ball.__struct_fields__}),
@@ -104,18 +108,18 @@ class Vision:
         self.last = FrameResult(spots, fits, world)
         return world
 
-    def _robots(self, spots: Spots, pitch: Pitch, stamp_ns: int) -> list:
+    def _robots(self, spots: Spots, metres: np.ndarray, pitch: Pitch, stamp_ns: int) -> list:
         cfg = self.config
-        plate_idx = np.flatnonzero(spots.colour != COLOURS.index("red"))
-        m = pitch.pixel_to_pitch(np.column_stack((spots.x[plate_idx], spots.y[plate_idx])), cfg.plate_height_m) \
-            if len(plate_idx) else np.empty((0, 2))
-        plate_spots = [PlateSpot(COLOURS[spots.colour[i]], float(m[k, 0]), float(m[k, 1]), float(spots.area[i]), int(i))
-                       for k, i in enumerate(plate_idx)]
+        red = COLOURS.index("red")
+        colour, area = spots.colour.tolist(), spots.area.tolist()
+        plate_spots = [PlateSpot(COLOURS[c], x, y, a, i)
+                       for i, (c, (x, y), a) in enumerate(zip(colour, metres.tolist(), area)) if c != red]
         last = {ident: (r.x, r.y) for ident, r in self.robots.items() if ident in self.seen_ns}
         fits = identify(group_spots(plate_spots, cfg.layout), cfg.layout, last)
         found = set()
         if fits:
             pix = pitch.pitch_to_pixel([[f.x, f.y] for f in fits], cfg.plate_height_m)
+        half_l, half_w = pitch.length_m / 2 + 0.15, pitch.width_m / 2 + 0.15
         for k, f in enumerate(fits):
             ident = (f.team, f.marker)
             found.add(ident)
@@ -123,7 +127,7 @@ class Vision:
             tr = self.tracks[ident]
             tr.update(stamp_ns, f.x, f.y, f.heading)
             lifted = f.spacing > LIFTED_SPACING and len(f.spots) >= 3
-            lifted = lifted or not bool(pitch.contains([[f.x, f.y]], 0.15)[0])
+            lifted = lifted or not (abs(f.x) <= half_l and abs(f.y) <= half_w)  # off the pitch
             r.x, r.y, r.heading = f.x, f.y, f.heading
             r.vx, r.vy, r.omega = tr.vx, tr.vy, tr.omega
             r.px, r.py = float(pix[k, 0]), float(pix[k, 1])
@@ -139,11 +143,11 @@ class Vision:
             r.ghost = seen is None or (stamp_ns - seen) * 1e-9 > GHOST_AFTER_S
         return fits
 
-    def _ball(self, spots: Spots, pitch: Pitch, fits: list, stamp_ns: int) -> None:
+    def _ball(self, spots: Spots, metres: np.ndarray, pitch: Pitch, fits: list, stamp_ns: int) -> None:
         red = spots.of("red")[:BALL_CANDIDATES]
         b = self.ball
         if len(red):
-            m = pitch.pixel_to_pitch(np.column_stack((spots.x[red], spots.y[red])), BALL_CENTRE_HEIGHT_M)
+            m = metres[red]
             for k, i in enumerate(red):
                 x, y = float(m[k, 0]), float(m[k, 1])
                 if any(math.hypot(x - f.x, y - f.y) < BALL_NEAR_ROBOT_M for f in fits):

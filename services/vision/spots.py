@@ -2,13 +2,15 @@
 
 Two passes, after the measured notes (whole-frame full-resolution HSV and six `inRange` already
 cost more than the frame budget):
-1. Detection on a 1/scale image (an exact 2x2 average at scale 2: the blur step of the
-   specification). Every HSV box of every colour is tested at once through per-channel lookup
-   tables holding one bit per box; each colour's blobs come from `cv2.findContours`, and blobs
-   within the colour's area range (lines and walls are too big) become regions of interest.
-2. Measurement at full resolution inside the merged regions only: a 3x3 Gaussian blur, HSV,
-   the colour's boxes, `findContours`, and the centre from the moments of each blob. Spots that
-   touch at low resolution (the corner spots of a plate) come apart here.
+1. Detection on every s-th pixel of every s-th row (s = 3 at 640x480, 4 above 800 px wide; a
+   strided view, so only those rows are read: a spot is still 3x3 samples). Every HSV box of
+   every colour is tested at once through per-channel lookup tables holding one bit per box;
+   each colour's blobs come from `cv2.findContours`, and blobs within the colour's area range
+   (lines and walls are too big) become regions of interest.
+2. Measurement at full resolution inside the merged regions only: a 3x3 Gaussian blur (the
+   blur step of the specification), HSV, the colour's boxes, `findContours`, and the centre
+   from the moments of each blob. Spots that touch at low resolution (the corner spots of a
+   plate) come apart here.
 
 Units: pixels of the raw frame (x right, y down; a pixel's centre at integer coordinates);
 areas in full-resolution pixels.
@@ -97,7 +99,7 @@ class SpotFinder:
     """Finds the spots of every colour; holds the thresholds and minimum areas.
 
     `min_area` is per colour at 640x480 and scales with the frame's area; `scale` is the
-    decimation of the detection pass (0: 2 up to 800 px wide, else 3).
+    decimation of the detection pass (0: 3 up to 800 px wide, else 4).
     """
 
     def __init__(self, thresholds: Thresholds, min_area: dict[str, int] | None = None,
@@ -115,9 +117,11 @@ class SpotFinder:
 
     def find(self, frame_bgr: np.ndarray) -> Spots:
         h, w = frame_bgr.shape[:2]
-        s = self.scale or (2 if w <= 800 else 3)
+        s = self.scale or (3 if w <= 800 else 4)
         area_k = (w * h) / (640.0 * 480.0)
-        small = cv2.resize(frame_bgr, (w // s, h // s), interpolation=cv2.INTER_LINEAR)
+        # every s-th row only (a strided view: half or a third of the frame is read), then every
+        # s-th pixel of those: the blobs are found on this, their spots measured at full resolution
+        small = cv2.resize(frame_bgr[::s], (w // s, h // s), interpolation=cv2.INTER_NEAREST)
         bits = self.lut.classify(cv2.cvtColor(small, cv2.COLOR_BGR2HSV))
         rois: list[list[int]] = []
         present: list[set[str]] = []
@@ -197,6 +201,8 @@ def _merge(rois: list[list[int]], present: list[set[str]]) -> tuple[list[list[in
 
 def _dedupe(spots: Spots, max_per_colour: int) -> Spots:
     """Keep the `max_per_colour` largest of each colour (rectangles never overlap after merging)."""
+    if np.bincount(spots.colour, minlength=len(COLOURS)).max() <= max_per_colour:
+        return spots
     keep = []
     for name in COLOURS:
         keep.extend(spots.of(name)[:max_per_colour].tolist())

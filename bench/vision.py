@@ -4,7 +4,9 @@ position / heading error and identity accuracy against the simulator's ground tr
 
     .venv/bin/python bench/vision.py [--frames 200]
 
-The last line is one JSON object with the figures.
+The last line is one JSON object with the figures. `peak_rss_mb` is this process (which holds
+every rendered frame); `service_peak_rss_mb` is the vision service itself, run as a child process
+in batch mode over rendered frames written to a folder (its VmHWM from /proc while it runs).
 """
 from __future__ import annotations
 
@@ -12,7 +14,9 @@ import argparse
 import json
 import math
 import resource
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -100,6 +104,40 @@ def kmeans_accuracy(n: int, seed: int) -> dict:
             for k, (a, t, e) in res.items()}
 
 
+def service_rss(n: int, seed: int) -> dict:
+    """Peak RSS (MB) and wall time of the real service (`python -m services.vision --batch`) on
+    `n` rendered 640x480 frames, as a child process (its VmHWM from /proc, read while it runs)."""
+    base = load_pitch(0)
+    renderer = Renderer(base)
+    rng = np.random.default_rng(seed)
+    root = Path(__file__).resolve().parents[1]
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(n):
+            cv2.imwrite(str(Path(tmp) / f"{i:05d}.png"), renderer.render(random_truth(rng), rng).image)
+        t0 = time.perf_counter()
+        proc = subprocess.Popen([sys.executable, "-m", "services.vision", "--batch", tmp, "--out", str(Path(tmp) / "w.jsonl")],
+                                cwd=root, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        # VmHWM of the child's own address space (exec starts a new one; getrusage of children
+        # would count the pages it shared with this big process between fork and exec)
+        peak_kb = 0
+        while proc.poll() is None:
+            try:
+                for line in Path(f"/proc/{proc.pid}/status").read_text().splitlines():
+                    if line.startswith("VmHWM:"):
+                        peak_kb = max(peak_kb, int(line.split()[1]))
+            except (OSError, ValueError):
+                pass
+            time.sleep(0.01)
+        wall = time.perf_counter() - t0
+        if proc.returncode != 0:
+            raise RuntimeError(f"vision service failed: {proc.stderr.read()[-2000:]}")
+        lines = (Path(tmp) / "w.jsonl").read_text().splitlines()
+        peak = peak_kb
+        visible = sum(sum(r["visible"] for r in json.loads(x)["robots"]) for x in lines)
+    return {"service_peak_rss_mb": round(peak / 1024, 1), "service_frames": len(lines),
+            "service_wall_s": round(wall, 2), "service_robots_seen": visible / max(1, 4 * len(lines))}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--frames", type=int, default=200)
@@ -109,6 +147,7 @@ def main() -> None:
     r1280 = run((1280, 720), max(50, args.frames // 2), 2)
     km = kmeans_accuracy(max(40, args.frames // 4), 3)
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    svc = service_rss(max(30, args.frames // 2), 4)
     print(f"640x480   whole pipeline: {r640['ms_p50']:.3f} ms median, {r640['ms_p99']:.3f} ms p99; "
           f"K-means spot grouping alone: {r640['kmeans_spots_ms_p50']:.3f} ms median")
     print(f"1280x720  whole pipeline: {r1280['ms_p50']:.3f} ms median, {r1280['ms_p99']:.3f} ms p99; "
@@ -116,14 +155,17 @@ def main() -> None:
     print(f"accuracy (640x480): position {r640['pos_err_mm_median']:.2f} mm median, heading "
           f"{r640['heading_err_deg_p95']:.2f} deg p95, identities {100 * r640['id_accuracy']:.1f}%")
     print(f"grouping on the same frames: ours {km['ours']}, K-means {km['kmeans']}")
-    print(f"peak RSS {rss_mb:.0f} MB")
+    print(f"peak RSS {rss_mb:.0f} MB (this process, holding the rendered frames); the vision service alone: "
+          f"{svc['service_peak_rss_mb']:.0f} MB over {svc['service_frames']} frames in batch mode "
+          f"({svc['service_wall_s']} s with start-up, robots seen {100 * svc['service_robots_seen']:.1f}%)")
     print(json.dumps({"ms_p50_640": round(r640["ms_p50"], 3), "ms_p99_640": round(r640["ms_p99"], 3),
                       "ms_p50_1280": round(r1280["ms_p50"], 3), "ms_p99_1280": round(r1280["ms_p99"], 3),
                       "kmeans_ms_p50_640": round(r640["kmeans_spots_ms_p50"], 3),
                       "kmeans_id_accuracy": km["kmeans"]["id_accuracy"],
                       "pos_err_mm_median": round(r640["pos_err_mm_median"], 3),
                       "heading_err_deg_p95": round(r640["heading_err_deg_p95"], 3),
-                      "id_accuracy": r640["id_accuracy"], "peak_rss_mb": round(rss_mb, 1)}))
+                      "id_accuracy": r640["id_accuracy"], "peak_rss_mb": round(rss_mb, 1),
+                      "service_peak_rss_mb": svc["service_peak_rss_mb"]}))
 
 
 if __name__ == "__main__":

@@ -29,7 +29,7 @@ Units: pixels, OpenCV HSV (H 0..180).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
@@ -393,9 +393,21 @@ class ClassStats:
     s_lo: float
     v_lo: float
     n: int = 0  # pixels in the last fit
+    # the spots' cores: median S and V and mean hue when the box was fitted (ref_*), and now (an
+    # exponential average, cur_*); the box follows cur/ref. None: not measured yet.
+    ref_s: float | None = None
+    ref_v: float | None = None
+    ref_h: float | None = None
+    cur_s: float | None = None
+    cur_v: float | None = None
+    cur_h: float | None = None
 
     def boxes(self) -> list:
         return _hue_boxes(self.hue + self.lo, self.hue + self.hi, int(round(self.s_lo)), int(round(self.v_lo)))
+
+    def measured(self, s: float, v: float, h: float) -> None:
+        self.ref_s, self.ref_v, self.ref_h = s, v, h
+        self.cur_s, self.cur_v, self.cur_h = s, v, h
 
 
 def fit_stats(hsv: np.ndarray, classes: dict[str, list[tuple[float, float, float]]],
@@ -439,6 +451,7 @@ def fit_stats(hsv: np.ndarray, classes: dict[str, list[tuple[float, float, float
         dneg = _hue_diff(neg_all[:, 0].astype(float), mu)
         s_lo, v_lo = _sv_path(hsv, classes[name], mu + lo_d, mu + hi_d, pos, neg_all, weights)
         out[name] = ClassStats(mu, float(lo_d), float(hi_d), float(s_lo), float(v_lo), len(pos))
+        out[name].measured(float(np.median(pos[:, 1])), float(np.median(pos[:, 2])), mu)
     return out
 
 
@@ -555,94 +568,117 @@ class Adapter:
         vision.set_thresholds(th)
         ...every frame, after vision.process(frame):
         th = adapter.observe(frame, vision.last)      # new thresholds, or None
-    """
 
-    def __init__(self, rate: float = 0.25, every: int = 3, max_hue_jump: float = 12.0,
-                 max_step: float = 12.0) -> None:
-        self.rate, self.every, self.max_hue_jump, self.max_step = rate, every, max_hue_jump, max_step
+    Every `every` frames, the cores of the spots of robots found through filter 1 or 2 with 4 or
+    5 spots at the plate's own scale are sampled (a few pixels each, so it costs tens of
+    microseconds): per class, median S and V and mean hue. Slow exponential averages (`rate`)
+    of these follow the light; each class's box keeps its fitted shape, its S and V minima scaled
+    by now/then and its hue range turned by the hue's drift. Guards: a class's sample is
+    ignored when it has too few pixels or jumps (hue by more than `max_hue_jump`, S or V by more
+    than a factor `max_jump`) from the running average; the averages stay within a factor
+    `max_drift` of the calibration's and the hue within `max_hue_drift`; minima never fall
+    below the floors; hue ranges never cross. Classes not sampled this time (the ball hidden)
+    follow the common change of those that were, if at least two were."""
+
+    def __init__(self, rate: float = 0.3, every: int = 4, max_hue_jump: float = 10.0, max_jump: float = 1.5,
+                 max_drift: float = 3.0, max_hue_drift: float = 20.0, max_step: float = 12.0) -> None:
+        self.rate, self.every, self.max_hue_jump, self.max_jump = rate, every, max_hue_jump, max_jump
+        self.max_drift, self.max_hue_drift, self.max_step = max_drift, max_hue_drift, max_step
         self.stats: dict[str, ClassStats] = {}
+        self.base: dict[str, ClassStats] = {}  # the boxes as fitted, which the adapted ones scale
         self.frames = 0
         self.updates = 0
         self.rejected = 0
-        self._rng = np.random.default_rng(1)
         self.r_px, self.width_px = 4.4, 640
 
     @property
     def calibrated(self) -> bool:
         return len(self.stats) >= 4
 
+    def set_stats(self, stats: dict[str, ClassStats]) -> None:
+        self.stats = {k: replace(v) for k, v in stats.items()}
+        self.base = {k: replace(v) for k, v in stats.items()}
+
     def calibrate(self, frame: np.ndarray, pitch: Pitch) -> Thresholds:
         stats, _ = calibrate_stats(frame, pitch)
         self.r_px, self.width_px = spot_radius_px(pitch), frame.shape[1]
-        self.stats.update(stats)
+        merged = dict(self.stats)
+        merged.update(stats)
+        self.set_stats(merged)
         return to_thresholds(self.stats)
 
+    def sample(self, frame: np.ndarray, result) -> dict[str, np.ndarray]:
+        """HSV of the cores of the confidently identified spots (and of the ball), per class."""
+        spots = result.spots
+        good = [f for f in result.fits if f.filter <= 2 and len(f.spots) >= 4 and 0.85 < f.spacing < 1.15]
+        h, w = frame.shape[:2]
+        k = max(1, int(round(0.45 * self.r_px * w / self.width_px)))
+        offs = np.array([(dx, dy) for dy in range(-k, k + 1) for dx in range(-k, k + 1) if dx * dx + dy * dy <= k * k])
+        where: dict[str, list[tuple[float, float]]] = {}
+        for f in good:
+            for sp in f.spots:
+                where.setdefault(sp.colour, []).append((float(spots.x[sp.index]), float(spots.y[sp.index])))
+        b = result.world.ball
+        if b.visible and not b.imaginary:
+            where.setdefault("red", []).append((b.px, b.py))
+        out = {}
+        for name, pts in where.items():
+            xy = (np.round(np.array(pts))[:, None, :] + offs[None, :, :]).reshape(-1, 2).astype(int)
+            xy[:, 0] = np.clip(xy[:, 0], 0, w - 1)
+            xy[:, 1] = np.clip(xy[:, 1], 0, h - 1)
+            bgr = frame[xy[:, 1], xy[:, 0]].reshape(1, -1, 3)
+            out[name] = cv2.cvtColor(bgr, cv2.COLOR_BGR2HSV).reshape(-1, 3)
+        return out
+
     def observe(self, frame: np.ndarray, result) -> Thresholds | None:
-        """Given a frame and its FrameResult (vision.last), maybe refit; new thresholds or None."""
+        """Given a frame and its FrameResult (vision.last), maybe adapt; new thresholds or None."""
         self.frames += 1
         if result is None or self.frames % self.every:
             return None
-        spots = result.spots
-        good = [f for f in result.fits if f.filter <= 2 and len(f.spots) >= 4 and 0.85 < f.spacing < 1.15]
-        if len(good) < 1:
-            return None
-        h, w = frame.shape[:2]
-        r = self.r_px * w / self.width_px
-        classes: dict[str, list[tuple[float, float, float]]] = {c: [] for c in COLOURS}
-        boxes = []
-        for f in good:
-            for s in f.spots:
-                classes[s.colour].append((float(spots.x[s.index]), float(spots.y[s.index]), r))
-        if len(spots):
-            red = spots.of("red")
-            for i in red[:1]:
-                x, y = float(spots.x[i]), float(spots.y[i])
-                if result.world.ball.visible and abs(result.world.ball.px - x) < 1 and abs(result.world.ball.py - y) < 1:
-                    classes["red"].append((x, y, r * BALL_RADIUS_M / SPOT_RADIUS_M))
-        xs = [x for v in classes.values() for x, _, _ in v]
-        ys = [y for v in classes.values() for _, y, _ in v]
-        if not xs:
-            return None
-        pad = int(8 * r)
-        x0, y0 = max(0, int(min(xs)) - pad), max(0, int(min(ys)) - pad)
-        x1, y1 = min(w, int(max(xs)) + pad), min(h, int(max(ys)) + pad)
-        # only the part of the frame around the spots, and a sparse sample of the rest
-        hsv = np.zeros((h, w, 3), np.uint8)
-        hsv[y0:y1, x0:x1] = cv2.cvtColor(cv2.GaussianBlur(frame[y0:y1, x0:x1], (3, 3), 0), cv2.COLOR_BGR2HSV)
-        xy = np.column_stack((self._rng.integers(1, w - 1, 6000), self._rng.integers(1, h - 1, 6000)))
-        px = sum(frame[xy[:, 1] + dy, xy[:, 0] + dx].astype(np.uint16) for dy in (-1, 0, 1) for dx in (-1, 0, 1))
-        sample = cv2.cvtColor((px // 9).astype(np.uint8).reshape(1, -1, 3), cv2.COLOR_BGR2HSV).reshape(-1, 3)
-        fresh = fit_stats(hsv, {k: v for k, v in classes.items() if v}, self._rng, sample, sample_xy=xy)
-        changed = False
-        ratios = []  # the common change of S and V minima, for classes not seen this time
-        for name, new in fresh.items():
-            old = self.stats.get(name)
-            if old is None:
-                continue  # new classes only come from a calibration
-            if new.n < 15 or abs(float(_hue_diff(new.hue, old.hue))) > self.max_hue_jump:
+        samples = self.sample(frame, result)
+        a = self.rate
+        ratios = []
+        seen = set()
+        for name, px in samples.items():
+            st = self.stats.get(name)
+            if st is None or len(px) < 9:
+                continue
+            s_now, v_now = float(np.median(px[:, 1])), float(np.median(px[:, 2]))
+            h_now = _circ_mean(px[:, 0], px[:, 1].astype(float) + 1)
+            if st.ref_s is None:  # thresholds from outside: what their spots look like now
+                st.measured(s_now, v_now, h_now)
+                self.base[name] = replace(st)
+                continue
+            if (abs(float(_hue_diff(h_now, st.cur_h))) > self.max_hue_jump
+                    or not 1 / self.max_jump < s_now / max(1.0, st.cur_s) < self.max_jump
+                    or not 1 / self.max_jump < v_now / max(1.0, st.cur_v) < self.max_jump):
                 self.rejected += 1
                 continue
-            a = self.rate
-
-            def step(o: float, n: float) -> float:
-                return o + max(-self.max_step, min(self.max_step, a * (n - o)))
-
-            s0, v0 = old.s_lo, old.v_lo
-            old.hue = (old.hue + step(0.0, float(_hue_diff(new.hue, old.hue)))) % 180.0
-            old.lo, old.hi = step(old.lo, new.lo), step(old.hi, new.hi)
-            old.s_lo = max(S_FLOOR, step(old.s_lo, new.s_lo))
-            old.v_lo = max(V_FLOOR, step(old.v_lo, new.v_lo))
-            old.n = new.n
-            ratios.append((old.s_lo / s0, old.v_lo / v0))
-            changed = True
+            st.cur_s += a * (s_now - st.cur_s)
+            st.cur_v += a * (v_now - st.cur_v)
+            st.cur_h = (st.cur_h + a * float(_hue_diff(h_now, st.cur_h))) % 180.0
+            seen.add(name)
+            ratios.append((st.cur_s / st.ref_s, st.cur_v / st.ref_v))
+        if not seen:
+            return None
         if len(ratios) >= 2:  # e.g. the ball, hidden or lost while the light changed
             rs, rv = np.median(np.array(ratios), axis=0)
             for name, st in self.stats.items():
-                if name not in fresh or fresh[name].n < 15:
-                    st.s_lo = max(S_FLOOR, st.s_lo * float(rs))
-                    st.v_lo = max(V_FLOOR, st.v_lo * float(rv))
-        if not changed:
-            return None
+                if name not in seen and st.ref_s is not None:
+                    st.cur_s = st.cur_s + a * (st.ref_s * float(rs) - st.cur_s)
+                    st.cur_v = st.cur_v + a * (st.ref_v * float(rv) - st.cur_v)
+        for name, st in self.stats.items():
+            base = self.base.get(name)
+            if base is None or st.ref_s is None:
+                continue
+            lo_k, hi_k = 1.0 / self.max_drift, self.max_drift
+            st.cur_s = min(max(st.cur_s, st.ref_s * lo_k), st.ref_s * hi_k)
+            st.cur_v = min(max(st.cur_v, st.ref_v * lo_k), st.ref_v * hi_k)
+            dh = max(-self.max_hue_drift, min(self.max_hue_drift, float(_hue_diff(st.cur_h, st.ref_h))))
+            st.hue = (base.hue + dh) % 180.0
+            st.lo, st.hi = base.lo, base.hi
+            st.s_lo = min(250.0, max(S_FLOOR, base.s_lo * st.cur_s / st.ref_s))
+            st.v_lo = min(250.0, max(V_FLOOR, base.v_lo * st.cur_v / st.ref_v))
         others = {k: v.hue for k, v in self.stats.items()}
         for name, st in self.stats.items():
             st.lo, st.hi = _cap(name, st.hue, st.lo, st.hi, others)
@@ -679,9 +715,10 @@ class AutoCalibration:
 
     It starts from no thresholds: the first frame whose plates give the marker colours and a
     team colour sets them (colours it does not find keep what the vision had); colours still
-    missing (no ball in view, one team only) are looked for again every `retry` frames."""
+    missing (no ball in view, one team only) are looked for again every `retry` frames (a
+    calibration takes 0.1-0.3 s)."""
 
-    def __init__(self, adapter: Adapter | None = None, retry: int = 30) -> None:
+    def __init__(self, adapter: Adapter | None = None, retry: int = 90) -> None:
         self.adapter = adapter or Adapter()
         self.retry = retry
         self.done = False
@@ -690,11 +727,11 @@ class AutoCalibration:
     def reset(self) -> None:
         self.done = False
         self._wait = 0
-        self.adapter.stats.clear()
+        self.adapter.set_stats({})
 
     def adopt(self, thresholds: Thresholds) -> None:
         """Thresholds set from outside (an operator): adapt from them from now on."""
-        self.adapter.stats = stats_from_thresholds(thresholds)
+        self.adapter.set_stats(stats_from_thresholds(thresholds))
         self.done = True
 
     def before(self, vision, frame: np.ndarray) -> bool:
@@ -711,13 +748,13 @@ class AutoCalibration:
         if not self.done:
             if not ({"green", "pink"} <= set(stats) and {"yellow", "blue"} & set(stats)):
                 return False
-            self.adapter.stats = dict(stats)
+            self.adapter.set_stats(stats)
             self.done = True
         else:
             new = {k: v for k, v in stats.items() if k in missing}
             if not new:
                 return False
-            self.adapter.stats.update(new)
+            self.adapter.set_stats({**self.adapter.stats, **new})
         th = {k: list(v) for k, v in vision.config.thresholds.items()}
         th.update(to_thresholds(self.adapter.stats))
         vision.set_thresholds(th)

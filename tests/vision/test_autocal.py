@@ -102,18 +102,19 @@ def test_lines_and_walls_give_no_plates_and_an_empty_pitch_no_thresholds(pitch, 
     assert autocal.calibrate(empty, pitch) == {}
 
 
-def drifting(renderer, truth, i: int, n: int, end: float, rng) -> tuple[np.ndarray, GroundTruth]:
-    """Frame i of n: the robots wander a little, the saturation falls from 1 to `end`."""
+def drifting(renderer, truth, i: int, n: int, s_end: float, v_end: float, rng) -> tuple[np.ndarray, GroundTruth]:
+    """Frame i of n: the robots wander a little, saturation and value fall from 1 to their ends."""
     robots = [Robot(team=g.team, marker=g.marker, x=g.x + 0.05 * math.sin(0.1 * i + j),
                     y=g.y + 0.05 * math.cos(0.1 * i + j), heading=g.heading + 0.02 * i)
               for j, g in enumerate(truth.robots)]
     t = GroundTruth(ball=Ball(x=truth.ball.x + 0.03 * math.sin(0.2 * i), y=truth.ball.y), robots=robots)
-    return shifted(renderer.render(t, rng).image, 0, 1.0 + (end - 1.0) * i / (n - 1), 1.0), t
+    k = i / (n - 1)
+    return shifted(renderer.render(t, rng).image, 0, 1.0 + (s_end - 1.0) * k, 1.0 + (v_end - 1.0) * k), t
 
 
-@pytest.mark.parametrize("seed", [5, 6])
-def test_adaptation_keeps_tracking_while_saturation_drifts(pitch, renderer, seed):
-    n, end = 60, 0.4
+@pytest.mark.parametrize("seed, s_end, v_end", [(5, 0.4, 1.0), (6, 0.35, 1.0), (7, 1.0, 0.4), (8, 0.5, 0.6)])
+def test_adaptation_keeps_tracking_while_the_light_drifts(pitch, renderer, seed, s_end, v_end):
+    n = 60
     lost = {}
     for adapt in (False, True):
         rng = np.random.default_rng(seed)
@@ -122,7 +123,7 @@ def test_adaptation_keeps_tracking_while_saturation_drifts(pitch, renderer, seed
         vision = Vision(VisionConfig.from_pitch(pitch, thresholds={}))
         lost[adapt] = []
         for i in range(n):
-            frame, t = drifting(renderer, truth, i, n, end, rng)
+            frame, t = drifting(renderer, truth, i, n, s_end, v_end, rng)
             if i == 0 or adapt:
                 auto.before(vision, frame)
             world = vision.process(frame, (i + 1) * 33_000_000)
@@ -133,7 +134,7 @@ def test_adaptation_keeps_tracking_while_saturation_drifts(pitch, renderer, seed
         if adapt:
             assert auto.adapter.updates >= 10
     assert sum(lost[True]) == 0, lost[True]
-    assert sum(lost[False][-10:]) >= 20  # without adapting, the last frames are lost
+    assert sum(lost[False][-10:]) >= 10  # without adapting, the last frames are lost
 
 
 def test_adapter_guards_against_a_sudden_jump(pitch, renderer):

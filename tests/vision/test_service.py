@@ -105,3 +105,29 @@ def test_service_camera_that_vanishes_and_comes_back(router, procs, tmp_path):
         assert wait(lambda: len(worlds) >= n + 5), "the camera was not reopened"
         assert wait(lambda: beats[-1].counters.get("frames.processed", 0) > processed)
         assert beats[-1].counters["camera.lost"] >= lost
+
+
+def test_service_auto_calibrates_from_no_thresholds_over_zenoh(router, procs):
+    """--auto --no-thresholds on pitch 1's real frame: the colours come from the frame alone."""
+    proc = procs.python("-m", "services.vision", "--source", "zenoh", "--feed-hz", "0", "--pitch", "1",
+                        "--calibration", str(SHARED / "data"), "--auto", "--no-thresholds", *router.argv())
+    img = cv2.imread(str(SHARED / "data" / "pitch1.png"))
+    png = cv2.imencode(".png", img)[1].tobytes()
+    worlds, cals = [], []
+    with bus.Node("probe", router.options(), heartbeat=False, handle_signals=False) as node:
+        node.subscribe(keys.WORLD, lambda m, k: worlds.append(m))
+        node.subscribe(keys.VISION_CALIBRATION, lambda m, k: cals.append(m))
+        pub = node.publisher(keys.CAMERA_FRAME, camera="cam0")
+        deadline = time.monotonic() + 30
+        seq = 0
+        while time.monotonic() < deadline and len(worlds) < 5:
+            seq += 1
+            pub.put(CameraFrame(stamp_ns=time.time_ns(), seq=seq, width_px=640, height_px=480, encoding="png", data=png))
+            time.sleep(0.1)
+        assert proc.poll() is None, proc.stderr.read().decode()
+    assert len(worlds) >= 5
+    seen = {(r.team, r.marker) for r in worlds[-1].robots if r.visible}
+    assert seen == {("blue", "pink"), ("blue", "green"), ("yellow", "pink")}
+    assert worlds[-1].ball.visible
+    auto = [c for c in cals if c.source == "auto"]
+    assert auto and auto[-1].auto_calibrate and set(auto[-1].thresholds) == {"red", "yellow", "blue", "green", "pink"}

@@ -1,15 +1,23 @@
 """Holonomic drive: a wanted direction, speed and turn rate -> four drive motor powers.
 
-The specification's section 2.1: with x the angle between the wanted direction and the robot's
-heading (degrees, anticlockwise),
+The specification's section 2.1, with x the angle between the wanted direction and the robot's
+heading:
 
     (m0, m1, m2, m3) = [[1, 0], [0, -1], [-1, 0], [0, 1]] . (cos(45 - x), sin(45 - x))
 
 each power then scaled by 100 / max |power|. Motors as in the facts file: back-right 0,
-back-left 1, front-left 2, front-right 3 (clockwise from the back right). Straight ahead (x = 0)
-is (100, -100, -100, 100). Rotation adds the same power to all four wheels: with the right-hand
-wheels driving forward at positive power and the left-hand ones at negative, +t on every wheel
-turns the robot anticlockwise.
+back-left 1, front-left 2, front-right 3, labelled clockwise from the back right. Straight ahead
+(x = 0) is (100, -100, -100, 100): the right-hand wheels drive forward at positive power, the
+left-hand ones at negative power.
+
+The sign of x: because the wheels are numbered clockwise, the matrix's x is measured clockwise
+(the original team measured angles in image coordinates, y down). Venus's directions are
+anticlockwise (pitch frame, y up), so x = -direction: a wanted direction of +90 degrees (left)
+gives (-100, -100, 100, 100), and the robot strafes to its left. The simulator's physics and the
+gateway both use this one module, so they cannot disagree.
+
+Rotation adds the same power to all four wheels: +t on every wheel turns the robot anticlockwise.
+Shared by services/arduino_gateway (commands -> powers) and services/sim (headless controllers).
 """
 from __future__ import annotations
 
@@ -19,13 +27,20 @@ import math
 MATRIX = ((1.0, 0.0), (0.0, -1.0), (-1.0, 0.0), (0.0, 1.0))
 
 
-def direction_powers(angle_deg: float) -> list[float]:
-    """The matrix product for x = angle_deg, scaled so that max |power| = 100."""
-    c = math.cos(math.radians(45.0 - angle_deg))
-    s = math.sin(math.radians(45.0 - angle_deg))
+def direction_powers(x_deg: float) -> list[float]:
+    """The specification's matrix product for its angle x (degrees, clockwise from the robot's
+    front), scaled so that max |power| = 100."""
+    c = math.cos(math.radians(45.0 - x_deg))
+    s = math.sin(math.radians(45.0 - x_deg))
     raw = [a * c + b * s for a, b in MATRIX]
     peak = max(abs(p) for p in raw)
     return [100.0 * p / peak for p in raw]
+
+
+def spec_powers(direction_rad: float, scale: float = 100.0) -> list[int]:
+    """Whole powers for a direction relative to the robot's front [rad, anticlockwise], the
+    largest |power| being `scale` (the original: 100)."""
+    return [int(round(p * scale / 100.0)) for p in direction_powers(-math.degrees(direction_rad))]
 
 
 def mix(direction_rad: float, speed_frac: float, turn_frac: float) -> list[int]:
@@ -40,7 +55,7 @@ def mix(direction_rad: float, speed_frac: float, turn_frac: float) -> list[int]:
     speed_frac = min(max(speed_frac, 0.0), 1.0)
     turn_frac = min(max(turn_frac, -1.0), 1.0)
     if speed_frac > 0.0:
-        base = [p * speed_frac for p in direction_powers(math.degrees(direction_rad))]
+        base = [p * speed_frac for p in direction_powers(-math.degrees(direction_rad))]
     else:
         base = [0.0] * 4
     powers = [p + 100.0 * turn_frac for p in base]

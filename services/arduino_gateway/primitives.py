@@ -12,7 +12,7 @@ from pathlib import Path
 
 import yaml
 
-from services.arduino_gateway import mixing
+from venus import holonomic
 from services.arduino_gateway.protocol import load_spec
 
 ROBOTS_DIR = Path(__file__).resolve().parent / "robots"
@@ -80,7 +80,7 @@ def _drive(powers: list[int]) -> tuple[int, ...]:
 
 def velocity(cal: Calibration, direction: float, speed: float, turn_rate: float) -> list[int]:
     """Motor powers 0..3 for a velocity command (rad, m/s, rad/s)."""
-    return mixing.mix(direction, speed / cal.max_speed_mps, turn_rate / cal.max_turn_rps)
+    return holonomic.mix(direction, speed / cal.max_speed_mps, turn_rate / cal.max_turn_rps)
 
 
 def move_cm(cal: Calibration, cm: float) -> list[Cmd]:
@@ -88,7 +88,7 @@ def move_cm(cal: Calibration, cm: float) -> list[Cmd]:
     units = _units(cm, cal.units_per_cm, cal.units_offset_cm)
     if units == 0:
         return []
-    powers = mixing.direction_powers(0.0 if cm > 0 else 180.0)
+    powers = holonomic.direction_powers(0.0 if cm > 0 else 180.0)
     return [("R", (units, *_drive([int(round(p * cal.move_power / 100.0)) for p in powers])))]
 
 

@@ -9,8 +9,8 @@ robot anticlockwise (seen from above). With that sign the specification's matrix
 
 drives the robot at angle -x from its front in the pitch frame (y up). The original team
 measured x in image coordinates (y down), where that is the angle x itself: `spec_powers`
-therefore takes the direction in the pitch frame, anticlockwise from the robot's front, and uses
-x = -direction. Motor 4 is the grabber (positive power opens it), motor 5 is unused.
+(venus/holonomic.py, shared with the gateway) therefore takes the direction in the pitch frame,
+anticlockwise from the robot's front, and uses x = -direction. Motor 4 is the grabber (positive power opens it), motor 5 is unused.
 
 Motor model: power -> target wheel surface speed, linear above a dead band, scaled by a per-motor
 gain (spread between motors) and the battery; the wheel follows the target under an acceleration
@@ -22,6 +22,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from venus.holonomic import spec_powers  # noqa: F401  (the one copy of the matrix, shared with the gateway)
 
 N_MOTORS = 6
 N_DRIVE = 4
@@ -43,16 +45,6 @@ TAU = 0.08  # time constant of a wheel speeding up [s]
 TAU_BRAKE = 0.03  # ... slowing down under power or told to stop (the motor board brakes) [s]
 TAU_COAST = 0.25  # ... of a floating motor [s]
 GRABBER_RATE = 2.5  # grabber travel per second at power 100 (0 closed .. 1 open) [1/s]
-
-
-def spec_powers(direction: float, scale: float = 100.0) -> list[int]:
-    """Drive powers (-100..100) of the specification's matrix for a direction [rad] relative to
-    the robot's front, anticlockwise; scaled so that the largest is `scale` (the original: 100)."""
-    x = -direction
-    c, s = math.cos(math.pi / 4 - x), math.sin(math.pi / 4 - x)
-    raw = (c, -s, -c, s)
-    peak = max(abs(v) for v in raw)
-    return [int(round(v * scale / peak)) for v in raw]
 
 
 def spin_powers(power: float) -> list[int]:

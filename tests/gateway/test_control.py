@@ -7,10 +7,12 @@ import pytest
 from hypothesis import given, strategies as st
 
 from schemas.messages import PRIORITY_ESTOP, PRIORITY_STRATEGY, PRIORITY_TELEOP, MotionCommand
-from services.arduino_gateway import mixing, primitives as prim
+from services.arduino_gateway import primitives as prim
+from venus import holonomic as mixing
 from services.arduino_gateway.arbiter import Arbiter
 
-# x (degrees) -> powers of motors 0..3 (back-right, back-left, front-left, front-right), by hand:
+# x (the specification's angle, degrees clockwise) -> powers of motors 0..3 (back-right,
+# back-left, front-left, front-right), by hand:
 # (cos(45-x), -sin(45-x), -cos(45-x), sin(45-x)) scaled to max |p| = 100.
 HAND = {
     0: (100, -100, -100, 100),      # cos45 = sin45 = 0.7071
@@ -24,8 +26,17 @@ HAND = {
 
 @pytest.mark.parametrize("angle", sorted(HAND))
 def test_mixing_matrix_against_hand_computed_powers(angle):
-    assert mixing.mix(math.radians(angle), 1.0, 0.0) == list(HAND[angle])
+    # a Venus direction is anticlockwise, the matrix's x clockwise: direction = -x
+    assert mixing.mix(math.radians(-angle), 1.0, 0.0) == list(HAND[angle])
     assert [round(p) for p in mixing.direction_powers(angle)] == list(HAND[angle])
+
+
+def test_left_is_left():
+    """Strafing to the robot's left (+90 degrees, anticlockwise): the front wheels (2, 3) push
+    left-forward/left-back and the back ones the mirror, so the lateral components add up to +y."""
+    assert mixing.mix(math.pi / 2, 1.0, 0.0) == [-100, -100, 100, 100]
+    assert mixing.mix(-math.pi / 2, 1.0, 0.0) == [100, 100, -100, -100]
+    assert mixing.spec_powers(math.pi / 2) == [-100, -100, 100, 100]
 
 
 def test_half_speed_halves_and_turn_adds_the_same_to_every_wheel():

@@ -170,13 +170,13 @@ def test_board_reset_mid_command_is_found_and_the_state_restored(boards):
     gw = Gateway("yellow-green", Calibration(ball_poll_hz=0), link)
     driver = SerialDriver(link, board.pty, tick=gw.step)
     keep = lambda: gw.offer(MotionCommand(source="strategy", speed=0.3, direction=1.5707963), time.monotonic())
-    assert pump(driver, lambda: keep() or gw.powers[:4] == [50, 50, -50, -50])
+    assert pump(driver, lambda: keep() or gw.powers[:4] == [-50, -50, 50, 50])  # strafing left
     resets = len(board.events("reset"))
     board.order("reset")
     assert board.wait_for("reset", count=resets + 1)
     n = len(board.events())
     assert pump(driver, lambda: keep() or link.stats.resets_detected == 1, timeout=2.0)
-    assert pump(driver, lambda: keep() or ("motor", ("3", "-50")) in events_after(board, "motor", n), timeout=2.0)
+    assert pump(driver, lambda: keep() or ("motor", ("3", "50")) in events_after(board, "motor", n), timeout=2.0)
     assert ("i2c", ()) not in events_after(board, "motor", n)
     driver.close(time.monotonic())
 

@@ -262,6 +262,40 @@ def _square_centre(pts: np.ndarray, strict: bool = True) -> np.ndarray | None:
     return (pts[i] + pts[j]) / 2.0
 
 
+def _consistent_plates(plates: list[dict], cands: list[Candidate], near: float = 18.0) -> list[dict]:
+    """The plates whose corners agree with two marker hues common to every plate.
+
+    Every pair of corner hues is tried as the two marker colours (at least 30 apart); each
+    corner goes to the nearer one if within `near`, and a plate counts when all its corners do
+    and they split 3:1, 2:1 or 3:0 (its lone corner unseen). The pair that explains the most
+    corners wins; plates it does not explain (wall edges, a sticker) are dropped."""
+    hues = np.array([cands[j].h for p in plates for j in p["corners"]])
+    if len(hues) < 3:
+        return plates
+    best, best_score = None, -1.0
+    uniq = np.unique(np.round(hues))
+    for i in range(len(uniq)):
+        for k in range(i + 1, len(uniq)):
+            a, b = float(uniq[i]), float(uniq[k])
+            if _hue_dist(a, b) < 30:
+                continue
+            score, keep = 0.0, []
+            for p in plates:
+                h = np.array([cands[j].h for j in p["corners"]])
+                da, db = _hue_dist(h, a), _hue_dist(h, b)
+                if (np.minimum(da, db) > near).any():
+                    continue
+                na = int((da < db).sum())
+                counts = sorted((na, len(h) - na))
+                if counts not in ([1, 3], [1, 2], [0, 3]):
+                    continue
+                score += len(h) + (p["centre"] is not None)
+                keep.append(p)
+            if score > best_score:
+                best, best_score = keep, score
+    return best if best else plates
+
+
 def _two_means(h: np.ndarray) -> np.ndarray:
     """Hues in two circular clusters (0/1), started from the two farthest apart."""
     if len(h) < 2:
@@ -310,6 +344,9 @@ def find_classes(frame: np.ndarray, pitch: Pitch, hsv: np.ndarray | None = None)
     r = spot_radius_px(pitch)
     classes: dict[str, list[tuple[float, float, float]]] = {c: [] for c in COLOURS}
     plates = find_plates(cands)
+    if not plates:
+        return Found(classes, [], None, 0.0, cands)
+    plates = _consistent_plates(plates, cands)
     if not plates:
         return Found(classes, [], None, 0.0, cands)
     corners = [j for p in plates for j in p["corners"]]

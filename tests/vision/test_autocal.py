@@ -80,9 +80,11 @@ def test_hue_shift_is_found_and_colours_named_through_it(pitch, renderer):
         assert math.hypot(found.ball.x - ball_px.px, found.ball.y - ball_px.py) < 3
 
 
+@pytest.mark.parametrize("shift", [(0, 1.0, 1.0), (10, 1.0, 1.0), (-10, 1.0, 1.0), (0, 0.6, 1.0), (0, 1.0, 0.7),
+                                   (0, 1.0, 1.2), (8, 0.7, 0.8)])
 @pytest.mark.parametrize("n", [0, 1])
-def test_real_frames_from_no_thresholds(n):
-    img = cv2.imread(str(SHARED / "data" / f"pitch{n}.png"))
+def test_real_frames_from_no_thresholds(n, shift):
+    img = shifted(cv2.imread(str(SHARED / "data" / f"pitch{n}.png")), *shift)
     pitch = load_pitch(n, SHARED / "data")
     th = autocal.calibrate(img, pitch)
     world = Vision(VisionConfig.from_pitch(pitch, thresholds=th)).process(img, 1)

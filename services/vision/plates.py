@@ -8,11 +8,13 @@ the lone corner (the other marker colour) at bearing `lone_bearing` (front-left,
 the three marker corners at +90, +180, +270 degrees from it; each `corner_m` from the centre.
 
 Grouping (instead of the original's K-means): every corner spot joins the nearest team spot
-within reach; corner spots left over join each other by single linkage (plates whose centre is
-hidden). Groups are taken in descending area through filters 1, 2 and 3 of the specification,
-identities and places being blocked as they are found. The pose is the least-squares rigid fit
-of the layout to every spot of the group, started from the two-spot method (centre and lone
-corner) or the three-spot method (the three marker corners).
+within reach, unless that team spot has its corners at odd distances (a stray blob beside a
+plate whose centre is hidden); corner spots left over join each other by single linkage (plates
+whose centre is hidden). Groups are taken in descending area through filters 1, 2 and 3 of the
+specification, groups of two spots last, identities and places being blocked as they are found.
+The pose is the least-squares rigid fit of the layout to every spot of the group, started from
+the two-spot method (centre and lone corner) or the three-spot method (the three marker
+corners); a spot far from where the fit puts it is dropped and the plate fitted again.
 """
 from __future__ import annotations
 
@@ -87,6 +89,15 @@ def group_spots(spots: list[PlateSpot], layout: PlateLayout) -> list[Group]:
             if d < best_d:
                 best, best_d = g, d
         (best.spots.append(s) if best is not None else loose.append(s))
+    # a team-coloured blob beside a plate whose own centre is hidden takes some of its corners
+    # at odd distances (a true centre has them all at about one distance): let them go
+    for g in groups:
+        if len(g.spots) >= 3:
+            c = g.spots[0]
+            d = [math.hypot(s.x - c.x, s.y - c.y) for s in g.spots[1:]]
+            if min(d) < 0.6 * max(d):
+                loose.extend(g.spots[1:])
+                del g.spots[1:]
     link = layout.corner_m * math.sqrt(2.0) * (1 + layout.tolerance)
     while loose:
         g = Group([loose.pop(0)])
@@ -105,7 +116,9 @@ def group_spots(spots: list[PlateSpot], layout: PlateLayout) -> list[Group]:
 
 
 def passes(g: Group, team: str, marker: str, level: int) -> bool:
-    """Filters 1-3 of the specification for the identity (team, marker)."""
+    """Filters 1-3 of the specification for the identity (team, marker); level 4 is what filters
+    2 and 3 let through from a group of only two spots, tried after every better-seen group (two
+    spots are also what a stray blob beside a plate and one of its corners look like)."""
     n_team, n_other_team = g.count(team), g.count(OTHER[team])
     n_major, n_minor = g.count(marker), g.count(OTHER[marker])
     if n_major + n_minor == 0:
@@ -113,9 +126,10 @@ def passes(g: Group, team: str, marker: str, level: int) -> bool:
     if level == 1:
         return n_team == 1 and n_other_team == 0 and n_major == 3 and n_minor <= 1
     relaxed = n_major > 1 or n_minor < 2
+    weak = len(g.spots) < 3
     if level == 2:
-        return n_team >= 1 and n_other_team == 0 and relaxed
-    return n_other_team == 0 and relaxed and (n_major > 0 or n_team > 0)
+        return not weak and n_team >= 1 and n_other_team == 0 and relaxed
+    return (weak == (level == 4)) and n_other_team == 0 and relaxed and (n_major > 0 or n_team > 0)
 
 
 def identify(groups: list[Group], layout: PlateLayout,
@@ -125,7 +139,7 @@ def identify(groups: list[Group], layout: PlateLayout,
     found: list[PlateFit] = []
     free = list(range(len(groups)))
     todo = list(IDENTITIES)
-    for level in (1, 2, 3):
+    for level in (1, 2, 3, 4):
         pairs = []
         for gi in free:
             g = groups[gi]
@@ -133,7 +147,7 @@ def identify(groups: list[Group], layout: PlateLayout,
             for ident in todo:
                 if passes(g, *ident, level):
                     lx, ly = last.get(ident, (cx, cy))
-                    pairs.append((-g.area if level < 3 else 0.0, math.hypot(cx - lx, cy - ly), gi, ident))
+                    pairs.append((-g.area if level != 3 else 0.0, math.hypot(cx - lx, cy - ly), gi, ident))
         pairs.sort()
         for _, _, gi, ident in pairs:
             if gi not in free or ident not in todo:
@@ -176,7 +190,30 @@ def _initial_heading(g: Group, team: str, marker: str, layout: PlateLayout) -> f
 
 
 def fit_plate(g: Group, team: str, marker: str, layout: PlateLayout) -> PlateFit | None:
-    """Pose (x, y, heading) of the plate from its spots; None when it cannot be told."""
+    """Pose (x, y, heading) of the plate from its spots; None when it cannot be told.
+
+    A spot far from where the fitted layout (at its observed scale) puts it is no spot of this
+    plate (a stray blob of a spot's colour beside it): the worst such is dropped and the plate
+    fitted again from the rest."""
+    fit = _fit_plate(g, team, marker, layout)
+    if fit is None or len(g.spots) < 3:
+        return fit
+    slots = _slots(team, marker, layout)
+    c, s = math.cos(fit.heading), math.sin(fit.heading)
+    k = fit.spacing
+    worst, worst_r = None, 0.0
+    for p, lx, ly in _match(g, slots, fit.heading):
+        r = math.hypot(fit.x + k * (c * lx - s * ly) - p.x, fit.y + k * (s * lx + c * ly) - p.y)
+        if r > worst_r:
+            worst, worst_r = p, r
+    if worst is None or worst_r < 0.4 * layout.corner_m * min(1.0, k):
+        return fit
+    rest = Group([p for p in g.spots if p is not worst])
+    refit = _fit_plate(rest, team, marker, layout)
+    return refit if refit is not None else fit
+
+
+def _fit_plate(g: Group, team: str, marker: str, layout: PlateLayout) -> PlateFit | None:
     theta = _initial_heading(g, team, marker, layout)
     slots = _slots(team, marker, layout)
     if theta is None:

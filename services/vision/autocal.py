@@ -2,28 +2,31 @@
 
 No thresholds are needed to start. From one frame with plates on the pitch:
 1. Candidate spots by local colour contrast: a difference of Gaussians at the spot's scale (its
-   radius in pixels from the pitch model) on the chroma channels of CIE Lab (and, weakly, its
-   lightness) responds to any small disc that differs in colour from what is around it. Local
-   maxima inside the pitch outline (seen at plate height) are kept only if they are disc-like:
-   the response on a ring around the peak never points the peak's way, which drops the white
-   lines' and walls' edges (a line's response runs along it).
-2. Plate hypotheses in pitch metres at plate height: a centre with corners at the known
-   distance, at right angles to each other (three or four of them); candidates left over that
-   form four (or three) corners of the known square are a plate whose centre spot is hidden.
-3. Classes: the corner hues split in two (three of one colour and one of the other on each
-   plate), the centre hues into one or two. The names come from the one common hue shift that
-   best maps every class onto its nominal hue (green/pink for corners, yellow/blue for centres,
-   red for the ball), so a camera with shifted hues is named right. The ball is the compact,
-   saturated blob off every plate whose hue is nearest the (shifted) red.
-4. Boxes: for each class, the hue range of its spots' pixels (circular; a range through 0 gives
-   two boxes), never past the midpoint to another class, and the saturation and value minima
-   that best separate its spots' pixels from those around every spot and across the pitch.
+   radius in pixels from the pitch model) on CIE Lab (lightness weighted down) responds to any
+   small disc that differs in colour from what is around it. Local maxima inside the pitch
+   outline (seen at plate height) are kept if they are disc-like (along a line or an edge the
+   response stays high on both sides of the peak: white lines, walls), coloured (their chroma
+   differs from the carpet's, the frame's median) and not much weaker than the strongest.
+2. Plate hypotheses in pitch metres at plate height: a centre with three or four corners at
+   right angles and at one distance from it (0.5-1.35 times the nominal: the image scale is only
+   "about" known, and real plates are smaller than the layout), or three or four corners of a
+   square whose centre spot is hidden; scored by spots, strength and geometry, each candidate
+   used once. Squares of one hue (where lines cross) are no plates; the plates kept are those
+   whose corners two marker hues explain, 3:1 (or 2:1, 3:0) on each plate.
+3. Classes: the corner hues split in two, the centre hues into one or two (a hidden or washed
+   out centre is left out). The names come from the one common hue shift that best maps every
+   class onto its nominal hue (green/pink for corners, yellow/blue for centres), so a camera
+   with shifted hues is named right. The ball is the saturated disc off every plate whose hue
+   is nearest the (shifted) red.
+4. Boxes: for each class, the hue range of its spots' cores (circular; a range through 0 gives
+   two boxes), never past the midpoint to another class; S and V minima walk down from the
+   spots' medians as long as each spot stays a blob of its own size (a plate's background or a
+   neighbour would join it) and few pixels elsewhere in its hue range come in, then stop 60 %
+   of the way for a margin both ways.
 
-`Adapter` keeps the boxes adapted while running: every few frames it refits each class on the
-spots of confidently identified robots and moves slow exponential averages of each class's
-statistics (hue centre and range, S and V minima) towards the refit, with guards against drift
-(a refit far from the current statistics, or with too few pixels, is ignored; each step is
-bounded; S and V minima never fall below floors, hue ranges never cross).
+`Adapter` keeps the boxes adapted while running (slow averages of each class's S, V and hue,
+sampled on confidently identified spots; guarded), and `AutoCalibration` is what the service
+runs: calibrate from no thresholds, look again for colours still missing, then adapt.
 Units: pixels, OpenCV HSV (H 0..180).
 """
 from __future__ import annotations
@@ -86,9 +89,6 @@ class Found:
 
 def spot_radius_px(pitch: Pitch) -> float:
     return SPOT_RADIUS_M / pitch.camera.metres_per_pixel(PLATE_HEIGHT_M)
-
-
-_RING = np.exp(1j * np.linspace(0, 2 * np.pi, 16, endpoint=False))
 
 
 def candidates(frame: np.ndarray, pitch: Pitch, hsv: np.ndarray | None = None, min_s: float = 28.0,
@@ -479,13 +479,12 @@ def fit_stats(hsv: np.ndarray, classes: dict[str, list[tuple[float, float, float
             pos = _disc_pixels(hsv, spots, 0.0, 0.6)
             pos = pos[pos[:, 1] >= 20]
             if len(pos) >= 5:
-                mus[name] = (_circ_mean(pos[:, 0], pos[:, 1].astype(float)), pos, _disc_pixels(hsv, spots, 0.0, 1.0))
+                mus[name] = (_circ_mean(pos[:, 0], pos[:, 1].astype(float)), pos)
     out: dict[str, ClassStats] = {}
-    for name, (mu, pos, disc) in mus.items():
+    for name, (mu, pos) in mus.items():
         dpos = _hue_diff(pos[:, 0].astype(float), mu)
         lo_d, hi_d = np.percentile(dpos, 2) - 5.0, np.percentile(dpos, 98) + 5.0
         lo_d, hi_d = _cap(name, mu, lo_d, hi_d, {k: v[0] for k, v in mus.items()})
-        dneg = _hue_diff(neg_all[:, 0].astype(float), mu)
         s_lo, v_lo = _sv_path(hsv, classes[name], mu + lo_d, mu + hi_d, pos, neg_all, weights)
         out[name] = ClassStats(mu, float(lo_d), float(hi_d), float(s_lo), float(v_lo), len(pos))
         out[name].measured(float(np.median(pos[:, 1])), float(np.median(pos[:, 2])), mu)

@@ -4,8 +4,10 @@ and four simavr boards against the wall clock.
     .venv/bin/python bench/sim.py [--quick]
 
 Targets (issue 5): headless >= 50x real time; a 640x480 frame <= 8 ms; four simavr boards keep
-real time on a 2-core machine. Prints median, p99 and peak RSS; the last line is one JSON object:
-{"headless_speedup": ..., "render_ms_p50": ..., "simavr4_speedup": ...}.
+real time on a 2-core machine; the service (`python -m services.sim`, four simavr boards, 30 Hz
+camera, over a router) well under 150 MB resident. Prints median, p99 and peak RSS; the last line
+is one JSON object: {"headless_speedup": ..., "render_ms_p50": ..., "simavr4_speedup": ...,
+"service_peak_rss_mb": ..., "service_fps": ...}.
 """
 from __future__ import annotations
 
@@ -270,10 +272,12 @@ def main() -> int:
     if svc["available"]:
         print(f"the service (four simavr boards, camera 30 Hz, Zenoh via a router, {wall_s:.0f} s): "
               f"{svc['ratio']:.3f}x real time, {svc['fps']:.1f} frames/s received, frame gaps median "
-              f"{svc['gap_ms_p50']:.1f} ms p99 {svc['gap_ms_p99']:.1f} ms, sim process peak RSS {svc['rss_mb']:.0f} MB, "
-              f"load average {svc['load']:.2f}")
+              f"{svc['gap_ms_p50']:.1f} ms p99 {svc['gap_ms_p99']:.1f} ms, load average {svc['load']:.2f}")
+        print(f"the service's peak RSS (VmHWM of its process): {svc['rss_mb']:.1f} MB (rule: well under 150 MB)")
     print(json.dumps({"headless_speedup": round(pct(real, 50), 1), "render_ms_p50": round(pct(render_ms, 50), 2),
-                      "simavr4_speedup": None if simavr4 is None else round(simavr4, 3)}))
+                      "simavr4_speedup": None if simavr4 is None else round(simavr4, 3),
+                      "service_peak_rss_mb": round(svc["rss_mb"], 1) if svc["available"] else None,
+                      "service_fps": round(svc["fps"], 1) if svc["available"] else None}))
     return 0
 
 

@@ -67,6 +67,9 @@ class SessionOptions:
     scouting: bool = False
     user: str | None = None  # credentials for a router with `transport/auth/usrpwd`
     password_file: str | None = None
+    # what one service sets for itself on top of the flags, as {"config/path": value} (e.g. the
+    # simulator's smaller shared-memory pool); not carried by to_argv()
+    overrides: dict[str, object] = field(default_factory=dict)
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> "SessionOptions":
@@ -127,6 +130,8 @@ class SessionOptions:
                 raise ValueError("--user needs --password-file")
             password = Path(self.password_file).read_text().strip()
             conf.insert_json5("transport/auth/usrpwd", json.dumps({"user": self.user, "password": password}))
+        for path, value in self.overrides.items():
+            conf.insert_json5(path, json.dumps(value))
         return conf
 
 

@@ -18,6 +18,24 @@ from venus import bus
 from venus.logs import setup_logging
 
 
+SHM_POOL_KEY = "transport/shared_memory/transport_optimization/pool_size"
+
+
+def shm_pool_bytes(width: int, height: int, frames: int = 16) -> int:
+    """Zenoh's shared-memory pool for the frames to local subscribers: room for `frames` JPEGs
+    in flight (0.3 byte a pixel each; quality 80 takes about 0.18) instead of Zenoh's default
+    16 MiB, all of which ends up resident in this process. A frame that finds the pool full
+    goes by copy instead. 2 MiB at 640x480, 5 MiB at 1280x720."""
+    mib = 1 << 20
+    return max(mib, -(-int(frames * width * height * 0.3) // mib) * mib)
+
+
+def session_options(args: argparse.Namespace) -> bus.SessionOptions:
+    session = bus.SessionOptions.from_args(args)
+    session.overrides.setdefault(SHM_POOL_KEY, shm_pool_bytes(args.width, args.height))
+    return session
+
+
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m services.sim", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -67,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
                           link_dir=args.link_dir, seed=args.seed, match_s=args.match_s,
                           left_team=args.left_team, render=not args.no_render, start=args.start,
                           ideal_motors=args.ideal_motors, battery_drain_per_s=args.battery_drain)
-    with bus.Node("sim", bus.SessionOptions.from_args(args)) as node:
+    with bus.Node("sim", session_options(args)) as node:
         SimService(node, opts).run()
     return 0
 

@@ -273,37 +273,62 @@ def _background(pitch: Pitch, f: Field, opt: RenderOptions) -> _Background:
     return _BACKGROUNDS[key]
 
 
+_BAND_ROWS = 32  # the background is built this many rows at a time, so its temporaries stay small
+
+
 def _make_background(pitch: Pitch, f: Field, opt: RenderOptions) -> _Background:
+    """The static scene, its lighting gain and the noise bank, built in bands of rows.
+
+    Whole-frame float64 temporaries (pixel grids, pitch coordinates, the noise bank before it
+    is clipped to uint8) once took ~130 MB at 640x480 for a moment, and the allocator kept most
+    of it; in bands they stay under a few MB. The random draws come in the same order as whole-
+    frame draws would, so the result does not depend on the band height."""
     w, h = pitch.camera.size
     rng = np.random.default_rng(opt.seed)
-    u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
-    xy = pitch.pixel_to_pitch(np.column_stack((u.ravel(), v.ravel())), 0.0)
-    x, y = xy[:, 0].reshape(h, w), xy[:, 1].reshape(h, w)
     hl, hw = f.half_length, f.half_width
-    img = np.empty((h, w, 3), np.float32)
-    img[:] = (62, 70, 78)  # the room's floor
     wall = 0.05
-    border = (np.abs(x) <= hl + wall) & (np.abs(y) <= hw + wall)
-    img[border] = (120, 168, 196)  # the wooden wall
-    goal = (np.abs(y) <= f.goal_half) & (np.abs(x) <= hl + f.goal_depth) & (np.abs(x) > hl)
-    img[goal] = (150, 185, 205)
-    inside = (np.abs(x) <= hl) & (np.abs(y) <= hw)
-    # carpet tiles of 0.25 m in a few greys, with a fine grain
-    tile = rng.uniform(64, 94, size=(64, 64))
-    ti = (np.floor(x / 0.25).astype(np.int64) % 64, np.floor(y / 0.25).astype(np.int64) % 64)
-    grey = tile[ti[0], ti[1]] + rng.normal(0, 5.0, size=(h, w))
-    carpet = np.stack((grey + 14, grey + 4, grey - 3), axis=-1)  # the carpet's blue-grey
-    img[inside] = carpet[inside]
-    img[f.line_mask(x, y) & inside] = (240, 236, 232)
-    # lighting: brightest a little left of the centre, falling off towards the corners
-    r2 = ((x + 0.3) / (hl + 0.3)) ** 2 + (y / (hw + 0.3)) ** 2
-    gain = (1.08 - opt.gradient * np.clip(r2, 0, 2) / 1.5 - 0.05 * (x / hl)).astype(np.float32)
-    img *= gain[..., None]
-    image = np.clip(img, 0, 255).astype(np.uint8)
+    tile = rng.uniform(64, 94, size=(64, 64))  # carpet tiles of 0.25 m in a few greys
+    image = np.empty((h, w, 3), np.uint8)
+    gain = np.empty((h, w), np.float32)
+    u = np.arange(w, dtype=np.float64)
+    for r0 in range(0, h, _BAND_ROWS):
+        r1 = min(h, r0 + _BAND_ROWS)
+        n = r1 - r0
+        uu, vv = np.meshgrid(u, np.arange(r0, r1, dtype=np.float64))
+        xy = pitch.pixel_to_pitch(np.column_stack((uu.ravel(), vv.ravel())), 0.0)
+        x, y = xy[:, 0].reshape(n, w), xy[:, 1].reshape(n, w)
+        img = np.empty((n, w, 3), np.float32)
+        img[:] = (62, 70, 78)  # the room's floor
+        border = (np.abs(x) <= hl + wall) & (np.abs(y) <= hw + wall)
+        img[border] = (120, 168, 196)  # the wooden wall
+        goal = (np.abs(y) <= f.goal_half) & (np.abs(x) <= hl + f.goal_depth) & (np.abs(x) > hl)
+        img[goal] = (150, 185, 205)
+        inside = (np.abs(x) <= hl) & (np.abs(y) <= hw)
+        # the tiles, with a fine grain
+        ti = (np.floor(x / 0.25).astype(np.int64) % 64, np.floor(y / 0.25).astype(np.int64) % 64)
+        grey = tile[ti[0], ti[1]] + rng.normal(0, 5.0, size=(n, w))
+        carpet = np.stack((grey + 14, grey + 4, grey - 3), axis=-1)  # the carpet's blue-grey
+        img[inside] = carpet[inside]
+        img[f.line_mask(x, y) & inside] = (240, 236, 232)
+        # lighting: brightest a little left of the centre, falling off towards the corners
+        r2 = ((x + 0.3) / (hl + 0.3)) ** 2 + (y / (hw + 0.3)) ** 2
+        g = (1.08 - opt.gradient * np.clip(r2, 0, 2) / 1.5 - 0.05 * (x / hl)).astype(np.float32)
+        img *= g[..., None]
+        gain[r0:r1] = g
+        image[r0:r1] = np.clip(img, 0, 255).astype(np.uint8)
     # the noise bank: 4 frames, taller than the image so each frame takes a random window
-    bank = rng.normal(0.0, opt.noise_sigma, size=(4, h + 48, w, 3)) if opt.noise_sigma > 0 else np.zeros((1, h + 48, w, 3))
-    pos = np.clip(bank, 0, 255).astype(np.uint8)
-    neg = np.clip(-bank, 0, 255).astype(np.uint8)
+    rows = h + 48
+    frames = 4 if opt.noise_sigma > 0 else 1
+    pos = np.zeros((frames, rows, w, 3), np.uint8)
+    neg = np.zeros((frames, rows, w, 3), np.uint8)
+    if opt.noise_sigma > 0:
+        for k in range(frames):
+            for r0 in range(0, rows, _BAND_ROWS):
+                r1 = min(rows, r0 + _BAND_ROWS)
+                band = rng.normal(0.0, opt.noise_sigma, size=(r1 - r0, w, 3))
+                pos[k, r0:r1] = np.clip(band, 0, 255).astype(np.uint8)
+                np.negative(band, out=band)
+                neg[k, r0:r1] = np.clip(band, 0, 255).astype(np.uint8)
     return _Background(image, gain, pos, neg)
 
 

@@ -3,6 +3,7 @@ with the boards' side channels serviced around every physics step."""
 from __future__ import annotations
 
 import time
+from collections import deque
 from typing import Callable
 
 from services.sim.engine import Simulation
@@ -19,7 +20,7 @@ class Runner:
         self.dropped_s = 0.0  # wall time given up because the host could not keep up
         self._wall0 = time.monotonic()
         self._sim0 = sim.time_s
-        self.events: list[tuple[float, str]] = []
+        self.events: deque[tuple[float, str]] = deque(maxlen=256)  # the latest referee events
 
     def rebase(self) -> None:
         self._wall0, self._sim0 = time.monotonic(), self.sim.time_s

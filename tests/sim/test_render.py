@@ -158,3 +158,21 @@ def test_motion_blur_smears_a_fast_ball_along_its_path(pitch):
     fast_w, fast_h = red_extent(3.0)  # 5 cm over a 1/60 s exposure
     assert abs(still_w - still_h) <= 2
     assert fast_w >= still_w + 5 and abs(fast_h - still_h) <= 2
+
+
+def test_the_background_does_not_depend_on_its_band_height(pitch, monkeypatch):
+    """Built in bands of rows to keep its temporaries small, with the same random draws as in
+    one piece: any band height gives the same image, lighting and noise bank."""
+    from services.sim import render as rmod
+
+    small = pitch.for_resolution(160, 120)
+    field = rmod.Field.from_pitch(pitch)
+    opts = RenderOptions(seed=11)
+    monkeypatch.setattr(rmod, "_BAND_ROWS", 1000)  # one band
+    whole = rmod._make_background(small, field, opts)
+    monkeypatch.setattr(rmod, "_BAND_ROWS", 7)
+    banded = rmod._make_background(small, field, opts)
+    for name in ("image", "gain", "noise_pos", "noise_neg"):
+        assert np.array_equal(getattr(whole, name), getattr(banded, name)), name
+    assert whole.noise_pos.dtype == np.uint8 and whole.noise_pos.shape == (4, 120 + 48, 160, 3)
+    assert 0.5 < whole.noise_pos.std() < 4 and whole.image.std() > 5

@@ -41,6 +41,19 @@ def test_help():
     assert out.returncode == 0 and "--fast-firmware" in out.stdout and "--speed" in out.stdout
 
 
+def test_the_sim_keeps_a_small_shared_memory_pool_for_its_frames():
+    """Zenoh's default 16 MiB pool would all end up resident in the sim; its own is sized to
+    16 frames in flight."""
+    import json
+
+    from services.sim.__main__ import SHM_POOL_KEY, parse_args, session_options
+
+    for size, mib in (("640x480", 2), ("1280x720", 5)):
+        conf = session_options(parse_args(["--size", size, "--connect", "tcp/127.0.0.1:1"])).zenoh_config()
+        assert json.loads(conf.get_json(SHM_POOL_KEY)) == mib << 20
+        assert json.loads(conf.get_json("connect/endpoints")) == ["tcp/127.0.0.1:1"]
+
+
 def test_speed_needs_the_host_build():
     out = subprocess.run([sys.executable, "-m", "services.sim", "--speed", "4"], cwd=ROOT, capture_output=True,
                          text=True, timeout=30)

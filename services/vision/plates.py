@@ -49,9 +49,16 @@ class PlateSpot:
 @dataclass
 class Group:
     spots: list[PlateSpot] = field(default_factory=list)
+    _counts: tuple[int, dict[str, int]] | None = field(default=None, repr=False, compare=False)
 
     def count(self, colour: str) -> int:
-        return sum(1 for s in self.spots if s.colour == colour)
+        key = len(self.spots)  # groups only grow while they are built; counted once after that
+        if self._counts is None or self._counts[0] != key:
+            counts: dict[str, int] = {}
+            for s in self.spots:
+                counts[s.colour] = counts.get(s.colour, 0) + 1
+            self._counts = (key, counts)
+        return self._counts[1].get(colour, 0)
 
     @property
     def area(self) -> float:
@@ -195,41 +202,41 @@ def fit_plate(g: Group, team: str, marker: str, layout: PlateLayout) -> PlateFit
     A spot far from where the fitted layout (at its observed scale) puts it is no spot of this
     plate (a stray blob of a spot's colour beside it): the worst such is dropped and the plate
     fitted again from the rest."""
-    fit = _fit_plate(g, team, marker, layout)
+    fit, pairs = _fit_plate(g, team, marker, layout)
     if fit is None or len(g.spots) < 3:
         return fit
-    slots = _slots(team, marker, layout)
     c, s = math.cos(fit.heading), math.sin(fit.heading)
     k = fit.spacing
     worst, worst_r = None, 0.0
-    for p, lx, ly in _match(g, slots, fit.heading):
+    for p, lx, ly in pairs:
         r = math.hypot(fit.x + k * (c * lx - s * ly) - p.x, fit.y + k * (s * lx + c * ly) - p.y)
         if r > worst_r:
             worst, worst_r = p, r
     if worst is None or worst_r < 0.4 * layout.corner_m * min(1.0, k):
         return fit
     rest = Group([p for p in g.spots if p is not worst])
-    refit = _fit_plate(rest, team, marker, layout)
+    refit, _ = _fit_plate(rest, team, marker, layout)
     return refit if refit is not None else fit
 
 
-def _fit_plate(g: Group, team: str, marker: str, layout: PlateLayout) -> PlateFit | None:
+def _fit_plate(g: Group, team: str, marker: str, layout: PlateLayout):
+    """(PlateFit or None, the (spot, slot x, slot y) pairs of the last fit)."""
     theta = _initial_heading(g, team, marker, layout)
     slots = _slots(team, marker, layout)
     if theta is None:
         cands = [s for s in g.spots if s.colour in (team, marker, OTHER[marker])]
         if len(cands) == 1 or not any(s.colour == team for s in cands):
             if len(cands) < 2:
-                return None
+                return None, []
         theta = _best_rotation(g, slots, layout)
         if theta is None:
-            return None
+            return None, []
     for _ in range(2):
         pairs = _match(g, slots, theta)
         if not pairs:
-            return None
+            return None, []
         x, y, theta, spread = _rigid(pairs, theta)
-    return PlateFit(team, marker, x, y, math.atan2(math.sin(theta), math.cos(theta)), spread, 0, list(g.spots))
+    return PlateFit(team, marker, x, y, math.atan2(math.sin(theta), math.cos(theta)), spread, 0, list(g.spots)), pairs
 
 
 def _match(g: Group, slots, theta: float) -> list[tuple[PlateSpot, float, float]]:

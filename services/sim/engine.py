@@ -27,6 +27,8 @@ from services.sim.field import Field
 from services.sim.motors import GRABBER, Drive, MotorParams, spec_powers
 from services.sim.physics import BALL_RADIUS, ROBOT_HALF, Ball, Robot, World
 from services.sim.referee import Referee
+from services.sim.render import hidden_from
+from venus.pitch import BALL_CENTRE_HEIGHT_M, PLATE_HEIGHT_M, default_pitch
 
 IDENTITIES = (("yellow", "green"), ("yellow", "pink"), ("blue", "green"), ("blue", "pink"))
 ROBOT_IDS = tuple(make_id(t, m) for t, m in IDENTITIES)
@@ -221,13 +223,29 @@ class Simulation:
 
     # ------------------------------------------------------------------ truth
 
+    def ball_visible(self) -> bool:
+        """Whether the overhead camera sees the ball: on the pitch (or in a goal), inside the
+        frame, and not hidden behind a robot on the pitch (render.hidden_from). Without a pitch
+        given, the camera is pitch 0's."""
+        b, world = self.world.ball, self.world
+        if not world.on_pitch(b.x, b.y):
+            return False
+        pitch = self.pitch if self.pitch is not None else default_pitch()
+        if self.pitch is not None:
+            (u, v), (w, h) = pitch.pitch_to_pixel([[b.x, b.y]], BALL_CENTRE_HEIGHT_M)[0], pitch.camera.size
+            if not (0 <= u < w and 0 <= v < h):
+                return False
+        poses = [(r.x, r.y, r.heading) for r in world.robots if not r.lifted]
+        return not hidden_from(pitch.camera.centre_m, b.x, b.y, BALL_CENTRE_HEIGHT_M, poses)
+
     def truth(self, stamp_ns: int = 0) -> GroundTruth:
+        """The exact world: every pose (lifted robots `ghost`, not `visible`), the ball's exact
+        position whether or not the camera sees it (`visible`: `ball_visible()`)."""
         b = self.world.ball
         robots = [RobotMsg(team=r.team, marker=r.marker, x=r.x, y=r.y, heading=r.heading, vx=r.vx, vy=r.vy,
                            omega=r.omega, visible=not r.lifted, ghost=r.lifted) for r in self.world.robots]
-        ball = BallMsg(x=b.x, y=b.y, vx=b.vx, vy=b.vy, visible=True)
+        ball = BallMsg(x=b.x, y=b.y, vx=b.vx, vy=b.vy, visible=self.ball_visible())
         if self.pitch is not None:
-            from venus.pitch import BALL_CENTRE_HEIGHT_M, PLATE_HEIGHT_M
             px = self.pitch.pitch_to_pixel([[r.x, r.y] for r in robots], PLATE_HEIGHT_M)
             for r, (u, v) in zip(robots, px):
                 r.px, r.py = float(u), float(v)

@@ -301,6 +301,10 @@ class World:
             return "right" if b.x > 0 else "left"
         return None
 
+    def on_pitch(self, x: float, y: float) -> bool:
+        """Inside the walls: the playing area or a goal box."""
+        return self._inside(x, y)
+
     def ball_in_grabber(self, r: Robot) -> bool:
         """What the light sensor sees: the ball in the mouth (held or not)."""
         b = self.ball

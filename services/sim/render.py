@@ -13,8 +13,8 @@ What is drawn, all through the shared camera model (venus.pitch, lens distortion
 - the background, computed once per pitch: carpet tiles, the white lines, the walls, the goal
   boxes, the room's floor outside, and a lighting gradient (darker towards the corners and to
   one side, as in ../shared/data/pitch0.png);
-- the ball (red, at its centre's height) and then the robots over it, so a ball under a robot
-  is hidden; each robot is a dark chassis, its grabber arms, and a plate at PLATE_HEIGHT_M with
+- the ball (red, at its centre's height) and then the robots over it, so a ball behind a robot
+  (`hidden_from`: the ray to the camera crosses a chassis top or a plate) is hidden; each robot is a dark chassis, its grabber arms, and a plate at PLATE_HEIGHT_M with
   the five spots of PLATE_SPOTS; lifted robots (truth `ghost`) are not drawn;
 - motion blur along each moving object's image velocity over the exposure time, then sensor
   noise (a bank of Gaussian noise frames, a random window of one per frame).
@@ -142,7 +142,8 @@ class Renderer:
         robots = [r for r in truth.robots if not r.ghost]
         b = truth.ball
         ball_px = self._project(np.array([[b.x, b.y]]), BALL_CENTRE_HEIGHT_M)[0]
-        hidden = any(_under_robot(r, b.x, b.y) for r in robots)
+        hidden = hidden_from(self.pitch.camera.centre_m, b.x, b.y, BALL_CENTRE_HEIGHT_M,
+                             [(r.x, r.y, r.heading) for r in robots])
         in_frame = 0 <= ball_px[0] < w and 0 <= ball_px[1] < h
         spots.append(Spot("", "red", "ball", b.x, b.y, BALL_CENTRE_HEIGHT_M, float(ball_px[0]), float(ball_px[1]),
                           bool(in_frame and not hidden)))
@@ -175,13 +176,13 @@ class Renderer:
 
         centre_px = self._project(np.array([[r.x, r.y]]), PLATE_HEIGHT_M)[0]
         ch = CHASSIS_HALF_M
-        _fill(img, poly([(ch, ch), (ch, -ch), (-ch, -ch), (-ch, ch)], PLATE_HEIGHT_M * 0.8),
+        _fill(img, poly([(ch, ch), (ch, -ch), (-ch, -ch), (-ch, ch)], CHASSIS_TOP_M),
               self._lit(CHASSIS_BGR, *centre_px))
         # the grabber's two arms along the sides of the mouth in front of the chassis
         for side in (1.0, -1.0):
-            y_out, y_in = side * 0.062, side * 0.047
+            y_out, y_in = side * ARM_Y_OUT_M, side * ARM_Y_IN_M
             arm = [(ch, y_out), (ch + ARM_LENGTH_M, y_out), (ch + ARM_LENGTH_M, y_in), (ch, y_in)]
-            _fill(img, poly(arm, PLATE_HEIGHT_M * 0.5), self._lit(ARM_BGR, *centre_px))
+            _fill(img, poly(arm, ARM_TOP_M), self._lit(ARM_BGR, *centre_px))
         ph = PLATE_HALF_M
         _fill(img, poly([(ph, ph), (ph, -ph), (-ph, -ph), (-ph, ph)], PLATE_HEIGHT_M),
               self._lit(PLATE_BGR, *centre_px))
@@ -213,12 +214,37 @@ class Renderer:
         cv2.subtract(img, self._bg.noise_neg[k, off:off + h], dst=img)
 
 
-def _under_robot(r, x: float, y: float) -> bool:
-    """The ball's centre below a robot's chassis, where the camera cannot see it."""
-    c, s = math.cos(r.heading), math.sin(r.heading)
-    dx, dy = x - r.x, y - r.y
-    lx, ly = c * dx + s * dy, -s * dx + c * dy
-    return abs(lx) < CHASSIS_HALF_M and abs(ly) < CHASSIS_HALF_M
+CHASSIS_TOP_M = PLATE_HEIGHT_M * 0.8  # the chassis's top face, as drawn (the plate sits above it)
+ARM_TOP_M = PLATE_HEIGHT_M * 0.5
+ARM_Y_OUT_M, ARM_Y_IN_M = 0.062, 0.047  # the arms' outer and inner edges, robot frame
+# what hides things below it, as drawn: (height, x0, x1, y0, y1) of each face, robot frame [m]
+OCCLUDERS: tuple[tuple[float, float, float, float, float], ...] = (
+    (CHASSIS_TOP_M, -CHASSIS_HALF_M, CHASSIS_HALF_M, -CHASSIS_HALF_M, CHASSIS_HALF_M),
+    (PLATE_HEIGHT_M, -PLATE_HALF_M, PLATE_HALF_M, -PLATE_HALF_M, PLATE_HALF_M),
+    (ARM_TOP_M, CHASSIS_HALF_M, CHASSIS_HALF_M + ARM_LENGTH_M, ARM_Y_IN_M, ARM_Y_OUT_M),
+    (ARM_TOP_M, CHASSIS_HALF_M, CHASSIS_HALF_M + ARM_LENGTH_M, -ARM_Y_OUT_M, -ARM_Y_IN_M),
+)
+
+
+def hidden_from(camera_m, x: float, y: float, height_m: float, poses) -> bool:
+    """Whether a point at (x, y, height_m) is out of the camera's sight behind a robot.
+
+    `camera_m` is the camera's optical centre (x, y, z) in the pitch frame (Camera.centre_m);
+    `poses` the (x, y, heading) of the robots on the pitch. The point is hidden when the ray
+    from it to the camera passes through a robot's chassis top, plate or grabber arm
+    (OCCLUDERS), the faces the renderer draws over the ball; lens distortion moves pixels, not what covers what, so
+    this agrees with the rendered image. Pure geometry, no camera model needed."""
+    cx, cy, cz = (float(v) for v in camera_m)
+    for rx, ry, heading in poses:
+        c, s = math.cos(heading), math.sin(heading)
+        for face_z, x0, x1, y0, y1 in OCCLUDERS:
+            if face_z <= height_m or cz <= face_z:
+                continue
+            t = (face_z - height_m) / (cz - height_m)  # where the ray crosses the face's plane
+            dx, dy = x + t * (cx - x) - rx, y + t * (cy - y) - ry
+            if x0 < c * dx + s * dy < x1 and y0 < -s * dx + c * dy < y1:
+                return True
+    return False
 
 
 _SHIFT = 4  # sub-pixel drawing: coordinates in 1/16 px

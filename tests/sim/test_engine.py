@@ -127,3 +127,82 @@ def test_strategies_can_be_played_for_simulated_minutes():
     assert sim.referee.score_blue == 0
     assert [e for _, e in events].count("kickoff") >= len(goals) - 1
     assert abs(sim.referee.match_time_s - 180.0 + 2.0 * len(goals)) < 2.0 * len(goals) + 0.1
+
+
+def _only(sim: Simulation, rid: str) -> None:
+    for other in ROBOT_IDS:
+        if other != rid:
+            sim.lift(other)
+
+
+def test_the_truth_marks_a_ball_hidden_under_a_robot_and_keeps_its_position():
+    pitch = load_pitch(0)
+    sim = Simulation(SimConfig(), pitch=pitch)
+    rid = ROBOT_IDS[0]
+    _only(sim, rid)
+    sim.place_robot(rid, 0.5, 0.3, 0.4)
+    sim.place_ball(-0.5, -0.3)
+    assert sim.truth().ball.visible
+    # straight under the plate (as if it had been pushed there): hidden, exact position kept
+    sim.place_ball(0.51, 0.29)
+    t = sim.truth()
+    assert not t.ball.visible and (t.ball.x, t.ball.y) == (0.51, 0.29)
+    # touching the robot's side away from the camera, far from the middle: the robot's top hides
+    # it; touching the side facing the camera: seen
+    cam = pitch.camera.centre_m[:2]
+    rx, ry = 1.0, 0.7
+    away = np.array([rx, ry]) - cam
+    away /= np.linalg.norm(away)
+    sim.place_robot(rid, rx, ry, math.atan2(away[1], away[0]))  # a face square to the camera
+    for sign, visible in ((1.0, False), (-1.0, True)):
+        bx, by = np.array([rx, ry]) + sign * away * (0.10 + 0.026)
+        sim.place_ball(float(bx), float(by))
+        t = sim.truth()
+        assert t.ball.visible is visible and (t.ball.x, t.ball.y) == (float(bx), float(by)), sign
+    # a lifted robot hides nothing and is marked a ghost, not visible, in the truth
+    sim.place_ball(0.51 + 0.5, 0.7)
+    sim.place_robot(rid, 0.51 + 0.5, 0.7, 0.0)
+    assert not sim.truth().ball.visible
+    sim.lift(rid)
+    t = sim.truth()
+    me = next(r for r in t.robots if r.robot_id == rid)
+    assert t.ball.visible and me.ghost and not me.visible
+    assert all(r.ghost and not r.visible for r in t.robots)
+    sim.put_back(rid)
+    me = next(r for r in sim.truth().robots if r.robot_id == rid)
+    assert me.visible and not me.ghost and not sim.truth().ball.visible
+
+
+def test_the_truth_and_the_frame_agree_on_whether_the_ball_is_seen():
+    """Random balls around random robots: the ball's colour is at its pixel exactly when the
+    truth says the camera sees it (cases within a few millimetres of an edge left out)."""
+    pitch = load_pitch(0)
+    opts = RenderOptions(noise_sigma=0.0, blur=False)
+    rng = np.random.default_rng(5)
+    sim = Simulation(SimConfig(), pitch=pitch)
+    f = sim.world.field
+    seen = hidden = 0
+    for _ in range(150):
+        for rid in ROBOT_IDS:
+            sim.place_robot(rid, rng.uniform(-f.half_length + 0.12, f.half_length - 0.12),
+                            rng.uniform(-f.half_width + 0.12, f.half_width - 0.12), rng.uniform(-math.pi, math.pi))
+        r = sim.robot(ROBOT_IDS[int(rng.integers(4))])
+        d, a = rng.uniform(0.0, 0.2), rng.uniform(-math.pi, math.pi)
+        bx, by = r.x + d * math.cos(a), r.y + d * math.sin(a)
+        if not sim.world.on_pitch(bx, by):
+            continue
+        verdicts = set()
+        for ox, oy in ((0, 0), (0.004, 0), (-0.004, 0), (0, 0.004), (0, -0.004)):
+            sim.place_ball(bx + ox, by + oy)
+            verdicts.add(sim.truth().ball.visible)
+        if len(verdicts) > 1:
+            continue  # on an edge
+        sim.place_ball(bx, by)
+        t = sim.truth()
+        img = render(t, pitch, np.random.default_rng(0), opts).image
+        b, g, rr = (int(v) for v in img[int(round(t.ball.py)), int(round(t.ball.px))])
+        red = rr > 120 and rr > 2 * g and rr > 2 * b
+        assert red is t.ball.visible, (bx, by, (b, g, rr))
+        seen += t.ball.visible
+        hidden += not t.ball.visible
+    assert seen > 20 and hidden > 20

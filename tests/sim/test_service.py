@@ -103,7 +103,8 @@ def test_the_sim_service_end_to_end(router, procs, tmp_path):
         node_truth = me(wait_for(truth.poll))
         u, v = pitch.pitch_to_pixel([[node_truth.x, node_truth.y]], PLATE_HEIGHT_M)[0]
         control.put(SimControl(action="lift", robot=rid))
-        wait_for(lambda: (t := truth.poll()) is not None and me(t).ghost)
+        lifted = me(wait_for(lambda: (t := truth.poll()) is not None and me(t).ghost and t))
+        assert not lifted.visible
         time.sleep(0.15)
         f = frames.wait(1.0) or frames.poll()
         img = cv2.imdecode(np.frombuffer(f.data, np.uint8), cv2.IMREAD_COLOR)

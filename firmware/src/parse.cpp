@@ -100,6 +100,10 @@ char parse_line(const char *buf, uint8_t len, bool crc_required, parse_msg_t *ms
     while (end > first && parse_is_space(buf[end - 1])) { end--; }
   }
 
+  // In CRC mode every line needs its token, H included: a bit flip can turn the gateway's bare
+  // probe `I` (0x49) into `H` (0x48), which must not switch CRC mode off and forget the seq.
+  if (crc_required && !msg->has_crc) { return PROTO_REPLY_CHECKSUM; }
+
   // 3. The command letter: one character, in the table.
   uint8_t i = first;
   while (i < end && !parse_is_space(buf[i])) { i++; }
@@ -109,9 +113,6 @@ char parse_line(const char *buf, uint8_t len, bool crc_required, parse_msg_t *ms
     for (uint8_t c = 0; c < PARSE_CMD_COUNT; c++) {
       if (parse_letter(c) == buf[first]) { cmd = c; break; }
     }
-  }
-  if (crc_required && !msg->has_crc && !(cmd < PARSE_CMD_COUNT && cmd == PARSE_CMD_HANDSHAKE)) {
-    return PROTO_REPLY_CHECKSUM;
   }
   if (cmd == PARSE_CMD_COUNT) { return PROTO_REPLY_UNKNOWN; }
   rom_copy(&e, &parse_table[cmd], sizeof e);

@@ -4,8 +4,8 @@
 // corrupted line is called corrupted (C) before anything else is concluded from its contents:
 //   1. blank line                       -> PARSE_EMPTY (no reply at all)
 //   2. '*HH' CRC token malformed        -> B;  CRC mismatch -> C
-//      CRC mode on and no CRC token     -> C  (H lines excepted, so a new gateway can always
-//                                              handshake whatever mode the board was left in)
+//      CRC mode on and no CRC token     -> C  (every line, H included: a gateway handshakes
+//                                              with `H 1 *HH`, valid in either mode)
 //   3. first token not a command letter -> U
 //   4. a parameter is not an integer    -> B;  more than PROTO_DIGITS_MAX digits -> O
 //   5. wrong number of parameters       -> K

@@ -3,7 +3,7 @@
 #ifndef PROTO_CODES_H
 #define PROTO_CODES_H
 
-#define PROTO_VERSION 2
+#define PROTO_VERSION 3
 #define PROTO_BAUD 115200UL
 
 // Replies: exactly one byte per non-empty line, no line end.

@@ -1,9 +1,11 @@
 // test_exec.cpp - executor and main loop: seq bookkeeping, bus errors, boot, loop behaviour.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <string>
 #include <vector>
 
+#include "crc8.h"
 #include "exec.h"
 #include "fake_hal.h"
 #include "mboard.h"
@@ -103,6 +105,68 @@ TEST(Exec, AnswersBeforeTheMotorBoardIsWritten)
   EXPECT_EQ(mboard_pending(), 2u);
   motor_flush();
   EXPECT_EQ(b.events(), (Events{"motor 0 50", "motor 1 -50"}));
+}
+
+// A line with its CRC token and a \r.
+static std::string crc_line(const std::string &body)
+{
+  char t[8];
+  snprintf(t, sizeof t, " *%02X\r", crc8_buf(body.data(), (uint8_t)body.size()));
+  return body + t;
+}
+
+TEST(Exec, CrcModeLeftOnlyByAnHWithItsToken)
+{
+  fake::Board b;
+  EXPECT_EQ(b.send(crc_line("H 1")), "D");
+  EXPECT_TRUE(exec_crc_mode());
+  EXPECT_EQ(b.send(crc_line("V 3 50 0 50")), "D");
+  EXPECT_EQ(exec_last_seq(), 3);
+  EXPECT_EQ(b.send("H\rH 0\rH 1\r"), "CCC");        // bare H: C, nothing forgotten
+  EXPECT_TRUE(exec_crc_mode());
+  EXPECT_EQ(exec_last_seq(), 3);
+  EXPECT_EQ(b.send("H *00\r"), "C");                // wrong token
+  EXPECT_TRUE(exec_crc_mode());
+  EXPECT_EQ(b.send(crc_line("H 0")), "D");
+  EXPECT_FALSE(exec_crc_mode());
+  EXPECT_EQ(exec_last_seq(), -1);
+  EXPECT_EQ(b.send(crc_line("H 1") + "H\r"), "DC");
+  EXPECT_TRUE(exec_crc_mode());
+  EXPECT_EQ(b.send(crc_line("H")), "D");             // H with its token, no flag: mode off
+  EXPECT_FALSE(exec_crc_mode());
+}
+
+TEST(Exec, NoSingleBitFlipOfTheProbeChangesTheState)
+{
+  // The gateway's probe in CRC mode is a bare "I\r", answered C. Flip any one of its 16 bits
+  // and send what the gateway sends next: the probe again (after the timeout) or a CRC line.
+  // CRC mode stays on and the probe itself changes nothing: a flipped letter is a token-less
+  // line of its own (C; a tab makes it blank: no reply), a flipped terminator joins the probe to
+  // the next line, which is then refused whole (C).
+  for (int bit = 0; bit < 16; bit++) {
+    std::string probe = "I\r";
+    probe[bit / 8] = (char)(probe[bit / 8] ^ (1 << (bit % 8)));
+    bool joined = bit >= 8;
+    std::string own = (!joined && probe[0] == '\t') ? "" : "C";
+    {
+      fake::Board b;
+      ASSERT_EQ(b.send(crc_line("H 1") + crc_line("V 3 50 0 50")), "DD");
+      b.events();
+      EXPECT_EQ(b.send(probe + "I\r"), joined ? "C" : own + "C") << bit;
+      EXPECT_TRUE(exec_crc_mode()) << bit;
+      EXPECT_EQ(exec_last_seq(), 3) << bit;
+      EXPECT_TRUE(b.events().empty()) << bit;
+    }
+    {
+      fake::Board b;
+      ASSERT_EQ(b.send(crc_line("H 1") + crc_line("V 3 50 0 50")), "DD");
+      b.events();
+      EXPECT_EQ(b.send(probe + crc_line("V 4 60 0 60")), joined ? "C" : own + "D") << bit;
+      EXPECT_TRUE(exec_crc_mode()) << bit;
+      EXPECT_EQ(exec_last_seq(), joined ? 3 : 4) << bit;
+      EXPECT_EQ(b.events(), joined ? Events{} : Events{"motor 0 60"}) << bit;
+    }
+  }
 }
 
 TEST(Exec, BlankLineNoReply)

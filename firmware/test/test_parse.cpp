@@ -186,11 +186,34 @@ TEST(Parse, CrcRequiredInCrcMode)
 {
   EXPECT_EQ(parse("I", true), PROTO_REPLY_CHECKSUM);
   EXPECT_EQ(parse(crc("I"), true), PARSE_OK);
-  EXPECT_EQ(parse("H", true), PARSE_OK);
-  EXPECT_EQ(parse("H 1", true), PARSE_OK);
-  EXPECT_EQ(parse(crc("H 1"), true), PARSE_OK);
   EXPECT_EQ(parse("Q", true), PROTO_REPLY_CHECKSUM);
   EXPECT_EQ(parse("HH", true), PROTO_REPLY_CHECKSUM);
+}
+
+TEST(Parse, HandshakeNeedsItsTokenInCrcMode)
+{
+  // A bare H in CRC mode would let one bit flip of the probe I (0x49 -> 0x48) leave CRC mode.
+  EXPECT_EQ(parse("H", true), PROTO_REPLY_CHECKSUM);
+  EXPECT_EQ(parse("H 0", true), PROTO_REPLY_CHECKSUM);
+  EXPECT_EQ(parse("H 1", true), PROTO_REPLY_CHECKSUM);
+  EXPECT_EQ(parse(" H\t", true), PROTO_REPLY_CHECKSUM);
+  parse_msg_t m;
+  ASSERT_EQ(parse(crc("H"), &m, true), PARSE_OK);
+  EXPECT_EQ(m.cmd, PARSE_CMD_HANDSHAKE);
+  EXPECT_EQ(m.nfixed, 0);
+  ASSERT_EQ(parse(crc("H 0"), &m, true), PARSE_OK);
+  EXPECT_EQ(m.fixed[0], 0);
+  ASSERT_EQ(parse(crc("H 1"), &m, true), PARSE_OK);
+  EXPECT_EQ(m.fixed[0], 1);
+  // Outside CRC mode the token stays optional: the original PC software's bare H, and the
+  // gateway's H 1 *HH, which is valid in both modes.
+  EXPECT_EQ(parse("H"), PARSE_OK);
+  EXPECT_EQ(parse("H 1"), PARSE_OK);
+  EXPECT_EQ(parse(crc("H 1")), PARSE_OK);
+  std::string bad = crc("H 1");
+  bad[2] = '0';                                       // "H 0 *HH" with H 1's CRC
+  EXPECT_EQ(parse(bad), PROTO_REPLY_CHECKSUM);
+  EXPECT_EQ(parse(bad, true), PROTO_REPLY_CHECKSUM);
 }
 
 TEST(Parse, CrcBodyIsTheLegacyLine)

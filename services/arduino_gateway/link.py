@@ -16,9 +16,14 @@ Rules (measured-notes: the Uno's 64-byte receive buffer loses bytes of lines sen
   comes while the link has shown corruption (a damaged-line reply, a byte that is no possible
   answer) in the last `noisy_window_s` is confirmed by sending the line once more and getting a
   second ack (the board cannot run a duplicate twice), which costs one round trip;
-- CRC mode (Venus firmware): the handshake is `H 1`; a bare `I` without CRC must then be refused
-  with `C`. The link sends that probe now and then: `D`/`N` means the board has reset (or left
-  CRC mode), so it handshakes again and tells its owner the link came back (`generation`).
+- CRC mode (Venus firmware): the handshake is `H 1 *HH`, with its CRC token, which the board
+  takes whether or not it is in CRC mode (in CRC mode a bare `H` is refused like any token-less
+  line, so a bit flip of the probe cannot switch CRC mode off). A bare `I` without CRC must then
+  be refused with `C`. The link sends that probe now and then: `D`/`N` means the board has reset
+  (or left CRC mode), so it handshakes again and tells its owner the link came back
+  (`generation`). No single-bit corruption of the probe can change the board's state.
+- `firmware="original"`: a bare `H`, as the original PC software sent; if that is refused with
+  `C` (a Venus board left in CRC mode), the same handshake goes again with its token.
 """
 from __future__ import annotations
 
@@ -103,6 +108,7 @@ class Link:
         self._next_probe = 0.0
         self._seq = 0
         self._stage = ""  # handshake stage: "h" then "probe"
+        self._h_token = False  # original firmware: the bare H was refused with C, send H *HH
         self._why = ""  # why the in-flight line goes again at the next poll: damaged, confirm
         self._prepared: tuple | None = None  # (request, seq, crc mode, Line) encoded ahead
 
@@ -222,7 +228,7 @@ class Link:
     def _send_handshake(self, now: float) -> bytes:
         if self._stage == "h":
             flag = () if self.firmware == "original" else (1,)
-            line = self.codec.encode("H", flag)
+            line = self.codec.encode("H", flag, crc=self.firmware != "original" or self._h_token)
             return self._send(Request("H", flag, tag="handshake"), line, now)
         return self._send(Request("I", tag="probe"), self._bare_probe(), now)
 
@@ -243,6 +249,7 @@ class Link:
             if req.tag in ("handshake", "probe"):
                 self.stats.handshake_failures += 1
             if req.tag in ("handshake", "probe") and self.state == "handshake":
+                self._h_token = False
                 self._start_handshake(now)  # keep trying; the driver reopens the port if it must
                 self._settle_until = now + self._timeout(req.line)
                 return None
@@ -283,6 +290,10 @@ class Link:
         if name in DAMAGED and not (req.tag == "probe" and name == "checksum"):
             if name == "checksum":
                 self.stats.checksum_errors += 1
+                if req.tag == "handshake" and self.firmware == "original" and not self._h_token:
+                    # a Venus board in CRC mode refuses a bare H: send it with its token
+                    self._h_token = True
+                    req.line = self.codec.encode("H", req.params, crc=True)
             else:
                 self.stats.line_errors += 1
             self._mark_noisy(now)

@@ -186,22 +186,26 @@ class Codec:
             raise ProtocolError(f"{letter}: {kind} {v} outside {lo}..{hi}")
 
     # -- encoding
-    def encode(self, letter: str, params: tuple[int, ...] = (), seq: int | None = None) -> Line:
+    def encode(self, letter: str, params: tuple[int, ...] = (), seq: int | None = None,
+               crc: bool | None = None) -> Line:
+        """The line for a command; `crc` overrides the codec's mode for this one line (the
+        handshake carries its token whatever mode the board is in)."""
         params = tuple(params)
         cmd = self.check(letter, params, seq)
+        use_crc = self.crc if crc is None else crc
         if seq is not None:
             head = (seq, sum(abs(p) for p in params))
         else:
             head = ()
         bodies = [_body(letter, head, params)]
-        if self.crc and self.harden:
+        if use_crc and self.harden:
             bodies = self._candidates(letter, head, params, cmd)
         data = None
         for body in bodies:
             data = body
-            if not self.crc or not self.harden or self._hard(body):
+            if not use_crc or not self.harden or self._hard(body):
                 break
-        if self.crc:
+        if use_crc:
             data = data + b" *%02X" % crc8(data, self.spec.crc_poly, self.spec.crc_init)
         data += b"\r"
         if len(data) - 1 > self.spec.line_max:

@@ -80,6 +80,7 @@ def test_the_original_pc_software_drives_it_unchanged(robot):
     assert pc.query("Y", 2) == "N"
     assert pc.command("S") == "D"
     assert pc.query("Y", 2) == "D"
+    robot.wait_event("stopall", since=mark)   # the reply comes first, the motor order right after
     texts = [e.text for e in robot.since(mark, {"motor", "float", "stopall", "i2c"})]
     assert texts == ["motor 0 50", "motor 1 50", "float 0", "float 1", "i2c 69 2a",
                      "motor 2 30", "stopall"]
@@ -152,7 +153,9 @@ def test_crc_mode_end_to_end(robot):
     time.sleep(0.05)
     texts = [e.text for e in robot.since(mark, {"motor", "float", "stopall"})]
     assert texts == ["motor 0 50", "motor 1 50", "stopall"]
-    port.write(b"H\rI\r")                                    # back to the original protocol
+    port.write(b"H\rH 0\rI\r")                # in CRC mode a bare H is refused like any line
+    assert port.read(3) == b"CCC"
+    port.write((protocol.with_crc("H") + "\rI\r").encode())   # back to the original protocol
     assert port.read(2) == b"DD"
 
 

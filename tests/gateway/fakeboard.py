@@ -37,7 +37,7 @@ class FakeBoard:
             body, token = line.rsplit(b" *", 1)
             if int(token, 16) != crc8(body):
                 return b"C"
-        elif self.crc and not line.startswith(b"H"):
+        elif self.crc:  # every line needs its token in CRC mode, H included
             return b"C"
         tokens = body.split()
         letter, nums = tokens[0].decode(), [int(t) for t in tokens[1:]]

@@ -86,9 +86,15 @@ def test_shared_vectors_replayed_on_the_host_build(boards):
                 elif "light" in step:
                     board.order(f"light {step['light']}")
                     time.sleep(0.01)
+                # reply first, then its motor orders: wait for the events expected, then a
+                # quiet moment for any unexpected one
+                bus_events = lambda: [" ".join((w,) + a) for _, w, a in board.events()[mark:]
+                                      if w in ("motor", "float", "stopall", "i2c")]
+                until = time.monotonic() + 1.0
+                while len(bus_events()) < len(step["events"]) and time.monotonic() < until:
+                    time.sleep(0.001)
                 time.sleep(0.003)
-                got_events = [" ".join((w,) + a) for _, w, a in board.events()[mark:]
-                              if w in ("motor", "float", "stopall", "i2c")]
+                got_events = bus_events()
                 mark = len(board.events())
                 assert got_events == step["events"], (case["name"], step)
         board.wait_for("close", count=cases.index(case) + 1, timeout=2.0)
@@ -189,3 +195,46 @@ def test_fault_relay_every_command_once_and_no_corrupted_one():
     assert r.executed_exactly_once == r.commands, vars(r)
     assert r.corrupted_executed == 0 and r.in_order, vars(r)
     assert r.link["checksum_errors"] > 100 and r.link["retries"] > 1000  # the faults did happen
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_no_single_bit_flip_of_the_probe_leaves_crc_mode(kind, boards):
+    """The link's bare probe `I` with each of its 16 bits flipped on the way to the real board:
+    the board stays in CRC mode and keeps its seq (no reset is seen, no second handshake), and
+    the commands around it each run once. Before protocol 3 the flip I -> H left CRC mode."""
+    board = boards(kind)
+    link = Link(firmware="venus", probe_period_s=0.01, margin_s=0.01, confirm="never")
+    with serial.Serial(board.pty, 115200, timeout=0) as port:
+        flips = list(range(16))
+        flipped = []
+        done: list[str | None] = []
+
+        def turn(now: float) -> None:
+            out = link.poll(now)
+            if out == b"I\r" and link.up and flips and len(done) == len(flipped) + 1:
+                bit = flips.pop(0)
+                out = bytearray(out)
+                out[bit // 8] ^= 1 << (bit % 8)
+                out = bytes(out)
+                flipped.append(out)
+            if out:
+                port.write(out)
+            data = port.read(64)
+            if data:
+                link.feed(data, time.monotonic())
+
+        link.opened(time.monotonic())
+        deadline = time.monotonic() + 20.0
+        n = 0
+        while time.monotonic() < deadline and (flips or len(done) < 17 or link.busy):
+            turn(time.monotonic())
+            if link.up and not link.busy and len(done) == len(flipped) and n < 17:
+                n += 1
+                link.submit(Request("V", (0, n, 1, -n), on_done=done.append))
+            time.sleep(0.0005)
+        assert not flips and len(flipped) == 16 and done == ["done"] * 17, (flipped, done, link.stats)
+        assert link.stats.resets_detected == 0 and link.stats.handshakes == 1 and link.generation == 1
+        assert link.codec.crc and link.up
+        assert board.wait_for("motor", pred=lambda e: e[2] == ("1", "-17"))
+        runs = [a for w, a in board.motor_events() if w == "motor" and a[0] == "0"]
+        assert runs == [("0", str(i)) for i in range(1, 18)]  # each command once, nothing else ran

@@ -43,8 +43,25 @@ class Wire:
 def test_handshake_switches_crc_on_with_venus_firmware():
     w = Wire(Link(firmware="auto"), FakeBoard())
     w.up()
-    assert w.written[0] == b"H 1\r" and w.written[1] == b"I\r"  # the bare probe is refused with C
+    # the handshake carries its CRC token (valid in both modes); the bare probe is refused with C
+    assert w.written[0] == b"H 1 *EE\r" and w.written[1] == b"I\r"
     assert w.link.detected == "venus" and w.link.codec.crc and w.board.crc
+
+
+def test_a_restarted_gateway_handshakes_a_board_left_in_crc_mode():
+    for firmware in ("venus", "auto", "original"):
+        board = FakeBoard()
+        board.crc, board.last_seq = True, 7  # a previous gateway's H 1; the board did not reset
+        w = Wire(Link(firmware=firmware), board)
+        w.up()
+        assert w.link.detected == ("original" if firmware == "original" else "venus"), firmware
+        assert board.crc == (firmware != "original") and board.last_seq is None
+        if firmware == "original":  # the bare H is refused: the same handshake with its token
+            assert w.written[:2] == [b"H\r", b"H *FF\r"]
+        done = []
+        w.link.submit(Request("V", (0, 30), on_done=done.append))
+        w.run(0.05)
+        assert done == ["done"] and board.executed[-1].startswith(b"V 1 30")
 
 
 def test_auto_falls_back_to_the_original_format():

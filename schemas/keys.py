@@ -88,7 +88,7 @@ WORLD = Topic("world", "world", m.WorldState, 30.0, "vision",
 FEED = Topic("feed", "vision/feed", m.CameraFrame, 10.0, "vision",
              "annotated JPEG for monitors: spots circled, robots numbered, ghosts in blue")
 VISION_CONTROL = Topic("vision_control", "vision/control", m.VisionControl, 0.0, "strategy, operator",
-                       "undistort flag, thresholds", latest_only=False)
+                       "undistort flag, thresholds, minimum areas, pitch geometry", latest_only=False)
 TRUTH = Topic("truth", "sim/truth", m.GroundTruth, 30.0, "sim",
               "the simulator's exact poses, for accuracy checks")
 REFEREE = Topic("referee", "referee", m.Referee, 10.0, "sim, referee",

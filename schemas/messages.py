@@ -216,6 +216,10 @@ class VisionControl(Message, kw_only=True):
     thresholds: dict[str, list[HsvRange]] | None = None
     min_area_px: dict[str, int] | None = None
     auto_calibrate: bool | None = None
+    # pitch polygon name (original pitchN.txt names: pitch, leftgoal, rightgoal, leftdefend,
+    # rightdefend) -> its [x, y] points in raw pixels of the 640x480 original files; the
+    # polygons given replace the current ones, the rest are kept; vision refuses a malformed set
+    geometry_px: dict[str, list[tuple[int, int]]] | None = None
 
 
 class Referee(Message, kw_only=True):

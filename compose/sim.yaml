@@ -1,9 +1,10 @@
 # One laptop, no camera, no robot: the router and the simulator (four robots, each running its
 # own firmware behind a pty, a 30 Hz camera, the referee). `venus launch compose/sim.yaml`.
 # Every entry with `session: true` gets the launcher's bus flags (--connect, --namespace ...).
-# Each robot's serial port is /tmp/venus-sim/<namespace with - for />/<robot>, also published
-# on sim/board/<robot>; each gateway opens that path as it would /dev/ttyACM0 (the paths below
-# are for the default namespace venus/pitch0). Vision reads the frames from camera/cam0/frame.
+# Each robot's serial port is a pty behind /tmp/venus-sim/<namespace with - for />/<robot>,
+# published on sim/board/<robot>; each gateway runs with `--port sim`, opens the path published
+# for its robot as it would /dev/ttyACM0 and follows it when it changes (a restarted simulator),
+# so this file works in any namespace. Vision reads the frames from camera/cam0/frame.
 roles:
   laptop:
     - name: router
@@ -17,19 +18,19 @@ roles:
       delay_s: 1.0
     - name: gateway-yellow-green
       module: services.arduino_gateway
-      args: [--robot, yellow-green, --port, /tmp/venus-sim/venus-pitch0/yellow-green]
+      args: [--robot, yellow-green, --port, sim]
       session: true
     - name: gateway-yellow-pink
       module: services.arduino_gateway
-      args: [--robot, yellow-pink, --port, /tmp/venus-sim/venus-pitch0/yellow-pink]
+      args: [--robot, yellow-pink, --port, sim]
       session: true
     - name: gateway-blue-green
       module: services.arduino_gateway
-      args: [--robot, blue-green, --port, /tmp/venus-sim/venus-pitch0/blue-green]
+      args: [--robot, blue-green, --port, sim]
       session: true
     - name: gateway-blue-pink
       module: services.arduino_gateway
-      args: [--robot, blue-pink, --port, /tmp/venus-sim/venus-pitch0/blue-pink]
+      args: [--robot, blue-pink, --port, sim]
       session: true
     - name: vision
       module: services.vision

@@ -2,6 +2,7 @@
 
     python -m services.arduino_gateway --robot yellow-green --port '/dev/ttyACM*'
     python -m services.arduino_gateway --robot blue-pink --port usb:2341:0043 --firmware original
+    python -m services.arduino_gateway --robot blue-pink --port sim   # the simulator's pty
 
 It takes MotionCommands from robot/<robot>/cmd (any number of sources; priority and lease
 decide who is in control), turns them into protocol lines on the serial port, and publishes
@@ -16,7 +17,7 @@ import sys
 import time
 
 from schemas import keys
-from schemas.messages import MotionCommand
+from schemas.messages import MotionCommand, SimBoard
 from services.arduino_gateway.core import Gateway
 from services.arduino_gateway.link import Link
 from services.arduino_gateway.primitives import Calibration
@@ -32,7 +33,8 @@ def build_parser() -> argparse.ArgumentParser:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--robot", default="yellow-green", help="robot id, as in the keys (default: yellow-green)")
     p.add_argument("--port", default="/dev/ttyACM*",
-                   help="serial port: a path, a glob (default: /dev/ttyACM*) or usb:VID:PID[:SERIAL]")
+                   help="serial port: a path, a glob (default: /dev/ttyACM*), usb:VID:PID[:SERIAL], or sim: "
+                        "the path the simulator publishes on sim/board/<robot>, followed when it changes")
     p.add_argument("--baud", type=int, default=None, help="baud rate (default: the protocol's, 115200)")
     p.add_argument("--firmware", choices=("venus", "original", "auto"), default="auto",
                    help="venus: CRC line check on at the handshake; original: the 2016 wire format; "
@@ -50,6 +52,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--log-level", default=None, help="DEBUG, INFO (default), WARNING")
     bus.add_session_arguments(p)
     return p
+
+
+SIM_PORT = "sim"
+SIM_POLL_S = 0.1  # how often the serial thread looks at the simulator's latest SimBoard
+
+
+def sim_port(msg: SimBoard | None, robot: str) -> str | None:
+    """The path to open from the simulator's latest SimBoard for this robot: its stable symlink,
+    else the pty itself; None when there is nothing (yet) to follow, "" when the simulator runs
+    this robot without a board (--firmware none)."""
+    if msg is None:
+        return None
+    if msg.robot and msg.robot != robot:
+        raise ValueError(f"SimBoard for {msg.robot!r} on {robot!r}'s key")
+    return msg.port or msg.pty
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -78,8 +95,25 @@ def main(argv: list[str] | None = None) -> int:
         node.subscribe(keys.ROBOT_CMD, on_command, robot=args.robot)
         period = 1.0 / args.status_hz
         next_status = [0.0]
+        sim_board = node.latest(keys.SIM_BOARD, robot=args.robot) if args.port == SIM_PORT else None
+        next_sim = [0.0]
+
+        def follow_sim(now: float) -> None:
+            """`--port sim`: open the path the simulator publishes, and follow it."""
+            next_sim[0] = now + SIM_POLL_S
+            try:
+                path = sim_port(sim_board.poll(), args.robot)
+            except ValueError as exc:
+                node.counters.add("sim_board.rejected")
+                node.ratelog.warning("sim_board", "ignored: %s", exc)
+                return
+            if path is not None and driver.set_port(path, now):
+                if not path:
+                    node.ratelog.warning("sim_board_none", "the simulator runs %s without a board", args.robot)
 
         def tick(now: float) -> None:
+            if sim_board is not None and now >= next_sim[0]:
+                follow_sim(now)
             try:
                 gateway.step(now)
             except Exception as exc:  # a bug on one step must not leave the robot without a gateway
@@ -97,7 +131,8 @@ def main(argv: list[str] | None = None) -> int:
                 gateway.reconnects += 1
             gateway.port = path
 
-        driver = SerialDriver(link, args.port, tick, baud=args.baud, on_open=on_open)
+        driver = SerialDriver(link, "" if sim_board is not None else args.port, tick, baud=args.baud,
+                              on_open=on_open)
         node.spawn(lambda: driver.run(lambda: node.running), name="serial")
         node.wait()
     log.info("stopped")

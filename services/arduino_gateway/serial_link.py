@@ -2,7 +2,7 @@
 
 A port is given as a path (`/dev/ttyACM0`, a pty), a glob (`/dev/ttyACM*`: the radio stick
 comes back as ttyACM1 after an unplug) or a USB id `usb:VID:PID[:SERIAL]` (hex, as lsusb shows
-them). When the port vanishes the driver closes it, looks for it again every `reopen_s`, and
+them); `set_port` changes it while running (the simulator's published path, `--port sim`). When the port vanishes the driver closes it, looks for it again every `reopen_s`, and
 the link handshakes on the new one; the gateway core then restores the commanded state.
 """
 from __future__ import annotations
@@ -77,6 +77,19 @@ class SerialDriver:
                 self.on_open(path)
             return True
         return False
+
+    def set_port(self, spec: str, now: float) -> bool:
+        """Take a new port spec (`--port sim`: the path the simulator publishes). A port open
+        under another path is closed and the new one opened at the next turn; the link then
+        handshakes as after any reopen. Returns True when the spec changed."""
+        if spec == self.port_spec:
+            return False
+        log.info("port %s -> %s", self.port_spec or "(none)", spec or "(none)")
+        self.port_spec = spec
+        if self.port is not None and self.path != spec:
+            self.close(now, f"the port moved to {spec or '(none)'}")
+        self._next_open = 0.0
+        return True
 
     def close(self, now: float, why: str = "") -> None:
         if self.port is not None:

@@ -27,12 +27,14 @@ Rules (measured-notes: the Uno's 64-byte receive buffer loses bytes of lines sen
 """
 from __future__ import annotations
 
+import statistics
 from collections import deque
 from dataclasses import dataclass, field
 from typing import Callable
 
 from services.arduino_gateway.protocol import Codec, Line, ProtocolError, reply_name
 
+RTT_WINDOW = 16  # acks in the median that RobotStatus.rtt_s shows
 DAMAGED = {"checksum", "unknown", "bad_token", "count", "too_long", "range"}
 # The answers each command can give when its line arrived whole; any other byte is noise.
 OUTCOMES = {"I": {"done", "no"}, "Y": {"done", "no"}, "A": {"done", "no", "bus"}, "T": {"done", "bus"},
@@ -70,8 +72,11 @@ class LinkStats:
     resets_detected: int = 0
     handshakes: int = 0
     handshake_failures: int = 0
+    # ack round trip of the state-changing lines (first byte written -> reply byte read): the
+    # median of the last RTT_WINDOW; queries (the probe's 2 bytes) and replies that may belong to
+    # an earlier copy (after a timeout) are not counted
     rtt_s: float = 0.0
-    rtts: list[float] = field(default_factory=list, repr=False)
+    rtts: list[float] = field(default_factory=list, repr=False)  # every one counted, up to keep_rtts
 
 
 class Link:
@@ -103,6 +108,8 @@ class Link:
         self._confirming = False
         self._deadline = 0.0
         self._last_tx = 0.0
+        self._timed_out = False  # the line in flight timed out once: a reply may be an older copy's
+        self._recent_rtts: deque[float] = deque(maxlen=RTT_WINDOW)
         self._settle_until = 0.0
         self._noisy_until = 0.0
         self._next_probe = 0.0
@@ -167,6 +174,7 @@ class Link:
                 if now < self._deadline:
                     return None
                 self.stats.timeouts += 1  # lost bytes or a slow board: no sign of corruption
+                self._timed_out = True
             return self._resend(now)
         if self._settle_until:
             if now < self._settle_until:
@@ -206,6 +214,12 @@ class Link:
         except ProtocolError:
             pass
 
+    def written(self, now: float) -> None:
+        """The bytes of the last `poll` went on the wire at `now` (the driver's clock just before
+        its write): the ack timeout and the round trip count from there, not from the poll."""
+        if self._inflight is not None:
+            self._arm(now)
+
     def feed(self, data: bytes, now: float) -> None:
         for b in data:
             self._on_byte(b, now)
@@ -237,6 +251,7 @@ class Link:
         req.sends = 1
         self._inflight = req
         self._confirming = False
+        self._timed_out = False
         self._why = ""
         self._arm(now)
         return line.data
@@ -300,7 +315,7 @@ class Link:
             self._why = "damaged"  # send the same line again at the next poll
             self._deadline = now
             return
-        self._rtt(now)
+        self._rtt(req, now)
         if req.line.state_changing and name == "done":
             self.stats.acks += 1
             if not self._confirming and (self.confirm == "always" or
@@ -312,9 +327,12 @@ class Link:
                 return
         self._complete(req, name, now)
 
-    def _rtt(self, now: float) -> None:
+    def _rtt(self, req: Request, now: float) -> None:
+        if not req.line.state_changing or self._timed_out:
+            return
         rtt = now - self._last_tx
-        self.stats.rtt_s = rtt
+        self._recent_rtts.append(rtt)
+        self.stats.rtt_s = statistics.median(self._recent_rtts)
         if self.keep_rtts and len(self.stats.rtts) < self.keep_rtts:
             self.stats.rtts.append(rtt)
 

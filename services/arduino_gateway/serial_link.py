@@ -134,7 +134,9 @@ class SerialDriver:
         try:
             out = self.link.poll(now)
             if out:
+                sent = time.monotonic()
                 self.port.write(out)
+                self.link.written(sent)
                 self.link.prepare()
             deadline = self.link.next_deadline()
             wait = self.tick_s if deadline is None else min(max(deadline - time.monotonic(), 0.0), self.tick_s)

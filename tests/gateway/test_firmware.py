@@ -238,3 +238,34 @@ def test_no_single_bit_flip_of_the_probe_leaves_crc_mode(kind, boards):
         assert board.wait_for("motor", pred=lambda e: e[2] == ("1", "-17"))
         runs = [a for w, a in board.motor_events() if w == "motor" and a[0] == "0"]
         assert runs == [("0", str(i)) for i in range(1, 18)]  # each command once, nothing else ran
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_rtt_is_the_ack_round_trip_of_the_state_changing_lines(kind, boards):
+    """RobotStatus.rtt_s: from the first byte of a V written to its reply byte read, smoothed.
+    On simavr's 115200 wire a V alone takes ~3 ms, far more than the probe `I` (0.26 ms) whose
+    replies come in between; on the host build (not paced) it is well under a millisecond or
+    two but still positive."""
+    board = boards(kind)
+    link = Link(firmware="venus", probe_period_s=0.005, confirm="never")
+    gw = Gateway("yellow-green", Calibration(ball_poll_hz=0), link)
+    driver = SerialDriver(link, board.pty, tick=gw.step)
+    assert pump(driver, lambda: link.up)
+    spec = load_spec()
+    wire = []
+    for i in range(12):
+        done = []
+        req = Request("V", (0, 10 + i, 1, -10 - i, 2, 10 + i, 3, -10 - i), on_done=done.append)
+        link.submit(req)
+        assert pump(driver, lambda: done == ["done"])
+        wire.append(req.line.wire_s(spec) + spec.bits_per_byte / spec.baud)  # line + reply byte
+        probes = link.stats.acks
+        pump(driver, lambda: False, timeout=0.03)  # probes run in between
+    assert link.stats.acks == probes and link.stats.checksum_errors == 0
+    rtt = gw.status().rtt_s
+    assert rtt == link.stats.rtt_s > 0
+    if kind == "simavr":
+        assert min(wire) < rtt < max(wire) + 0.005, (rtt, wire)
+    else:
+        assert rtt < 0.005, rtt
+    driver.close(time.monotonic())

@@ -1,6 +1,7 @@
 """The link state machine with synthetic time and a few-line fake board: no ports, no threads."""
 from __future__ import annotations
 
+import statistics
 import sys
 from pathlib import Path
 
@@ -177,3 +178,24 @@ def test_any_pattern_of_lost_lines_and_replies_runs_each_command_once(losses, re
     w.run(3.0)
     assert done == ["done"] * 8
     assert [b.split()[-1] for b in w.board.executed] == [str(i + 1).encode() for i in range(8)]
+
+
+def test_rtt_counts_the_acks_of_state_changing_lines_only():
+    """The fake board answers at once; the Wire feeds each reply 0.2 ms after its write. A probe,
+    or the reply after a timeout (it may be an older copy's), is no sample."""
+    link = Link(firmware="venus", confirm="never", probe_period_s=0.001, keep_rtts=100)
+    lost = []
+
+    def lose(n, data):  # the first V's first copy
+        if data.startswith(b"V") and not lost:
+            lost.append(n)
+            return True
+        return False
+
+    w = Wire(link, FakeBoard(), lose=lose)
+    w.up()
+    for i in range(5):
+        link.submit(Request("V", (0, 10 + i)))
+    w.run(0.3)
+    assert link.stats.timeouts == 1 and len(link.stats.rtts) == 4
+    assert link.stats.rtt_s == statistics.median(link.stats.rtts) and abs(link.stats.rtt_s - 0.0002) < 1e-9

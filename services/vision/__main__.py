@@ -7,6 +7,12 @@
 
 Bad input (an unreadable or wrong-sized frame, a camera that goes away) is logged at a limited
 rate, counted in the heartbeat, and skipped; the camera is reopened by itself.
+
+vision_control sets thresholds, minimum areas, the undistort flag, automatic calibration and
+the pitch geometry (polygons in the files' 640x480 pixels): a geometry is validated on arrival
+(a malformed or non-convex outline is refused, logged at a limited rate and counted in
+`control.geometry_refused`, the old one kept), the camera refitted to it, and the new model
+used from the next frame on; vision_calibration then says what the service runs with.
 """
 from __future__ import annotations
 
@@ -23,7 +29,7 @@ from schemas import keys
 from schemas.messages import CameraFrame, HsvRange, RobotStatus, VisionCalibration, VisionControl, now_ns
 from services.vision import autocal
 from services.vision.annotate import annotate, jpeg
-from services.vision.calibration import read_min_area
+from services.vision.calibration import pitch_with_geometry, read_min_area
 from services.vision.pipeline import Vision, VisionConfig
 from services.vision.sources import Camera, decode_frame, folder_frames, video_frames
 from venus import bus
@@ -102,7 +108,15 @@ def run_service(args: argparse.Namespace) -> int:
                 auto.adopt(vision.config.thresholds)  # adapted from these while auto is on
             if msg.min_area_px is not None:
                 vision.finder.min_area.update(msg.min_area_px)
-            if msg.thresholds is not None or msg.min_area_px is not None:
+            geometry = False
+            if msg.geometry_px:  # validated and built here, applied by the frame loop between frames
+                try:
+                    state["pitch"] = pitch_with_geometry(state.get("pitch") or vision.config.pitch, msg.geometry_px)
+                    geometry = True
+                except ValueError as exc:
+                    node.counters.add("control.geometry_refused")
+                    ratelog.warning("geometry", "pitch geometry refused, the old one kept: %s", exc)
+            if msg.thresholds is not None or msg.min_area_px is not None or geometry:
                 state["source"] = "operator"
             if msg.auto_calibrate is not None:
                 state["auto"] = msg.auto_calibrate
@@ -125,6 +139,15 @@ def run_service(args: argparse.Namespace) -> int:
         last_feed = 0.0
         size = None
         while node.running:
+            pitch = state.pop("pitch", None)
+            if pitch is not None:  # new geometry: the pixel -> metre mapping follows from this frame on
+                vision.set_pitch(pitch)
+                state["changed"] = True
+                node.counters.add("control.geometry_applied")
+                log.info("pitch geometry applied: outline %s", pitch.geometry_px.get("pitch"))
+            if state["changed"]:
+                cal_pub.put(calibration_message(vision, state["auto"], state["source"]))
+                state["changed"] = False
             if camera is not None:
                 frame, stamp = camera.read()
                 if frame is None:

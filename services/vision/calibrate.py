@@ -14,8 +14,9 @@ image; Save writes colorN.txt and pitchN.txt (and min_areaN.txt) in the original
 
 On the bus it asks the running vision service for its calibration (an empty vision_control),
 takes it as long as the operator has changed nothing, and sends every change at once as a
-vision_control (thresholds and minimum areas; the service applies it on arrival). Geometry is
-written to the files only: vision_control carries none, so the service takes it at its start.
+vision_control: thresholds and minimum areas, and the pitch geometry when a corner is dropped
+(an outline that is no convex quadrilateral is held back until it is one). The service applies
+it on arrival: a new geometry refits its camera pose, so the pixel -> metre mapping follows.
 
 The logic is in services/vision/calibration.py; this is the web and bus shell. Bad requests get
 a 400 with {"error": ...}.
@@ -91,15 +92,25 @@ class Session:
                     log.warning("vision's calibration not taken: %s", exc)
             self.version += 1
 
-    def change(self, fn, *args) -> None:
-        """An operator's edit: applied here, sent to the service at once."""
+    def change(self, fn, *args) -> str:
+        """An operator's edit: applied here, sent to the service at once (a geometry only once it
+        is one the service takes: an outline dragged through a non-convex shape on its way is
+        not sent). Returns why a geometry was not sent, or ''."""
         with self.lock:
             new = fn(self.cal, *args)
-            sends = new.thresholds != self.cal.thresholds or new.min_area != self.cal.min_area
+            colours = new.thresholds != self.cal.thresholds or new.min_area != self.cal.min_area
+            geometry = new.geometry != self.cal.geometry
             self.cal, self.following = new, False
             self.version += 1
-        if sends and self.publish is not None:
-            self.publish(C.control(new))
+        held = ""
+        if geometry:
+            try:
+                C.check_geometry(new.geometry, new.geometry)
+            except ValueError as exc:
+                geometry, held = False, str(exc)
+        if (colours or geometry) and self.publish is not None:
+            self.publish(C.control(new, colours=colours, geometry=geometry))
+        return held
 
     def pull(self) -> None:
         with self.lock:
@@ -181,8 +192,8 @@ def _point(session: Session, body: dict) -> dict:
     x, y = _frame_xy(session, body)
     fx, fy = C.from_frame(x, y, session.size())
     w0, h0 = ORIGINAL_SIZE
-    session.change(C.move_point, name, index, min(max(fx, 0), w0 - 1), min(max(fy, 0), h0 - 1))
-    return {}
+    held = session.change(C.move_point, name, index, min(max(fx, 0), w0 - 1), min(max(fy, 0), h0 - 1))
+    return {"held": f"not sent to vision: {held}"} if held and session.publish is not None else {}
 
 
 def _save(session: Session, body: dict) -> dict:

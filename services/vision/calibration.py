@@ -4,6 +4,7 @@
     boxes = sample(frame, 237, 314)                      # HSV around a click -> one or two boxes
     cal = set_boxes(cal, "yellow", merge(cal.thresholds["yellow"], boxes, "widen"))
     cal = move_point(cal, "pitch", 0, 40, 25)            # a pitch corner, in the files' pixels
+    pitch = pitch_with_geometry(pitch, {"pitch": [...]}) # what the service does with VisionControl.geometry_px
     save(cal, folder)                                    # the original format, checked by reading it back
 
 Units: HSV in OpenCV's ranges (H 0..180, S and V 0..255); geometry in raw pixels of the
@@ -27,7 +28,7 @@ import numpy as np
 from schemas.messages import HsvRange, VisionCalibration, VisionControl, now_ns
 from services.vision.annotate import DRAW_BGR
 from services.vision.spots import COLOURS, DEFAULT_MIN_AREA, BoxLut, HsvBox, Thresholds, masks
-from venus.pitch import ORIGINAL_SIZE, OriginalFiles, pitch_from_files, read_original, write_original
+from venus.pitch import ORIGINAL_SIZE, OriginalFiles, Pitch, pitch_from_files, read_original, write_original
 
 HSV_MAX = (180, 255, 255)
 GEOMETRY_NAMES = ("pitch", "leftgoal", "rightgoal", "leftdefend", "rightdefend")
@@ -266,6 +267,52 @@ def check_outline(points: list[tuple[int, int]]) -> None:
                          f"top-left, of at least {MIN_OUTLINE_AREA_PX} px (it is {abs(area):.0f} px)")
 
 
+GEOMETRY_POINTS = {"pitch": 4, "leftgoal": 3, "rightgoal": 3}  # a polygon missing from the files; defence areas: 3+
+
+
+def check_geometry(update: object, current: dict[str, list[tuple[int, int]]]) -> dict[str, list[tuple[int, int]]]:
+    """The whole geometry after `update` (name -> [[x, y], ...], pixels of the 640x480 files;
+    the names given replace theirs in `current`, the rest are kept), validated: known names, as
+    many points as the polygon has now, whole pixels inside the frame, and the outline a convex
+    quadrilateral in the files' order (`check_outline`)."""
+    if not isinstance(update, dict):
+        raise ValueError("geometry must be an object: polygon name -> list of [x, y] points")
+    w0, h0 = ORIGINAL_SIZE
+    geo = {k: list(v) for k, v in current.items()}
+    for name, pts in update.items():
+        if name not in GEOMETRY_NAMES:
+            raise ValueError(f"polygon must be one of {', '.join(GEOMETRY_NAMES)}, not {name!r}")
+        if not isinstance(pts, (list, tuple)):
+            raise ValueError(f"{name} must be a list of [x, y] points")
+        want = len(current[name]) if name in current else GEOMETRY_POINTS.get(name)
+        if (want is not None and len(pts) != want) or len(pts) < 3:
+            raise ValueError(f"{name} needs {want if want is not None else 'at least 3'} points, not {len(pts)}")
+        out = []
+        for i, p in enumerate(pts):
+            if not isinstance(p, (list, tuple)) or len(p) != 2:
+                raise ValueError(f"{name} point {i} must be [x, y]")
+            out.append((_int(p[0], 0, w0 - 1, f"{name} point {i} x"), _int(p[1], 0, h0 - 1, f"{name} point {i} y")))
+        geo[str(name)] = out
+    check_outline(geo.get("pitch", []))
+    return geo
+
+
+def pitch_with_geometry(pitch: Pitch, update: object) -> Pitch:
+    """`pitch` rebuilt from its files with the geometry `update` applied (`check_geometry`): the
+    camera pose is fitted to the new outline, so the pixel -> metre mapping follows it. Raises
+    ValueError for a malformed update or an outline no camera fits; `pitch` is left as it is."""
+    if pitch.files is None:
+        raise ValueError("this pitch has no original files to rebuild from")
+    files = replace(pitch.files, geometry=check_geometry(update, pitch.files.geometry))
+    try:
+        new = pitch_from_files(files, tuple(pitch.camera.size))
+    except (ValueError, KeyError, cv2.error) as exc:
+        raise ValueError(f"the pitch outline no longer fits a camera: {exc}") from None
+    if not (np.isfinite(new.camera.tvec).all() and new.camera.height_m > 0 and new.length_m > 0 and new.width_m > 0):
+        raise ValueError("the pitch outline no longer fits a camera above the pitch")
+    return new
+
+
 def save(cal: Calibration, folder: str | Path) -> list[Path]:
     """Write colorN.txt and pitchN.txt (and the other three original files, unchanged, and
     min_areaN.txt) into `folder`; the pitch must still fit a camera, and what is written must
@@ -293,9 +340,12 @@ def _ranges(thresholds: Thresholds) -> dict[str, list[HsvRange]]:
     return {k: [HsvRange(low=tuple(lo), high=tuple(hi)) for lo, hi in v] for k, v in thresholds.items()}
 
 
-def control(cal: Calibration) -> VisionControl:
-    """The VisionControl that makes the vision service use these thresholds and minimum areas."""
-    return VisionControl(stamp_ns=now_ns(), thresholds=_ranges(cal.thresholds), min_area_px=dict(cal.min_area))
+def control(cal: Calibration, colours: bool = True, geometry: bool = False) -> VisionControl:
+    """The VisionControl that makes the vision service use these thresholds and minimum areas
+    (`colours`) and this pitch geometry (`geometry`); what is not sent is left as it is."""
+    return VisionControl(stamp_ns=now_ns(), thresholds=_ranges(cal.thresholds) if colours else None,
+                         min_area_px=dict(cal.min_area) if colours else None,
+                         geometry_px={k: list(v) for k, v in cal.geometry.items()} if geometry else None)
 
 
 def message(cal: Calibration) -> VisionCalibration:
@@ -314,12 +364,14 @@ def from_message(cal: Calibration, msg: VisionCalibration) -> Calibration:
 
 
 def agrees(cal: Calibration, msg: VisionCalibration | None) -> bool:
-    """The service runs with these thresholds and minimum areas."""
+    """The service runs with these thresholds and minimum areas (and this geometry, if it says)."""
     if msg is None:
         return False
     th = {k: [(tuple(r.low), tuple(r.high)) for r in v] for k, v in msg.thresholds.items()}
     mine = {k: [(tuple(lo), tuple(hi)) for lo, hi in v] for k, v in cal.thresholds.items()}
-    return th == mine and all(msg.min_area_px.get(c) == a for c, a in cal.min_area.items())
+    geo = {k: [tuple(p) for p in v] for k, v in msg.geometry_px.items()}
+    return th == mine and all(msg.min_area_px.get(c) == a for c, a in cal.min_area.items()) and (
+        not geo or geo == {k: [tuple(p) for p in v] for k, v in cal.geometry.items()})
 
 
 def as_json(cal: Calibration, size: tuple[int, int]) -> dict:

@@ -82,6 +82,14 @@ class Vision:
         are always undistorted; the flag now only says whether the feed is shown undistorted."""
         self.undistort = bool(on)
 
+    def set_pitch(self, pitch: Pitch) -> None:
+        """Another pitch model (new geometry: a new camera pose), from the next frame on. The
+        tracking filters start afresh, so the jump in metres is no velocity."""
+        self.config.pitch = pitch
+        self._pitch, self._pitch_for = pitch, tuple(pitch.camera.size)
+        self.tracks = {ident: Track(with_heading=True) for ident in IDENTITIES}
+        self.ball_track = Track()
+
     def pitch_for(self, frame: np.ndarray) -> Pitch:
         h, w = frame.shape[:2]
         if (w, h) != self._pitch_for:

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import shutil
+from dataclasses import replace
 
 import cv2
 import numpy as np
@@ -12,7 +13,7 @@ from schemas.messages import HsvRange, VisionCalibration
 from services.vision import calibration as C
 from services.vision.pipeline import Vision, VisionConfig
 from tests.conftest import SHARED
-from venus.pitch import load_pitch, read_original, undistort_normalised
+from venus.pitch import load_pitch, pitch_from_files, read_original, undistort_normalised
 
 DATA = SHARED / "data"
 YELLOW_CENTRE = (237, 314)  # the centre spot of the plate at the lower left of pitch0.png
@@ -190,3 +191,64 @@ def test_mask_views_and_page_json(frame, cal):
     assert js["frame"] == {"width": 1280, "height": 720}
     assert js["geometry_frame"]["pitch"][0] == [38 * 1.5 + 160, 23 * 1.5]
     assert js["thresholds"]["red"][1] == [[175, 211, 30], [180, 255, 255]]
+
+
+def test_geometry_updates_are_validated_and_move_the_pixel_to_metre_mapping():
+    pitch = load_pitch(0, DATA)
+    outline = pitch.geometry_px["pitch"]
+    shifted = [(x + 20, y) for x, y in outline]
+    new = C.pitch_with_geometry(pitch, {"pitch": [list(p) for p in shifted]})
+    assert new.geometry_px["pitch"] == shifted and new.geometry_px["leftgoal"] == pitch.geometry_px["leftgoal"]
+    assert pitch.geometry_px["pitch"] == outline  # not in place
+    # the camera is refitted to the new outline, as a restart on files holding it would fit it:
+    # the new corners are far nearer the pitch's corners than under the old fit, and a pixel in
+    # the middle lies further left of the outline than before (the fit tilts the camera too)
+    restart = pitch_from_files(replace(pitch.files, geometry=dict(pitch.files.geometry, pitch=shifted)))
+    assert np.allclose(new.camera.rvec, restart.camera.rvec) and np.allclose(new.camera.tvec, restart.camera.tvec)
+    err_new = np.abs(new.pixel_to_pitch(shifted, 0.0) - new.outline_m).max()
+    err_old = np.abs(pitch.pixel_to_pitch(shifted, 0.0) - pitch.outline_m).max()
+    assert err_new < 0.06 and err_old > 2 * err_new
+    px = [[320.0, 240.0]]
+    old_m, new_m = pitch.pixel_to_pitch(px, 0.1)[0], new.pixel_to_pitch(px, 0.1)[0]
+    assert old_m[0] - new_m[0] > 0.1 and abs(old_m[1] - new_m[1]) < 0.03
+    goal = [[30, 180], [33, 240], [35, 300]]
+    assert C.pitch_with_geometry(pitch, {"leftgoal": goal}).geometry_px["leftgoal"] == [tuple(p) for p in goal]
+    bad = [
+        ({"pitch": [outline[0], outline[2], outline[1], outline[3]]}, "convex quadrilateral"),  # crossed
+        ({"pitch": [[100, 100], [102, 100], [102, 102], [100, 102]]}, "convex quadrilateral"),  # tiny
+        ({"pitch": list(reversed(outline))}, "convex quadrilateral"),  # anticlockwise
+        ({"pitch": outline[:3]}, "pitch needs 4 points, not 3"),
+        ({"pitch": [[x, y] for x, y in outline[:3]] + [[700, 400]]}, "pitch point 3 x must be in 0..639"),
+        ({"pitch": [[x, y] for x, y in outline[:3]] + [[1.5, 400]]}, "whole number"),
+        ({"pitch": [[x, y] for x, y in outline[:3]] + [[5]]}, "pitch point 3 must be [x, y]"),
+        ({"pitch": "square"}, "list of [x, y]"),
+        ({"leftgoal": goal[:2]}, "leftgoal needs 3 points"),
+        ({"moon": goal}, "polygon must be one of"),
+        ([1, 2], "must be an object"),
+    ]
+    for update, message in bad:
+        with pytest.raises(ValueError, match=message.replace("[", r"\[").replace("]", r"\]")):
+            C.pitch_with_geometry(pitch, update)
+    assert pitch.geometry_px["pitch"] == outline
+
+
+def test_geometry_travels_in_vision_control_and_counts_for_agreement(cal):
+    moved = C.move_point(cal, "pitch", 0, 50, 35)
+    ctl = codec.decode(codec.encode(C.control(moved, colours=False, geometry=True)), type(C.control(cal)))
+    assert ctl.thresholds is None and ctl.min_area_px is None and ctl.geometry_px["pitch"][0] == (50, 35)
+    assert C.control(cal).geometry_px is None  # colours only, as before
+    msg = codec.decode(codec.encode(C.message(cal)), VisionCalibration)
+    assert C.agrees(cal, msg) and not C.agrees(moved, msg)
+    assert C.from_message(moved, msg).geometry["pitch"][0] == cal.geometry["pitch"][0]
+
+
+def test_the_page_sends_a_dropped_corner_only_once_the_outline_is_one_vision_takes(cal, tmp_path):
+    from services.vision.calibrate import Session
+    sent = []
+    s = Session(cal, tmp_path, "test", publish=sent.append)
+    assert "convex quadrilateral" in s.change(C.move_point, "pitch", 0, 630, 470)  # through the far corner: held
+    assert sent == [] and s.cal.geometry["pitch"][0] == (630, 470)
+    assert s.change(C.move_point, "pitch", 0, 50, 35) == ""
+    assert len(sent) == 1 and sent[0].geometry_px["pitch"][0] == (50, 35) and sent[0].thresholds is None
+    s.change(C.set_min_area, "pink", 9)
+    assert sent[-1].min_area_px["pink"] == 9 and sent[-1].geometry_px is None

@@ -89,6 +89,16 @@ def screen_xy(page, x, y):
     return box["x"] + (x + 0.5) * box["width"] / 640, box["y"] + (y + 0.5) * box["height"] / 480
 
 
+def drag(page, start, end, steps=5):
+    """Press on image pixel `start`, move to `end` in steps, release."""
+    page.mouse.move(*screen_xy(page, *start))
+    page.mouse.down()
+    for k in range(1, steps + 1):
+        page.mouse.move(*screen_xy(page, start[0] + (end[0] - start[0]) * k / steps,
+                                   start[1] + (end[1] - start[1]) * k / steps))
+    page.mouse.up()
+
+
 def open_page(browser, base):
     page = browser.new_page()
     errors = []
@@ -132,11 +142,7 @@ def test_page_samples_edits_drags_and_saves(browser, procs, tmp_path):
     assert state(base)["thresholds"]["yellow"][0][1][0] == 40 and state(base)["min_area"]["green"] == 21
 
     # drag the top-left pitch corner from (38, 23) to (50, 35)
-    page.mouse.move(*screen_xy(page, 38, 23))
-    page.mouse.down()
-    for k in range(1, 6):
-        page.mouse.move(*screen_xy(page, 38 + 12 * k / 5, 23 + 12 * k / 5))
-    page.mouse.up()
+    drag(page, (38, 23), (50, 35))
     page.wait_for_function("document.getElementById('status').textContent.includes('pitch point 0 -> (50, 35)')",
                            timeout=5000)
     assert state(base)["geometry"]["pitch"][0] == [50, 35]
@@ -235,6 +241,19 @@ def test_page_and_a_running_vision_service_agree_over_zenoh(browser, router, pro
                 "the vision service did not take the page's yellow"
             page.wait_for_function("document.getElementById('vision').dataset.agrees === 'true'", timeout=5000)
             assert seen[-1].source == "operator" and "in agreement (operator)" in page.inner_text("#vision")
+
+            # a pitch corner dragged from (38, 23) to (50, 35) and dropped: the running service refits
+            # its camera to it at once and says so in its calibration
+            drag(page, (38, 23), (50, 35))
+            page.wait_for_function("document.getElementById('status').textContent.includes('pitch point 0 -> (50, 35)')",
+                                   timeout=5000)
+            deadline = time.monotonic() + 10
+            while time.monotonic() < deadline and tuple(seen[-1].geometry_px["pitch"][0]) != (50, 35):
+                time.sleep(0.05)
+            assert tuple(seen[-1].geometry_px["pitch"][0]) == (50, 35), "the vision service did not take the corner"
+            assert [tuple(p) for p in seen[-1].geometry_px["pitch"][1:]] == [(613, 18), (605, 454), (54, 457)]
+            assert [list(r.low) for r in seen[-1].thresholds["yellow"]] == [mine[0][0]]  # colours untouched
+            page.wait_for_function("document.getElementById('vision').dataset.agrees === 'true'", timeout=5000)
             page.screenshot(path=str(tmp_path / "calibration-page-live.png"))
             assert vision.poll() is None and not errors
             page.close()

@@ -131,3 +131,59 @@ def test_service_auto_calibrates_from_no_thresholds_over_zenoh(router, procs):
     assert worlds[-1].ball.visible
     auto = [c for c in cals if c.source == "auto"]
     assert auto and auto[-1].auto_calibrate and set(auto[-1].thresholds) == {"red", "yellow", "blue", "green", "pink"}
+
+
+def test_service_applies_a_pitch_geometry_sent_over_zenoh(router, procs):
+    """A changed outline in vision_control refits the running service's camera at once: the same
+    robot in the same frame is published at the new model's metres; a crossed one is refused."""
+    from services.vision import calibration as C
+    from venus.pitch import PLATE_HEIGHT_M, load_pitch
+
+    proc = procs.python("-m", "services.vision", "--source", "zenoh", "--feed-hz", "0", *router.argv())
+    jpg = cv2.imencode(".jpg", cv2.imread(str(SHARED / "data" / "pitch0.png")))[1].tobytes()
+    pitch = load_pitch(0)
+    outline = pitch.geometry_px["pitch"]
+    shifted = [(x + 20, y) for x, y in outline]
+    expected = C.pitch_with_geometry(pitch, {"pitch": shifted})
+    worlds, cals, beats = [], [], []
+    with bus.Node("probe", router.options(), heartbeat=False, handle_signals=False) as node:
+        node.subscribe(keys.WORLD, lambda m, k: worlds.append(m))
+        node.subscribe(keys.VISION_CALIBRATION, lambda m, k: cals.append(m))
+        node.subscribe(keys.HEARTBEAT, lambda m, k: beats.append(m), service="vision")
+        pub = node.publisher(keys.CAMERA_FRAME, camera="cam0")
+        ctl = node.publisher(keys.VISION_CONTROL)
+        seq = 0
+
+        def until(cond, timeout_s=15.0):
+            nonlocal seq
+            deadline = time.monotonic() + timeout_s
+            while time.monotonic() < deadline and not cond():
+                assert proc.poll() is None, proc.stderr.read().decode()
+                seq += 1
+                pub.put(CameraFrame(stamp_ns=time.time_ns(), seq=seq, width_px=640, height_px=480, data=jpg))
+                time.sleep(0.05)
+            return cond()
+
+        def robot(w):
+            return next(r for r in w.robots if (r.team, r.marker) == ("yellow", "green"))
+
+        assert until(lambda: worlds and robot(worlds[-1]).visible), "no robot seen"
+        before = robot(worlds[-1])
+        assert [tuple(p) for p in cals[-1].geometry_px["pitch"]] == outline
+
+        ctl.put(VisionControl(geometry_px={"pitch": [outline[0], outline[2], outline[1], outline[3]]}))  # crossed
+        assert until(lambda: beats and beats[-1].counters.get("control.geometry_refused", 0) >= 1)
+        assert [tuple(p) for p in cals[-1].geometry_px["pitch"]] == outline
+        assert abs(robot(worlds[-1]).x - before.x) < 0.005
+
+        ctl.put(VisionControl(geometry_px={"pitch": shifted}))
+        assert until(lambda: cals and [tuple(p) for p in cals[-1].geometry_px["pitch"]] == shifted)
+        assert cals[-1].source == "operator" and cals[-1].geometry_px["leftgoal"] == pitch.geometry_px["leftgoal"]
+        want = expected.pixel_to_pitch([[before.px, before.py]], PLATE_HEIGHT_M)[0]
+        assert until(lambda: abs(robot(worlds[-1]).x - want[0]) < 0.01 and abs(robot(worlds[-1]).y - want[1]) < 0.01), \
+            (robot(worlds[-1]), want)
+        after = robot(worlds[-1])
+        assert after.visible and before.x - after.x > 0.1  # the same spot, further left of the new outline
+        assert abs(after.px - before.px) < 1.0 and abs(after.py - before.py) < 1.0  # the same pixels
+        assert until(lambda: beats[-1].counters.get("control.geometry_applied", 0) == 1)
+        assert beats[-1].counters.get("control.geometry_refused") == 1

@@ -132,12 +132,9 @@ class SerialDriver:
             return
         fd = self.port.fd
         try:
-            out = self.link.poll(now)
-            if out:
-                sent = time.monotonic()
-                self.port.write(out)
-                self.link.written(sent)
-                self.link.prepare()
+            self._send(now)
+            # the next queued line is encoded while this one is on the wire, not after its reply
+            self.link.prepare()
             deadline = self.link.next_deadline()
             wait = self.tick_s if deadline is None else min(max(deadline - time.monotonic(), 0.0), self.tick_s)
             ready, _, _ = select.select([fd], [], [], wait)
@@ -145,6 +142,15 @@ class SerialDriver:
                 data = os.read(fd, 1024)
                 if not data:
                     raise OSError("port returned no data (device gone)")
-                self.link.feed(data, time.monotonic())
+                now = time.monotonic()
+                self.link.feed(data, now)
+                self._send(now)  # the reply freed the wire: the next line goes now, not a turn later
         except (OSError, serial.SerialException) as exc:
             self.close(time.monotonic(), str(exc))
+
+    def _send(self, now: float) -> None:
+        out = self.link.poll(now)
+        if out:
+            sent = time.monotonic()
+            self.port.write(out)
+            self.link.written(sent)

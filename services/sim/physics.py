@@ -4,13 +4,17 @@ Units: metres, seconds, radians, in the pitch frame (field.py). Plain Python flo
 bodies, scalar maths beats numpy's per-call overhead by a wide margin.
 
 - A robot is a square chassis (ROBOT_SIZE across) moved kinematically by its wheels (motors.py);
-  walls and other robots push it back (robots collide as discs, walls as the square's extent).
+  walls and other robots push it back: robots collide as equal discs (each overlap split evenly,
+  so a pushing pair keeps its common momentum), walls hold the square's extent, solved over
+  passes until nothing overlaps (a pile against a wall included).
 - The ball rolls with constant rolling-friction deceleration, bounces off walls (restitution
   BALL_WALL_E) and off robots (BALL_ROBOT_E, relative to the robot's surface velocity); robots
-  are far heavier than the ball, so a robot is never moved by it.
+  are far heavier than the ball, so a free ball never moves a robot, but a pinned one (against
+  a wall or between robots) stops the robot driving into it.
 - The grabber (motor 4) sits at the front. Closed, its arms are a solid box in front of the
   chassis; open, the ball can reach the chassis's front face. Closing with the ball's centre in
-  the mouth holds the ball; opening releases it with the velocity of the point where it sat
+  the mouth holds the ball (where it was caught, drawn in to HOLD_X; a robot that runs into a
+  held ball shares the push with its holder, a wall stops the holder); opening releases it with the velocity of the point where it sat
   (so opening while spinning is the spin kick).
 - A lifted robot takes no part in anything until it is put back.
 """
@@ -25,6 +29,7 @@ from services.sim.motors import Drive, body_twist
 ROBOT_SIZE = 0.20  # chassis side [m]
 ROBOT_HALF = ROBOT_SIZE / 2
 ROBOT_RADIUS = 0.11  # disc used for robot-robot contact [m]
+ROBOT_CORNER = ROBOT_HALF * math.sqrt(2)  # centre to a chassis corner [m]
 ROBOT_HEIGHT = 0.16  # plate height above the pitch, for the camera [m]
 BALL_RADIUS = 0.025
 BALL_MASS = 0.045  # [kg]
@@ -38,6 +43,9 @@ MOUTH_HALF = 0.045  # half the inner width between the closed arms [m]
 GRAB_CLOSED = 0.35  # grabber position (0 closed .. 1 open) below which it holds / blocks
 HOLD_X = ROBOT_HALF + BALL_RADIUS + 0.008  # where a held ball sits, robot frame [m]
 KICK_BOOST = 1.3  # the claw's push on release, on top of the point velocity
+HOLD_RATE = 0.5  # how fast closed arms draw a caught ball in to HOLD_X [m/s]
+CONTACT_PASSES = 32  # robot contact solving: passes at most per step
+CONTACT_SLOP = 1e-4  # overlap left unsolved [m]
 
 
 @dataclass
@@ -47,6 +55,8 @@ class Ball:
     vx: float = 0.0
     vy: float = 0.0
     held_by: str | None = None
+    hold_lx: float = HOLD_X  # where a held ball sits in its holder's frame [m]
+    hold_ly: float = 0.0
 
     @property
     def speed(self) -> float:
@@ -116,19 +126,23 @@ class World:
     def step(self, dt: float) -> None:
         """Advance by dt seconds (keep dt <= 10 ms; the ball is sub-stepped when fast)."""
         active = [r for r in self.robots if not r.lifted]
+        before = [(r.x, r.y) for r in active]
         for r in self.robots:
             r.drive.step(dt)
         for r in active:
             self._move_robot(r, dt)
-        self._robot_contacts(active, dt)
+        self._robot_contacts(active)
         self._grabbers(active)
         b = self.ball
         if b.held_by is not None:
-            self._carry_ball()
+            self._carry_ball(dt)
         else:
             n = max(1, int(math.ceil(b.speed * dt / (0.4 * BALL_RADIUS))))
             for _ in range(n):
                 self._move_ball(dt / n, active)
+        self._ball_pushes_back(active)
+        for r, (x0, y0) in zip(active, before):
+            r.vx, r.vy = (r.x - x0) / dt, (r.y - y0) / dt  # what the robot actually did
         self.time_s += dt
 
     def _move_robot(self, r: Robot, dt: float) -> None:
@@ -139,28 +153,162 @@ class World:
         r.y += r.vy * dt
         r.heading = (r.heading + w * dt + math.pi) % (2 * math.pi) - math.pi
 
-    def _robot_contacts(self, active: list[Robot], dt: float) -> None:
-        before = {id(r): (r.x - r.vx * dt, r.y - r.vy * dt) for r in active}
-        for i, a in enumerate(active):
-            for b in active[i + 1:]:
-                dx, dy = b.x - a.x, b.y - a.y
-                d = math.hypot(dx, dy)
-                if d < 2 * ROBOT_RADIUS:
-                    if d < 1e-9:
-                        dx, dy, d = 1.0, 0.0, 1.0
-                    push = (2 * ROBOT_RADIUS - d) / 2
-                    nx, ny = dx / d, dy / d
-                    a.x -= nx * push
-                    a.y -= ny * push
-                    b.x += nx * push
-                    b.y += ny * push
-        f = self.field
+    def _robot_contacts(self, active: list[Robot], with_ball: bool = False) -> None:
+        """Robots as equal discs: every overlap is split evenly between the two (equal and
+        opposite pushes, so a pair keeps its common motion), walls hold each chassis inside;
+        repeated until nothing overlaps, so a robot pinned against a wall or in a pile pushes
+        back with everything behind it. `with_ball`: the ball, which has already moved, is an
+        obstacle too (see _ball_pushes_back)."""
+        b = self.ball
+        holder = None
+        if with_ball and b.held_by is not None:
+            holder = next((r for r in active if r.robot_id == b.held_by), None)
+        for _ in range(CONTACT_PASSES):
+            worst = walls = 0.0
+            for i, a in enumerate(active):
+                for c in active[i + 1:]:
+                    dx, dy = c.x - a.x, c.y - a.y
+                    if abs(dx) >= 2 * ROBOT_RADIUS or abs(dy) >= 2 * ROBOT_RADIUS:
+                        continue
+                    d = math.hypot(dx, dy)
+                    if d < 2 * ROBOT_RADIUS:
+                        if d < 1e-9:
+                            dx, dy, d = 1.0, 0.0, 1.0
+                        push = (2 * ROBOT_RADIUS - d) / 2
+                        worst = max(worst, push)
+                        nx, ny = dx / d, dy / d
+                        a.x -= nx * push
+                        a.y -= ny * push
+                        c.x += nx * push
+                        c.y += ny * push
+            if with_ball:
+                worst = max(worst, self._robots_off_ball(active, holder))
+            for r in active:
+                walls = max(walls, self._robot_walls(r))
+            if holder is not None:
+                self._carry_ball()
+            if max(worst, walls) < CONTACT_SLOP:  # a pass that moved nothing
+                return
+
+    def _robots_off_ball(self, active: list[Robot], holder: Robot | None) -> float:
+        """One pass of robots giving way to the ball; returns the deepest overlap found."""
+        b, worst = self.ball, 0.0
         for r in active:
-            ext = ROBOT_HALF * (abs(math.cos(r.heading)) + abs(math.sin(r.heading)))
-            r.x = max(-f.half_length + ext, min(f.half_length - ext, r.x))
-            r.y = max(-f.half_width + ext, min(f.half_width - ext, r.y))
-            x0, y0 = before[id(r)]
-            r.vx, r.vy = (r.x - x0) / dt, (r.y - y0) / dt
+            if r is holder:
+                continue
+            depth, nx, ny = self.ball_overlap(r, b.x, b.y)
+            if depth <= CONTACT_SLOP:
+                continue
+            worst = max(worst, depth)
+            if holder is None:
+                r.x -= nx * depth
+                r.y -= ny * depth
+            else:  # the held ball is part of its holder: both give way
+                r.x -= nx * depth / 2
+                r.y -= ny * depth / 2
+                holder.x += nx * depth / 2
+                holder.y += ny * depth / 2
+                self._carry_ball()
+        if holder is not None:  # a held ball carried into a wall: the holder stops short
+            depth, nx, ny = self._ball_wall_overlap()
+            if depth > CONTACT_SLOP:
+                worst = max(worst, depth)
+                holder.x += nx * depth
+                holder.y += ny * depth
+                self._carry_ball()
+        return worst
+
+    def _robot_walls(self, r: Robot) -> float:
+        """Keep the chassis (its extent at its heading) inside the walls; returns how far it moved."""
+        f = self.field
+        if abs(r.x) < f.half_length - ROBOT_CORNER and abs(r.y) < f.half_width - ROBOT_CORNER:
+            return 0.0  # clear of every wall at any heading
+        ext = ROBOT_HALF * (abs(math.cos(r.heading)) + abs(math.sin(r.heading)))
+        x = max(-f.half_length + ext, min(f.half_length - ext, r.x))
+        y = max(-f.half_width + ext, min(f.half_width - ext, r.y))
+        moved = abs(x - r.x) + abs(y - r.y)
+        r.x, r.y = x, y
+        return moved
+
+    def _ball_pushes_back(self, active: list[Robot]) -> None:
+        """The ball is light and never moves a robot, unless it cannot give way. After its own
+        step it is out of every robot unless pinned (against a wall, or between robots): then
+        it stops what drives into it, and the robots give way (contacts solved again with the
+        ball as an obstacle). A held ball is part of its holder: a robot that runs into it
+        shares the push with the holder, and a wall stops the holder short."""
+        b = self.ball
+        holder = None if b.held_by is None else next((r for r in active if r.robot_id == b.held_by), None)
+        touching = any(r is not holder and self.ball_overlap(r, b.x, b.y)[0] > CONTACT_SLOP for r in active)
+        if touching or (holder is not None and self._ball_wall_overlap()[0] > CONTACT_SLOP):
+            self._robot_contacts(active, with_ball=True)
+            self._robot_contacts(active)  # in a jam with no room for all, robots keep apart
+            if holder is not None:
+                self._carry_ball()
+
+    def ball_overlap(self, r: Robot, x: float, y: float) -> tuple[float, float, float]:
+        """How deep a ball at (x, y) is in the robot's solid parts (the chassis, and the closed
+        grabber's box), with the world-frame normal out of the robot; depth <= 0: no contact."""
+        reach = ROBOT_HALF + BALL_RADIUS + ARM_LENGTH
+        if abs(x - r.x) > 1.42 * reach or abs(y - r.y) > 1.42 * reach:  # out of reach at any heading
+            return 0.0, 0.0, 0.0
+        lx, ly = r.to_local(x, y)
+        if abs(lx) > reach or abs(ly) > reach:
+            return 0.0, 0.0, 0.0
+        best = (0.0, 0.0, 0.0)
+        for x0, x1, y0, y1 in self._boxes(r):
+            cx, cy = max(x0, min(x1, lx)), max(y0, min(y1, ly))
+            ex, ey = lx - cx, ly - cy
+            d = math.hypot(ex, ey)
+            if d >= BALL_RADIUS:
+                continue
+            if d < 1e-9:
+                faces = ((lx - x0, -1.0, 0.0), (x1 - lx, 1.0, 0.0), (ly - y0, 0.0, -1.0), (y1 - ly, 0.0, 1.0))
+                inner, ex, ey = min(faces)
+                depth = inner + BALL_RADIUS
+            else:
+                ex, ey, depth = ex / d, ey / d, BALL_RADIUS - d
+            if depth > best[0]:
+                c, s = math.cos(r.heading), math.sin(r.heading)
+                best = (depth, c * ex - s * ey, s * ex + c * ey)
+        return best
+
+    @staticmethod
+    def _boxes(r: Robot) -> list[tuple[float, float, float, float]]:
+        """The robot's solid parts in its own frame: the chassis, plus the closed grabber."""
+        boxes = [(-ROBOT_HALF, ROBOT_HALF, -ROBOT_HALF, ROBOT_HALF)]
+        if r.grabber_closed:
+            boxes.append((ROBOT_HALF, ROBOT_HALF + ARM_LENGTH, -MOUTH_HALF - 0.015, MOUTH_HALF + 0.015))
+        return boxes
+
+    def _ball_wall_overlap(self, x: float | None = None, y: float | None = None) -> tuple[float, float, float]:
+        """How far a ball at (x, y) (default: the ball) reaches past the walls, with the normal
+        back into the pitch."""
+        bx = self.ball.x if x is None else x
+        by = self.ball.y if y is None else y
+        best = (0.0, 0.0, 0.0)
+        for x0, y0, x1, y1, _ in self._walls:
+            dx, dy = x1 - x0, y1 - y0
+            den = dx * dx + dy * dy
+            t = max(0.0, min(1.0, ((bx - x0) * dx + (by - y0) * dy) / den))
+            ex, ey = bx - (x0 + t * dx), by - (y0 + t * dy)
+            d = math.hypot(ex, ey)
+            if d >= BALL_RADIUS or d < 1e-9:
+                continue
+            nx, ny = ex / d, ey / d
+            if not self._inside(bx + nx * 1e-3, by + ny * 1e-3):
+                nx, ny, depth = -nx, -ny, BALL_RADIUS + d
+            else:
+                depth = BALL_RADIUS - d
+            if depth > best[0]:
+                best = (depth, nx, ny)
+        if best[0] == 0.0 and not self._inside(bx, by):  # right through: back the shortest way
+            f = self.field
+            cx = max(-f.half_length + BALL_RADIUS, min(f.half_length - BALL_RADIUS, bx))
+            cy = max(-f.half_width + BALL_RADIUS, min(f.half_width - BALL_RADIUS, by))
+            d = math.hypot(cx - bx, cy - by)
+            if d > 0:
+                best = (d, (cx - bx) / d, (cy - by) / d)
+        return best
 
     def _grabbers(self, active: list[Robot]) -> None:
         b = self.ball
@@ -170,8 +318,12 @@ class World:
                 self._release(holder)
             return
         for r in active:
-            # closing arms sweep in a ball just beyond their tips
+            # closing arms sweep in a ball just beyond their tips; it is held where it was caught
+            # and drawn in to HOLD_X (no jump into whatever is in front of the mouth)
             if r.grabber_closed and r.in_mouth(b.x, b.y, BALL_RADIUS if r.drive.power[4] < 0 else 0.0):
+                lx, ly = r.to_local(b.x, b.y)
+                b.hold_lx = max(HOLD_X, min(ROBOT_HALF + ARM_LENGTH, lx))
+                b.hold_ly = max(-MOUTH_HALF, min(MOUTH_HALF, ly))
                 b.held_by = r.robot_id
                 return
 
@@ -187,9 +339,15 @@ class World:
         b.vx, b.vy = r.vx + KICK_BOOST * tx, r.vy + KICK_BOOST * ty
         self._clamp_ball_speed()
 
-    def _carry_ball(self) -> None:
-        r = self.robot(self.ball.held_by)
-        self.ball.x, self.ball.y = r.to_world(HOLD_X, 0.0)
+    def _carry_ball(self, dt: float = 0.0) -> None:
+        """A held ball moves with its holder, drawn in towards HOLD_X at HOLD_RATE."""
+        b = self.ball
+        r = self.robot(b.held_by)
+        if dt > 0.0:
+            step = HOLD_RATE * dt
+            b.hold_lx = max(HOLD_X, b.hold_lx - step)
+            b.hold_ly = 0.0 if abs(b.hold_ly) <= step else b.hold_ly - math.copysign(step, b.hold_ly)
+        self.ball.x, self.ball.y = r.to_world(b.hold_lx, b.hold_ly)
         self.ball.vx, self.ball.vy = r.point_velocity(self.ball.x, self.ball.y)
 
     def _clamp_ball_speed(self) -> None:
@@ -219,11 +377,7 @@ class World:
         reach = ROBOT_HALF + BALL_RADIUS + ARM_LENGTH
         if abs(lx) > reach or abs(ly) > reach:
             return
-        # the chassis box, plus the closed grabber's box in front of it
-        boxes = [(-ROBOT_HALF, ROBOT_HALF, -ROBOT_HALF, ROBOT_HALF)]
-        if r.grabber_closed:
-            boxes.append((ROBOT_HALF, ROBOT_HALF + ARM_LENGTH, -MOUTH_HALF - 0.015, MOUTH_HALF + 0.015))
-        for x0, x1, y0, y1 in boxes:
+        for x0, x1, y0, y1 in self._boxes(r):  # the chassis, and the closed grabber in front
             cx, cy = max(x0, min(x1, lx)), max(y0, min(y1, ly))
             ex, ey = lx - cx, ly - cy
             d = math.hypot(ex, ey)

@@ -9,7 +9,7 @@ import pytest
 
 from services.sim.engine import ROBOT_IDS, SimConfig, Simulation
 from services.sim.motors import COUNTS_PER_M, MotorParams, body_twist, spec_powers, wheel_speeds_for
-from services.sim.physics import BALL_RADIUS, ROBOT_RADIUS
+from services.sim.physics import ARM_LENGTH, BALL_RADIUS, MOUTH_HALF, ROBOT_HALF, ROBOT_RADIUS
 
 SEEDS = range(8)
 
@@ -228,3 +228,100 @@ def test_a_lifted_robot_touches_nothing_and_comes_back():
     sim.put_back(rid, 0.5, -0.3, 1.0)
     r = sim.robot(rid)
     assert not r.lifted and (r.x, r.y, r.heading) == (0.5, -0.3, 1.0)
+
+
+def ball_depth(r, b) -> float:
+    """How far the ball reaches into a robot's solid parts [m] (the chassis, and the closed
+    grabber); positive: inside."""
+    lx, ly = r.to_local(b.x, b.y)
+    boxes = [(-ROBOT_HALF, ROBOT_HALF, -ROBOT_HALF, ROBOT_HALF)]
+    if r.grabber_closed:
+        boxes.append((ROBOT_HALF, ROBOT_HALF + ARM_LENGTH, -MOUTH_HALF - 0.015, MOUTH_HALF + 0.015))
+    worst = -1.0
+    for x0, x1, y0, y1 in boxes:
+        d = math.hypot(lx - max(x0, min(x1, lx)), ly - max(y0, min(y1, ly)))
+        if x0 < lx < x1 and y0 < ly < y1:
+            d = -min(lx - x0, x1 - lx, ly - y0, y1 - ly)
+        worst = max(worst, BALL_RADIUS - d)
+    return worst
+
+
+@pytest.mark.parametrize("seed", range(4))
+@pytest.mark.parametrize("play", ["chase", "ram"])
+def test_robots_never_overlap_and_the_ball_is_never_inside_a_robot_at_full_speed(seed, play):
+    """Every robot at full power after the ball (or half of them ramming the others), spinning
+    now and then, grabbers working, the ball kicked up to 6 m/s: checked after every step."""
+    sim = random_scene(seed)
+    rng = np.random.default_rng(500 + seed)
+    worst_rr = worst_ball = 0.0
+    for i in range(3000):
+        if i % 6 == 0:
+            b = sim.world.ball
+            for k, rid in enumerate(ROBOT_IDS):
+                r = sim.robot(rid)
+                target = b if play == "chase" or k % 2 else sim.robot(ROBOT_IDS[(k + 1) % 4])
+                d = math.atan2(target.y - r.y, target.x - r.x) - r.heading + rng.normal(0, 0.3)
+                sim.drive(rid, d, 100, rng.uniform(-60, 60) if rng.random() < 0.3 else 0)
+                if rng.random() < 0.02:
+                    sim.grabber(rid, bool(rng.random() < 0.5))
+            if rng.random() < 0.01 and b.held_by is None:
+                a, sp = rng.uniform(-math.pi, math.pi), rng.uniform(1, 6)
+                b.vx, b.vy = sp * math.cos(a), sp * math.sin(a)
+        sim.step()
+        robots, b = sim.world.robots, sim.world.ball
+        for j, a in enumerate(robots):
+            for c in robots[j + 1:]:
+                worst_rr = max(worst_rr, 2 * ROBOT_RADIUS - math.hypot(a.x - c.x, a.y - c.y))
+        for r in robots:
+            if b.held_by != r.robot_id:
+                worst_ball = max(worst_ball, ball_depth(r, b))
+        assert sim.world.on_pitch(b.x, b.y) and sim.world._ball_wall_overlap()[0] < 1e-3
+    assert worst_rr < 0.001, worst_rr
+    assert worst_ball < 0.001, worst_ball
+
+
+def test_a_robot_pushing_another_shares_its_momentum_and_a_wall_stops_both():
+    sim = Simulation(SimConfig(motors=MotorParams.ideal_motors()))
+    a, b = sim.robot(ROBOT_IDS[0]), sim.robot(ROBOT_IDS[1])
+    for rid in ROBOT_IDS[2:]:
+        sim.lift(rid)
+    sim.place_ball(0.0, -0.9)
+    sim.place_robot(a.robot_id, -0.9, 0.0, 0.0)
+    sim.place_robot(b.robot_id, -0.5, 0.0, 0.0)
+    sim.drive(a.robot_id, 0.0, 100)
+    free = None
+    pushing = 0
+    while b.x < 0.6 and sim.time_s < 5:
+        sim.step()
+        fx, fy, _ = body_twist(a.drive.speed)
+        if math.hypot(a.x - b.x, a.y - b.y) < 2 * ROBOT_RADIUS + 1e-3:
+            pushing += 1
+            # equal and opposite pushes: the pair moves with all of a's drive between them
+            assert math.isclose(a.vx + b.vx, fx, rel_tol=1e-6, abs_tol=1e-6)
+            assert abs(a.vy + b.vy - fy) < 1e-6
+            assert math.hypot(a.x - b.x, a.y - b.y) > 2 * ROBOT_RADIUS - 1e-3
+        free = fx
+    assert pushing > 100 and math.isclose(b.vx, free / 2, rel_tol=1e-3)  # together at half speed
+    # against the far wall both stop, still apart
+    sim.run(1.5)
+    assert abs(a.vx) < 1e-6 and abs(b.vx) < 1e-6
+    assert math.hypot(a.x - b.x, a.y - b.y) > 2 * ROBOT_RADIUS - 1e-3
+
+
+def test_a_ball_pinned_against_a_wall_stops_the_robot_driving_into_it():
+    sim = Simulation(SimConfig(motors=MotorParams.ideal_motors()))
+    rid = ROBOT_IDS[0]
+    for other in ROBOT_IDS[1:]:
+        sim.lift(other)
+    f = sim.world.field
+    r = sim.robot(rid)
+    sim.place_robot(rid, 0.3, f.half_width - 0.35, math.pi / 2 + 0.6)  # its side, not its mouth, leads
+    sim.place_ball(0.3, f.half_width - 0.12)
+    sim.drive(rid, -0.6, 80)  # straight up the pitch
+    for _ in range(400):
+        sim.step()
+        assert ball_depth(r, sim.world.ball) < 0.001
+        assert on_pitch(sim, sim.world.ball.x, sim.world.ball.y, margin=1e-3)
+    b = sim.world.ball
+    assert b.y > f.half_width - BALL_RADIUS - 0.002  # pushed up to the wall
+    assert abs(r.vy) < 0.05 and r.y < f.half_width - 2 * BALL_RADIUS - ROBOT_HALF + 0.01  # and held there

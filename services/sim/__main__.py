@@ -40,11 +40,14 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m services.sim", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--pitch", type=int, choices=(0, 1), default=0, help="which pitch's geometry and camera (default 0)")
-    p.add_argument("--fps", type=float, choices=(30.0, 60.0), default=30.0, help="camera frame rate (default 30)")
+    p.add_argument("--fps", type=float, choices=(30.0, 60.0), default=30.0,
+                   help="camera frame rate in simulated time (default 30); with --speed N, N times as many "
+                        "frames a wall second, so a strategy sees the same frames per simulated second")
     p.add_argument("--camera-id", default="cam0", help="camera id in the frame key (default cam0)")
     p.add_argument("--size", default="640x480", help="frame size WxH (default 640x480)")
     p.add_argument("--speed", type=float, default=1.0,
-                   help="run N times faster than real time (needs --fast-firmware or --firmware none)")
+                   help="run N times faster than real time (needs --fast-firmware or --firmware none); "
+                        "the camera follows simulated time: a frame every 1/fps simulated seconds, N * fps a wall second")
     p.add_argument("--firmware", choices=("simavr", "host", "none"), default="simavr",
                    help="what drives the motors: the AVR image in simavr (default), the host build, or nothing")
     p.add_argument("--fast-firmware", action="store_true", help="same as --firmware host")

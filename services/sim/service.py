@@ -1,6 +1,7 @@
 """The simulator as a service: the pure core (engine, render, referee, boards) wired to the bus.
 
-Publishes, from schemas.keys: CAMERA_FRAME (JPEG at --fps), TRUTH (with every frame), REFEREE
+Publishes, from schemas.keys: CAMERA_FRAME (JPEG every 1/--fps simulated seconds: --speed N times
+as many a wall second), TRUTH (with every frame), REFEREE
 (10 Hz), SIM_BOARD per robot (1 Hz and on change: the pty path for that robot's gateway).
 Listens to SIM_CONTROL (lift / put back / place / reset / kick-off).
 """
@@ -76,7 +77,8 @@ class SimService:
         self.board_pubs = {rid: node.publisher(keys.SIM_BOARD, robot=rid) for rid in self.sim.robot_ids}
         node.subscribe(keys.SIM_CONTROL, lambda msg, key: self.controls.put(msg))
         self.frame_seq = 0
-        self._next_frame = self._next_ref = self._next_board = 0.0
+        self._next_frame = 0.0  # simulated time of the next frame [s]
+        self._next_ref = self._next_board = 0.0  # wall (monotonic) times
         self._board_state: dict[str, tuple] = {}
 
     # ------------------------------------------------------------------ the loop
@@ -87,6 +89,7 @@ class SimService:
         if self.opts.start:
             self.sim.start_match()
         self.runner.rebase()
+        self._next_frame = self.sim.time_s
         try:
             while self.node.running:
                 self.runner.tick(idle=self._idle)
@@ -99,8 +102,12 @@ class SimService:
         deadline = time.monotonic() + wait_s
         self._apply_controls()
         now = time.monotonic()
-        if now >= self._next_frame:
-            self._next_frame = max(self._next_frame + 1.0 / self.opts.fps, now)
+        sim_now = self.sim.time_s
+        if sim_now >= self._next_frame - 1e-9:
+            # the camera runs on simulated time: a frame every 1/fps simulated seconds, so at
+            # --speed N there are N * fps frames a wall second (late frames are dropped, not
+            # bunched)
+            self._next_frame = max(self._next_frame + 1.0 / self.opts.fps, sim_now)
             self._publish_frame()
         if now >= self._next_ref:
             self._next_ref = now + 1.0 / keys.REFEREE.rate_hz

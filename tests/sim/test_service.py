@@ -113,3 +113,31 @@ def test_the_sim_service_end_to_end(router, procs, tmp_path):
         assert saturated.sum() < 5  # no spots left where the plate was
         control.put(SimControl(action="put_back", robot=rid))
         wait_for(lambda: (t := truth.poll()) is not None and not me(t).ghost)
+
+
+@pytest.mark.parametrize("speed", [1.0, 4.0])
+def test_the_camera_follows_simulated_time(router, procs, tmp_path, speed):
+    """A frame (and its truth) every 1/fps simulated seconds: at --speed 4, four times as many
+    frames a wall second, each 1/30 s of simulated time after the last."""
+    procs.python("-m", "services.sim", "--firmware", "none", "--speed", f"{speed:g}", "--fps", "30",
+                 "--link-dir", str(tmp_path), *router.argv(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    got: list[tuple[float, float]] = []
+    frames: list[int] = []
+    with bus.Node("simtest", router.options(), heartbeat=False, handle_signals=False) as node:
+        node.subscribe(keys.TRUTH, lambda m, k: got.append((time.monotonic(), m.sim_time_s)))
+        node.subscribe(keys.CAMERA_FRAME, lambda m, k: frames.append(m.seq), camera="cam0")
+        wait_for(lambda: len(got) > 5, timeout_s=15)
+        time.sleep(0.3)
+        n0, f0, t0 = len(got), len(frames), time.monotonic()
+        time.sleep(1.5)
+        window = got[n0:]
+        wall = time.monotonic() - t0
+        nframes = len(frames) - f0
+    sim_gaps = np.diff([s for _, s in window])
+    assert np.median(sim_gaps) == pytest.approx(1 / 30, rel=0.1)  # spaced by simulated time
+    assert np.percentile(sim_gaps, 90) < 1.6 / 30
+    rate = len(window) / wall
+    assert 0.75 * 30 * speed < rate < 1.15 * 30 * speed, rate  # fps * speed a wall second
+    assert 0.75 * 30 * speed < nframes / wall < 1.15 * 30 * speed
+    sim_rate = (window[-1][1] - window[0][1]) / (window[-1][0] - window[0][0])
+    assert sim_rate == pytest.approx(speed, rel=0.1)

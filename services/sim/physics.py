@@ -45,7 +45,7 @@ HOLD_X = ROBOT_HALF + BALL_RADIUS + 0.008  # where a held ball sits, robot frame
 KICK_BOOST = 1.3  # the claw's push on release, on top of the point velocity
 HOLD_RATE = 0.5  # how fast closed arms draw a caught ball in to HOLD_X [m/s]
 CONTACT_PASSES = 32  # robot contact solving: passes at most per step
-CONTACT_SLOP = 1e-4  # overlap left unsolved [m]
+CONTACT_SLOP = 3e-4  # overlap left unsolved [m]
 
 
 @dataclass

@@ -2,7 +2,10 @@
 
 1. Against the AVR image in simavr at 115200 baud: back-to-back four-motor V commands through
    the gateway's link; commands per second as a fraction of the wire limit (the rate the line's
-   own bytes allow at 115200 8N1), ack round trip (median, p99).
+   own bytes allow at 115200 8N1), ack round trip (median, p99). Beside it, the floor: the same
+   lines written stop-and-wait by a bare loop (os.write, select, os.read, nothing else), so
+   what the gateway itself costs is the gap between the two; and both fractions counting the
+   reply byte too, as bench/firmware.py does.
 2. Through the fault relay (5 % of bytes dropped, 1 % corrupted, both ways) on the host build:
    >= 10,000 distinct commands in CRC mode, and a shorter run in the original format to show
    that its checksum alone lets corrupted commands run. Counted from the board's side channel.
@@ -84,16 +87,69 @@ def wire_run(kind: str, n: int) -> dict:
         board.stop()
 
 
+def floor_run(kind: str, n: int) -> dict:
+    """The same CRC lines, stop-and-wait, by the barest loop: what the board and the pty allow."""
+    import select
+    board = Board(kind)
+    try:
+        codec = Link(firmware="venus").codec
+        codec.crc = True
+        lines = [codec.encode("V", faults.command(k), (k + 1) % 10).data for k in range(n)]
+        fd = os.open(board.pty, os.O_RDWR | os.O_NOCTTY)
+        try:
+            import termios, tty
+            tty.setraw(fd)
+            attrs = termios.tcgetattr(fd)
+            attrs[4] = attrs[5] = termios.B115200
+            termios.tcsetattr(fd, termios.TCSANOW, attrs)
+            time.sleep(0.3)
+            hs = codec.encode("H", (1,)).data
+            os.write(fd, hs)
+            select.select([fd], [], [], 2.0)
+            assert os.read(fd, 16).endswith(b"D"), "no D to the handshake"
+            rtts: list[float] = []
+            t0 = time.monotonic()
+            for line in lines:
+                a = time.monotonic()
+                os.write(fd, line)
+                got = b""
+                while not got:
+                    if not select.select([fd], [], [], 1.0)[0]:
+                        raise RuntimeError("no reply")
+                    got = os.read(fd, 16)
+                rtts.append(time.monotonic() - a)
+            seconds = time.monotonic() - t0
+        finally:
+            os.close(fd)
+        line_bytes = statistics.mean(len(x) for x in lines)
+        cps = n / seconds
+        return {"commands": n, "cmds_per_s": cps, "wire_fraction": cps * line_bytes * 10 / 115200,
+                "rtt_median_ms": 1e3 * statistics.median(rtts), "rtt_p99_ms": 1e3 * pct(rtts, 0.99)}
+    finally:
+        board.stop()
+
+
 def main() -> int:
     out: dict = {}
     kind = "simavr" if available("simavr") else "host"
     w = wire_run(kind, N_WIRE)
+    f = floor_run(kind, min(N_WIRE, 1500))
+    with_reply = (w["line_bytes"] + 1) / w["line_bytes"]
+    w["wire_fraction_with_reply"] = w["wire_fraction"] * with_reply
+    f["wire_fraction_with_reply"] = f["wire_fraction"] * with_reply
+    w["floor"] = f
+    w["of_floor"] = w["cmds_per_s"] / f["cmds_per_s"]
     out["wire"] = w
     print(f"[{kind} 115200] {w['cmds_per_s']:.1f} cmds/s, wire limit {w['wire_limit_cmds_per_s']:.1f} "
-          f"({w['line_bytes']:.1f}-byte lines) -> {100 * w['wire_fraction']:.1f} % of the wire; "
+          f"({w['line_bytes']:.1f}-byte lines) -> {100 * w['wire_fraction']:.1f} % of the wire "
+          f"({100 * w['wire_fraction_with_reply']:.1f} % counting the reply byte); "
           f"ack rtt median {w['rtt_median_ms']:.3f} ms p99 {w['rtt_p99_ms']:.3f} ms "
           f"(line alone {w['line_wire_ms']:.3f} ms); executed once {w['executed_exactly_once']}/{w['commands']}; "
           f"board peak RSS {w['board_peak_rss_kb']} kB", flush=True)
+    print(f"[{kind} 115200, bare stop-and-wait floor] {f['cmds_per_s']:.1f} cmds/s -> "
+          f"{100 * f['wire_fraction']:.1f} % of the wire ({100 * f['wire_fraction_with_reply']:.1f} % counting "
+          f"the reply byte); rtt median {f['rtt_median_ms']:.3f} ms p99 {f['rtt_p99_ms']:.3f} ms; "
+          f"the gateway reaches {100 * w['of_floor']:.1f} % of it", flush=True)
     runs = {}
     for name, fw, n in (("original", "original", N_LEGACY), ("venus_crc", "venus", N_FAULT)):
         r = faults.run(n, drop=0.05, corrupt=0.01, firmware=fw, margin_s=0.003, seed=5, timeout_s=1800)
@@ -105,6 +161,7 @@ def main() -> int:
     out["gateway_peak_rss_kb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     crc = runs["venus_crc"]
     out["summary"] = {"cmds_per_s": round(w["cmds_per_s"], 1), "wire_fraction": round(w["wire_fraction"], 4),
+                      "floor_wire_fraction": round(f["wire_fraction"], 4), "of_floor": round(w["of_floor"], 4),
                       "fault_commands": crc.commands, "executed_exactly_once": crc.executed_exactly_once,
                       "corrupted_executed": crc.corrupted_executed}
     Path(ROOT / "out").mkdir(exist_ok=True)

@@ -94,6 +94,10 @@ class Drive:
         self.grabber = 0.0  # 0 closed .. 1 open
         self.battery = 1.0
         self._enc = [0.0] * N_MOTORS  # counts moved and not yet taken
+        self._tkey: tuple | None = None  # powers and battery the cached targets are for
+        self._tcache: list[float] = []
+        self._lag_dt = -1.0
+        self._lag = (0.0, 0.0, 0.0)
 
     def set_power(self, motor: int, power: float) -> None:
         if 0 <= motor < N_MOTORS:
@@ -124,33 +128,60 @@ class Drive:
         """Advance the wheels by dt [s]: each follows its target with a first-order lag (TAU),
         and the four changes are scaled together so that none exceeds the acceleration limit
         (the battery's current limit is shared): the wheels keep their proportions while they
-        speed up, so the robot heads the way the powers say from the first moment."""
-        p = self.p
-        targets = [self.target(m) for m in range(N_DRIVE)]
+        speed up, so the robot heads the way the powers say from the first moment.
+
+        (Called four times a physics step: the targets are cached until a power or the battery
+        changes, the lag factors per dt.)"""
+        p, power = self.p, self.power
+        key = (power[0], power[1], power[2], power[3], self.battery)
+        if key != self._tkey:
+            self._tkey = key
+            self._tcache = [self.target(m) for m in range(N_DRIVE)]
+        targets, speed = self._tcache, self.speed
         if p.ideal:
-            self.speed = targets
-        else:
+            speed = self.speed = targets[:]
+        elif speed != targets:  # (every wheel at its target already: nothing changes)
+            if dt != self._lag_dt:
+                self._lag_dt = dt
+                self._lag = tuple(1.0 - math.exp(-dt / tau) for tau in (TAU, TAU_BRAKE, TAU_COAST))
+            up, brake, coast = self._lag
             deltas = []
-            for m in range(N_DRIVE):
-                t, s = targets[m], self.speed[m]
+            peak = 0.0
+            for t, s, fl in zip(targets, speed, self.floating):
                 if t == 0.0:
-                    tau = TAU_COAST if self.floating[m] else TAU_BRAKE
+                    d = (t - s) * (coast if fl else brake)
                 elif t * s < 0 or abs(t) > abs(s):
-                    tau = TAU
+                    d = (t - s) * up
                 else:
-                    tau = TAU_BRAKE
-                deltas.append((t - s) * (1.0 - math.exp(-dt / tau)))
-            peak = max(abs(d) for d in deltas)
+                    d = (t - s) * brake
+                deltas.append(d)
+                if d > peak:
+                    peak = d
+                elif -d > peak:
+                    peak = -d
             lim = p.accel * dt
             k = lim / peak if peak > lim else 1.0
-            self.speed = [s + d * k for s, d in zip(self.speed, deltas)]
-            self.speed = [0.0 if abs(s) < 1e-4 and t == 0.0 else s for s, t in zip(self.speed, targets)]
+            new = []
+            for s, d, t in zip(speed, deltas, targets):
+                s = s + d * k
+                new.append(0.0 if t == 0.0 and abs(s) < 1e-4 else s)
+            speed = self.speed = new
+        enc = self._enc
+        s0, s1, s2, s3 = speed
         running = False
-        for m in range(N_DRIVE):
-            s = self.speed[m]
-            self._enc[m] += s * dt * COUNTS_PER_M
-            running = running or s != 0.0
-        g = self.power[GRABBER]
+        if s0 != 0.0:
+            enc[0] += s0 * dt * COUNTS_PER_M
+            running = True
+        if s1 != 0.0:
+            enc[1] += s1 * dt * COUNTS_PER_M
+            running = True
+        if s2 != 0.0:
+            enc[2] += s2 * dt * COUNTS_PER_M
+            running = True
+        if s3 != 0.0:
+            enc[3] += s3 * dt * COUNTS_PER_M
+            running = True
+        g = power[GRABBER]
         if g:
             self.grabber = max(0.0, min(1.0, self.grabber + g / 100.0 * GRABBER_RATE * dt))
         if running and p.battery_drain_per_s:

@@ -24,7 +24,7 @@ import math
 from dataclasses import dataclass, field as dc_field
 
 from services.sim.field import Field
-from services.sim.motors import Drive, body_twist
+from services.sim.motors import WHEEL_BASE_M, WHEEL_DIRS, Drive
 
 ROBOT_SIZE = 0.20  # chassis side [m]
 ROBOT_HALF = ROBOT_SIZE / 2
@@ -46,6 +46,16 @@ KICK_BOOST = 1.3  # the claw's push on release, on top of the point velocity
 HOLD_RATE = 0.5  # how fast closed arms draw a caught ball in to HOLD_X [m/s]
 CONTACT_PASSES = 32  # robot contact solving: passes at most per step
 CONTACT_SLOP = 3e-4  # overlap left unsolved [m]
+BALL_REACH = ROBOT_HALF + BALL_RADIUS + ARM_LENGTH  # a touching ball's centre is within this, per axis of the robot's frame [m]
+CHASSIS_BOX = (-ROBOT_HALF, ROBOT_HALF, -ROBOT_HALF, ROBOT_HALF)  # solid parts, robot frame: x0, x1, y0, y1 [m]
+GRABBER_BOX = (ROBOT_HALF, ROBOT_HALF + ARM_LENGTH, -MOUTH_HALF - 0.015, MOUTH_HALF + 0.015)  # the closed arms
+_OPEN_BOXES = (CHASSIS_BOX,)
+_CLOSED_BOXES = (CHASSIS_BOX, GRABBER_BOX)
+_NO_CONTACT = (0.0, 0.0, 0.0)
+_BALL_FAR = 1.42 * BALL_REACH  # beyond this in x or y a ball touches the robot at no heading
+_MOUTH_FAR = 0.25  # ... and is nowhere near its mouth
+(_U0X, _U0Y), (_U1X, _U1Y), (_U2X, _U2Y), (_U3X, _U3Y) = WHEEL_DIRS
+_TWIST_W = 4 * WHEEL_BASE_M
 
 
 @dataclass
@@ -102,6 +112,44 @@ class Robot:
         return ROBOT_HALF - 0.01 <= lx <= ROBOT_HALF + ARM_LENGTH + reach and abs(ly) <= MOUTH_HALF + reach
 
 
+def _pose_cache(r: Robot) -> None:
+    """Per-step constants of a robot's pose (valid until its heading or grabber changes)."""
+    c, s = math.cos(r.heading), math.sin(r.heading)
+    r._c, r._s = c, s
+    r._ext = ROBOT_HALF * (abs(c) + abs(s))  # half its extent along x or y at this heading
+    r._closed = r.drive.grabber < GRAB_CLOSED
+    r._boxes = _CLOSED_BOXES if r._closed else _OPEN_BOXES
+
+
+def _overlap(r: Robot, x: float, y: float) -> tuple[float, float, float]:
+    """World.ball_overlap over the robot's cached pose (_pose_cache)."""
+    dx, dy = x - r.x, y - r.y
+    if dx > _BALL_FAR or dx < -_BALL_FAR or dy > _BALL_FAR or dy < -_BALL_FAR:  # out of reach at any heading
+        return _NO_CONTACT
+    c, s = r._c, r._s
+    lx, ly = c * dx + s * dy, -s * dx + c * dy
+    reach = BALL_REACH
+    if abs(lx) > reach or abs(ly) > reach:
+        return _NO_CONTACT
+    best = _NO_CONTACT
+    for x0, x1, y0, y1 in r._boxes:
+        cx = x1 if lx > x1 else (x0 if lx < x0 else lx)  # the nearest point of the box
+        cy = y1 if ly > y1 else (y0 if ly < y0 else ly)
+        ex, ey = lx - cx, ly - cy
+        d = math.hypot(ex, ey)
+        if d >= BALL_RADIUS:
+            continue
+        if d < 1e-9:
+            faces = ((lx - x0, -1.0, 0.0), (x1 - lx, 1.0, 0.0), (ly - y0, 0.0, -1.0), (y1 - ly, 0.0, 1.0))
+            inner, ex, ey = min(faces)
+            depth = inner + BALL_RADIUS
+        else:
+            ex, ey, depth = ex / d, ey / d, BALL_RADIUS - d
+        if depth > best[0]:
+            best = (depth, c * ex - s * ey, s * ex + c * ey)
+    return best
+
+
 @dataclass
 class World:
     field: Field = dc_field(default_factory=Field)
@@ -114,6 +162,12 @@ class World:
         # the goal boxes are nets: they swallow the ball's speed instead of bouncing it out
         self._walls = [(x0, y0, x1, y1, NET_E if max(abs(x0), abs(x1)) > hl + 1e-9 else BALL_WALL_E)
                        for x0, y0, x1, y1 in self.field.walls()]
+        f = self.field
+        self._hl, self._hw = f.half_length, f.half_width
+        self._robot_clear_x = f.half_length - ROBOT_CORNER  # a chassis centre nearer the middle touches no wall
+        self._robot_clear_y = f.half_width - ROBOT_CORNER
+        self._ball_clear_x = f.half_length - BALL_RADIUS - 1e-6  # a ball centre nearer the middle neither
+        self._ball_clear_y = f.half_width - BALL_RADIUS - 1e-6
 
     def robot(self, robot_id: str) -> Robot:
         for r in self.robots:
@@ -122,6 +176,13 @@ class World:
         raise KeyError(robot_id)
 
     # ------------------------------------------------------------------ stepping
+    #
+    # Speed: a step is ~200 of these per simulated second, so the hot paths below work on plain
+    # floats with the per-step constants cached: each robot's cos/sin of its heading, its extent
+    # towards the walls and its solid boxes (`_pose_cache`, valid for the rest of the step: contacts
+    # move robots but never turn them), and cheap bounding tests before any exact one (a pair of
+    # robots, a ball and a robot, the ball and the walls). Every skipped test is one that would
+    # have found nothing, so the results are exactly those of the plain loops.
 
     def step(self, dt: float) -> None:
         """Advance by dt seconds (keep dt <= 10 ms; the ball is sub-stepped when fast)."""
@@ -146,12 +207,16 @@ class World:
         self.time_s += dt
 
     def _move_robot(self, r: Robot, dt: float) -> None:
-        fx, fy, w = body_twist(r.drive.speed)
+        s0, s1, s2, s3 = r.drive.speed  # body_twist, unrolled
+        fx = 0.5 * (((0.0 + s0 * _U0X) + s1 * _U1X) + s2 * _U2X + s3 * _U3X)
+        fy = 0.5 * (((0.0 + s0 * _U0Y) + s1 * _U1Y) + s2 * _U2Y + s3 * _U3Y)
+        w = ((((0 + s0) + s1) + s2) + s3) / _TWIST_W
         c, s = math.cos(r.heading), math.sin(r.heading)
         r.vx, r.vy, r.omega = c * fx - s * fy, s * fx + c * fy, w
         r.x += r.vx * dt
         r.y += r.vy * dt
         r.heading = (r.heading + w * dt + math.pi) % (2 * math.pi) - math.pi
+        _pose_cache(r)
 
     def _robot_contacts(self, active: list[Robot], with_ball: bool = False) -> None:
         """Robots as equal discs: every overlap is split evenly between the two (equal and
@@ -163,30 +228,46 @@ class World:
         holder = None
         if with_ball and b.held_by is not None:
             holder = next((r for r in active if r.robot_id == b.held_by), None)
+        n = len(active)
+        pairs = [(active[i], active[j]) for i in range(n) for j in range(i + 1, n)]
+        dd = 2 * ROBOT_RADIUS
+        hl, hw, wx, wy = self._hl, self._hw, self._robot_clear_x, self._robot_clear_y
         for _ in range(CONTACT_PASSES):
             worst = walls = 0.0
-            for i, a in enumerate(active):
-                for c in active[i + 1:]:
-                    dx, dy = c.x - a.x, c.y - a.y
-                    if abs(dx) >= 2 * ROBOT_RADIUS or abs(dy) >= 2 * ROBOT_RADIUS:
-                        continue
-                    d = math.hypot(dx, dy)
-                    if d < 2 * ROBOT_RADIUS:
-                        if d < 1e-9:
-                            dx, dy, d = 1.0, 0.0, 1.0
-                        push = (2 * ROBOT_RADIUS - d) / 2
-                        worst = max(worst, push)
-                        nx, ny = dx / d, dy / d
-                        a.x -= nx * push
-                        a.y -= ny * push
-                        c.x += nx * push
-                        c.y += ny * push
+            for a, c in pairs:
+                dx = c.x - a.x
+                if dx >= dd or dx <= -dd:
+                    continue
+                dy = c.y - a.y
+                if dy >= dd or dy <= -dd:
+                    continue
+                d = math.hypot(dx, dy)
+                if d < dd:
+                    if d < 1e-9:
+                        dx, dy, d = 1.0, 0.0, 1.0
+                    push = (dd - d) / 2
+                    if push > worst:
+                        worst = push
+                    nx, ny = dx / d, dy / d
+                    a.x -= nx * push
+                    a.y -= ny * push
+                    c.x += nx * push
+                    c.y += ny * push
             if with_ball:
                 worst = max(worst, self._robots_off_ball(active, holder))
-            for r in active:
-                walls = max(walls, self._robot_walls(r))
+            for r in active:  # the walls hold the chassis's extent at its heading
+                x, y = r.x, r.y
+                if -wx < x < wx and -wy < y < wy:
+                    continue  # clear of every wall at any heading
+                ext = r._ext  # clamp to [-hl + ext, hl - ext] and [-hw + ext, hw - ext]
+                cx = hl - ext if x > hl - ext else (-hl + ext if x < -hl + ext else x)
+                cy = hw - ext if y > hw - ext else (-hw + ext if y < -hw + ext else y)
+                moved = abs(cx - x) + abs(cy - y)
+                r.x, r.y = cx, cy
+                if moved > walls:
+                    walls = moved
             if holder is not None:
-                self._carry_ball()
+                self._carry_ball(holder=holder)
             if max(worst, walls) < CONTACT_SLOP:  # a pass that moved nothing
                 return
 
@@ -196,7 +277,7 @@ class World:
         for r in active:
             if r is holder:
                 continue
-            depth, nx, ny = self.ball_overlap(r, b.x, b.y)
+            depth, nx, ny = _overlap(r, b.x, b.y)
             if depth <= CONTACT_SLOP:
                 continue
             worst = max(worst, depth)
@@ -208,27 +289,15 @@ class World:
                 r.y -= ny * depth / 2
                 holder.x += nx * depth / 2
                 holder.y += ny * depth / 2
-                self._carry_ball()
+                self._carry_ball(holder=holder)
         if holder is not None:  # a held ball carried into a wall: the holder stops short
             depth, nx, ny = self._ball_wall_overlap()
             if depth > CONTACT_SLOP:
                 worst = max(worst, depth)
                 holder.x += nx * depth
                 holder.y += ny * depth
-                self._carry_ball()
+                self._carry_ball(holder=holder)
         return worst
-
-    def _robot_walls(self, r: Robot) -> float:
-        """Keep the chassis (its extent at its heading) inside the walls; returns how far it moved."""
-        f = self.field
-        if abs(r.x) < f.half_length - ROBOT_CORNER and abs(r.y) < f.half_width - ROBOT_CORNER:
-            return 0.0  # clear of every wall at any heading
-        ext = ROBOT_HALF * (abs(math.cos(r.heading)) + abs(math.sin(r.heading)))
-        x = max(-f.half_length + ext, min(f.half_length - ext, r.x))
-        y = max(-f.half_width + ext, min(f.half_width - ext, r.y))
-        moved = abs(x - r.x) + abs(y - r.y)
-        r.x, r.y = x, y
-        return moved
 
     def _ball_pushes_back(self, active: list[Robot]) -> None:
         """The ball is light and never moves a robot, unless it cannot give way. After its own
@@ -238,54 +307,37 @@ class World:
         shares the push with the holder, and a wall stops the holder short."""
         b = self.ball
         holder = None if b.held_by is None else next((r for r in active if r.robot_id == b.held_by), None)
-        touching = any(r is not holder and self.ball_overlap(r, b.x, b.y)[0] > CONTACT_SLOP for r in active)
+        bx, by = b.x, b.y
+        touching = False
+        for r in active:
+            if r is not holder and _overlap(r, bx, by)[0] > CONTACT_SLOP:
+                touching = True
+                break
         if touching or (holder is not None and self._ball_wall_overlap()[0] > CONTACT_SLOP):
             self._robot_contacts(active, with_ball=True)
             self._robot_contacts(active)  # in a jam with no room for all, robots keep apart
             if holder is not None:
-                self._carry_ball()
+                self._carry_ball(holder=holder)
 
     def ball_overlap(self, r: Robot, x: float, y: float) -> tuple[float, float, float]:
         """How deep a ball at (x, y) is in the robot's solid parts (the chassis, and the closed
         grabber's box), with the world-frame normal out of the robot; depth <= 0: no contact."""
-        reach = ROBOT_HALF + BALL_RADIUS + ARM_LENGTH
-        if abs(x - r.x) > 1.42 * reach or abs(y - r.y) > 1.42 * reach:  # out of reach at any heading
-            return 0.0, 0.0, 0.0
-        lx, ly = r.to_local(x, y)
-        if abs(lx) > reach or abs(ly) > reach:
-            return 0.0, 0.0, 0.0
-        best = (0.0, 0.0, 0.0)
-        for x0, x1, y0, y1 in self._boxes(r):
-            cx, cy = max(x0, min(x1, lx)), max(y0, min(y1, ly))
-            ex, ey = lx - cx, ly - cy
-            d = math.hypot(ex, ey)
-            if d >= BALL_RADIUS:
-                continue
-            if d < 1e-9:
-                faces = ((lx - x0, -1.0, 0.0), (x1 - lx, 1.0, 0.0), (ly - y0, 0.0, -1.0), (y1 - ly, 0.0, 1.0))
-                inner, ex, ey = min(faces)
-                depth = inner + BALL_RADIUS
-            else:
-                ex, ey, depth = ex / d, ey / d, BALL_RADIUS - d
-            if depth > best[0]:
-                c, s = math.cos(r.heading), math.sin(r.heading)
-                best = (depth, c * ex - s * ey, s * ex + c * ey)
-        return best
+        _pose_cache(r)
+        return _overlap(r, x, y)
 
     @staticmethod
-    def _boxes(r: Robot) -> list[tuple[float, float, float, float]]:
+    def _boxes(r: Robot) -> tuple[tuple[float, float, float, float], ...]:
         """The robot's solid parts in its own frame: the chassis, plus the closed grabber."""
-        boxes = [(-ROBOT_HALF, ROBOT_HALF, -ROBOT_HALF, ROBOT_HALF)]
-        if r.grabber_closed:
-            boxes.append((ROBOT_HALF, ROBOT_HALF + ARM_LENGTH, -MOUTH_HALF - 0.015, MOUTH_HALF + 0.015))
-        return boxes
+        return _CLOSED_BOXES if r.grabber_closed else _OPEN_BOXES
 
     def _ball_wall_overlap(self, x: float | None = None, y: float | None = None) -> tuple[float, float, float]:
         """How far a ball at (x, y) (default: the ball) reaches past the walls, with the normal
         back into the pitch."""
         bx = self.ball.x if x is None else x
         by = self.ball.y if y is None else y
-        best = (0.0, 0.0, 0.0)
+        if -self._ball_clear_x < bx < self._ball_clear_x and -self._ball_clear_y < by < self._ball_clear_y:
+            return _NO_CONTACT  # farther than its radius from every wall
+        best = _NO_CONTACT
         for x0, y0, x1, y1, _ in self._walls:
             dx, dy = x1 - x0, y1 - y0
             den = dx * dx + dy * dy
@@ -317,11 +369,19 @@ class World:
             if holder is None or not holder.grabber_closed:
                 self._release(holder)
             return
+        bx, by = b.x, b.y
         for r in active:
             # closing arms sweep in a ball just beyond their tips; it is held where it was caught
             # and drawn in to HOLD_X (no jump into whatever is in front of the mouth)
-            if r.grabber_closed and r.in_mouth(b.x, b.y, BALL_RADIUS if r.drive.power[4] < 0 else 0.0):
-                lx, ly = r.to_local(b.x, b.y)
+            if not r._closed:
+                continue
+            dx, dy = bx - r.x, by - r.y
+            if dx > _MOUTH_FAR or dx < -_MOUTH_FAR or dy > _MOUTH_FAR or dy < -_MOUTH_FAR:
+                continue  # nowhere near the mouth at any heading
+            reach = BALL_RADIUS if r.drive.power[4] < 0 else 0.0
+            c, s = r._c, r._s
+            lx, ly = c * dx + s * dy, -s * dx + c * dy
+            if ROBOT_HALF - 0.01 <= lx <= ROBOT_HALF + ARM_LENGTH + reach and abs(ly) <= MOUTH_HALF + reach:
                 b.hold_lx = max(HOLD_X, min(ROBOT_HALF + ARM_LENGTH, lx))
                 b.hold_ly = max(-MOUTH_HALF, min(MOUTH_HALF, ly))
                 b.held_by = r.robot_id
@@ -339,16 +399,18 @@ class World:
         b.vx, b.vy = r.vx + KICK_BOOST * tx, r.vy + KICK_BOOST * ty
         self._clamp_ball_speed()
 
-    def _carry_ball(self, dt: float = 0.0) -> None:
+    def _carry_ball(self, dt: float = 0.0, holder: Robot | None = None) -> None:
         """A held ball moves with its holder, drawn in towards HOLD_X at HOLD_RATE."""
         b = self.ball
-        r = self.robot(b.held_by)
+        r = holder if holder is not None else self.robot(b.held_by)
         if dt > 0.0:
             step = HOLD_RATE * dt
             b.hold_lx = max(HOLD_X, b.hold_lx - step)
             b.hold_ly = 0.0 if abs(b.hold_ly) <= step else b.hold_ly - math.copysign(step, b.hold_ly)
-        self.ball.x, self.ball.y = r.to_world(b.hold_lx, b.hold_ly)
-        self.ball.vx, self.ball.vy = r.point_velocity(self.ball.x, self.ball.y)
+        c, s, lx, ly = r._c, r._s, b.hold_lx, b.hold_ly
+        x, y = r.x + c * lx - s * ly, r.y + s * lx + c * ly  # r.to_world(lx, ly)
+        b.x, b.y = x, y
+        b.vx, b.vy = r.vx - r.omega * (y - r.y), r.vy + r.omega * (x - r.x)  # r.point_velocity(x, y)
 
     def _clamp_ball_speed(self) -> None:
         b = self.ball
@@ -368,17 +430,23 @@ class World:
             b.x += b.vx * dt
             b.y += b.vy * dt
         for r in active:
+            dx, dy = b.x - r.x, b.y - r.y
+            if dx > _BALL_FAR or dx < -_BALL_FAR or dy > _BALL_FAR or dy < -_BALL_FAR:
+                continue  # out of reach at any heading
             self._ball_robot(r)
         self._ball_walls()
 
     def _ball_robot(self, r: Robot) -> None:
         b = self.ball
-        lx, ly = r.to_local(b.x, b.y)
-        reach = ROBOT_HALF + BALL_RADIUS + ARM_LENGTH
+        c, s = r._c, r._s
+        dx, dy = b.x - r.x, b.y - r.y
+        lx, ly = c * dx + s * dy, -s * dx + c * dy  # r.to_local(b.x, b.y)
+        reach = BALL_REACH
         if abs(lx) > reach or abs(ly) > reach:
             return
-        for x0, x1, y0, y1 in self._boxes(r):  # the chassis, and the closed grabber in front
-            cx, cy = max(x0, min(x1, lx)), max(y0, min(y1, ly))
+        for x0, x1, y0, y1 in r._boxes:  # the chassis, and the closed grabber in front
+            cx = x1 if lx > x1 else (x0 if lx < x0 else lx)  # the nearest point of the box
+            cy = y1 if ly > y1 else (y0 if ly < y0 else ly)
             ex, ey = lx - cx, ly - cy
             d = math.hypot(ex, ey)
             if d >= BALL_RADIUS:
@@ -390,20 +458,22 @@ class World:
             else:
                 ex, ey, pen = ex / d, ey / d, BALL_RADIUS - d
                 d = 1.0
-            c, s = math.cos(r.heading), math.sin(r.heading)
             nx, ny = c * ex - s * ey, s * ex + c * ey  # normal in the world frame
             b.x += nx * pen
             b.y += ny * pen
-            pvx, pvy = r.point_velocity(b.x, b.y)
+            pvx, pvy = r.vx - r.omega * (b.y - r.y), r.vy + r.omega * (b.x - r.x)  # r.point_velocity
             rel = (b.vx - pvx) * nx + (b.vy - pvy) * ny
             if rel < 0.0:
                 b.vx -= (1 + BALL_ROBOT_E) * rel * nx
                 b.vy -= (1 + BALL_ROBOT_E) * rel * ny
                 self._clamp_ball_speed()
-            lx, ly = r.to_local(b.x, b.y)
+            dx, dy = b.x - r.x, b.y - r.y
+            lx, ly = c * dx + s * dy, -s * dx + c * dy
 
     def _ball_walls(self) -> None:
         b = self.ball
+        if -self._ball_clear_x < b.x < self._ball_clear_x and -self._ball_clear_y < b.y < self._ball_clear_y:
+            return  # farther than its radius from every wall, and inside
         for x0, y0, x1, y1, e in self._walls:
             dx, dy = x1 - x0, y1 - y0
             den = dx * dx + dy * dy

@@ -13,6 +13,11 @@ the pitch geometry (polygons in the files' 640x480 pixels): a geometry is valida
 (a malformed or non-convex outline is refused, logged at a limited rate and counted in
 `control.geometry_refused`, the old one kept), the camera refitted to it, and the new model
 used from the next frame on; vision_calibration then says what the service runs with.
+
+With --auto, the automatic calibration's searches (0.1-0.3 s: the first, and every
+--auto-retry frames while a colour is missing) run in a child process (services/vision/
+worker.py) and their results are applied between frames, so frames keep their own latency;
+the adaptation (tens of microseconds) stays in the frame loop. Batch mode searches in line.
 """
 from __future__ import annotations
 
@@ -32,6 +37,7 @@ from services.vision.annotate import annotate, jpeg
 from services.vision.calibration import pitch_with_geometry, read_min_area
 from services.vision.pipeline import Vision, VisionConfig
 from services.vision.sources import Camera, decode_frame, folder_frames, video_frames
+from services.vision.worker import Done, SearchWorker
 from venus import bus
 from venus.logs import RateLimitedLog, setup_logging
 from venus.pitch import BUNDLED, load_pitch
@@ -57,7 +63,7 @@ def run_batch(args: argparse.Namespace) -> int:
     vision = build(args)
     out = open(args.out, "w") if args.out and args.out != "-" else sys.stdout
     bad = 0
-    auto = autocal.AutoCalibration() if args.auto else None
+    auto = autocal.AutoCalibration(retry=args.auto_retry) if args.auto else None  # searched in line
     try:
         for frame, stamp, name in frames_of(Path(args.batch)):
             if frame is None or frame.ndim != 3:
@@ -91,7 +97,7 @@ def calibration_message(vision: Vision, auto: bool, source: str) -> VisionCalibr
 def run_service(args: argparse.Namespace) -> int:
     vision = build(args)
     state = {"auto": args.auto, "calibrated": bool(vision.config.thresholds), "changed": True, "source": "files"}
-    auto = autocal.AutoCalibration()
+    auto = autocal.AutoCalibration(retry=args.auto_retry)
     with bus.Node("vision", bus.SessionOptions.from_args(args)) as node:
         ratelog = RateLimitedLog(node.log)
         world_pub = node.publisher(keys.WORLD)
@@ -126,6 +132,19 @@ def run_service(args: argparse.Namespace) -> int:
             state["changed"] = True
 
         node.subscribe(keys.VISION_CONTROL, on_control)
+        worker: SearchWorker | None = None  # autocal's searches, in a child process once auto is on
+
+        def searched(done: Done | None) -> bool:
+            """A finished search applied between frames; True if the thresholds changed."""
+            if done is None:
+                return False
+            node.counters.add("autocal.searches")
+            if done.result is None:
+                node.counters.add("autocal.errors")
+                ratelog.warning("autocal", "automatic calibration's search failed: %s", done.error)
+                return False
+            return auto.apply(vision, done.result, done.generation)
+
         camera = None
         frames = None
         raw_pub, next_raw = None, 0.0  # the camera's own frames on camera_frame, for the calibration page
@@ -175,9 +194,14 @@ def run_service(args: argparse.Namespace) -> int:
             size = frame.shape[:2]
             rs = status.poll()
             vision.ball_sensor = bool(rs and status.fresh and rs.ball_sensor)
-            if state["auto"] and auto.before(vision, frame):  # from no thresholds; missing colours later
-                state["calibrated"] = state["changed"] = True
-                state["source"] = "auto"
+            if state["auto"]:  # from no thresholds, missing colours later: searched off this loop
+                if worker is None:
+                    worker = SearchWorker()
+                if searched(worker.poll()):
+                    state["calibrated"] = state["changed"] = True
+                    state["source"] = "auto"
+                if worker.idle and auto.wanted():
+                    worker.submit(frame, vision.pitch_for(frame), auto.generation)
             world = vision.process(frame, stamp)
             if state["auto"] and auto.after(vision, frame) and auto.adapter.updates % 10 == 1:
                 state["changed"] = True  # adapted: published now and then
@@ -198,6 +222,8 @@ def run_service(args: argparse.Namespace) -> int:
                                          data=jpeg(img)))
         if camera is not None:
             camera.close()
+        if worker is not None:
+            worker.close()
     return 0
 
 
@@ -213,6 +239,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--camera-id", default="cam0")
     parser.add_argument("--our-robot", default="yellow-green", help="team-marker of the robot with the light sensor")
     parser.add_argument("--auto", action="store_true", help="calibrate colours automatically from the first frame")
+    parser.add_argument("--auto-retry", type=int, default=90, metavar="FRAMES",
+                        help="with --auto: look again for colours not found yet every FRAMES frames (default 90)")
     parser.add_argument("--no-thresholds", action="store_true", help="start from no thresholds (use with --auto)")
     parser.add_argument("--feed-hz", type=float, default=10.0, help="annotated feed rate (0: off)")
     parser.add_argument("--any-size", action="store_true", help="accept frames whose size changes")

@@ -752,41 +752,67 @@ class AutoCalibration:
     It starts from no thresholds: the first frame whose plates give the marker colours and a
     team colour sets them (colours it does not find keep what the vision had); colours still
     missing (no ball in view, one team only) are looked for again every `retry` frames (a
-    calibration takes 0.1-0.3 s)."""
+    search takes 0.1-0.3 s).
+
+    `before` searches in the caller's thread. To search elsewhere (the service does, off its
+    frame loop), split it: `wanted()` once a frame says whether a search is due (and counts the
+    frames to the next), `search(frame, pitch)` is the search itself (pure, any thread or
+    process), and `apply(vision, result)` takes its result between frames; a result from before
+    `reset` or `adopt` (an older `generation`) is dropped."""
 
     def __init__(self, adapter: Adapter | None = None, retry: int = 90) -> None:
         self.adapter = adapter or Adapter()
         self.retry = retry
         self.done = False
         self._wait = 0
+        self.generation = 0  # bumped by reset and adopt: a search started before is stale
+        self.searches = 0
 
     def reset(self) -> None:
         self.done = False
         self._wait = 0
+        self.generation += 1
         self.adapter.set_stats({})
 
     def adopt(self, thresholds: Thresholds) -> None:
         """Thresholds set from outside (an operator): adapt from them from now on."""
         self.adapter.set_stats(stats_from_thresholds(thresholds))
         self.done = True
+        self.generation += 1
 
-    def before(self, vision, frame: np.ndarray) -> bool:
-        missing = [c for c in COLOURS if c not in self.adapter.stats]
-        if self.done and not missing:
+    def missing(self) -> list[str]:
+        return [c for c in COLOURS if c not in self.adapter.stats]
+
+    def wanted(self) -> bool:
+        """Once a frame: is a search due now? (Then the next is `retry` frames away.)"""
+        if self.done and not self.missing():
             return False
         if self._wait > 0:
             self._wait -= 1
             return False
         self._wait = self.retry
-        pitch = vision.pitch_for(frame)
+        self.searches += 1
+        return True
+
+    @staticmethod
+    def search(frame: np.ndarray, pitch: Pitch) -> dict:
+        """The expensive part: the classes found in `frame` (pure; 0.1-0.3 s)."""
         stats, _ = calibrate_stats(frame, pitch)
-        self.adapter.r_px, self.adapter.width_px = spot_radius_px(pitch), frame.shape[1]
+        return {"stats": stats, "r_px": spot_radius_px(pitch), "width_px": int(frame.shape[1])}
+
+    def apply(self, vision, result: dict, generation: int | None = None) -> bool:
+        """A search's result into the adapter and `vision`'s thresholds; True if they changed."""
+        if generation is not None and generation != self.generation:
+            return False
+        stats = result["stats"]
+        self.adapter.r_px, self.adapter.width_px = result["r_px"], result["width_px"]
         if not self.done:
             if not ({"green", "pink"} <= set(stats) and {"yellow", "blue"} & set(stats)):
                 return False
             self.adapter.set_stats(stats)
             self.done = True
         else:
+            missing = self.missing()
             new = {k: v for k, v in stats.items() if k in missing}
             if not new:
                 return False
@@ -795,6 +821,12 @@ class AutoCalibration:
         th.update(to_thresholds(self.adapter.stats))
         vision.set_thresholds(th)
         return True
+
+    def before(self, vision, frame: np.ndarray) -> bool:
+        """`wanted`, `search` and `apply` at once, in the caller's thread."""
+        if not self.wanted():
+            return False
+        return self.apply(vision, self.search(frame, vision.pitch_for(frame)))
 
     def after(self, vision, frame: np.ndarray) -> bool:
         if not self.done:

@@ -184,3 +184,55 @@ def test_batch_auto_from_no_thresholds_on_the_real_frames(tmp_path, procs):
             found = {(r["team"], r["marker"]): r for r in w["robots"] if r["visible"]}
             assert set(found) == set(robots)
             assert w["ball"]["visible"] and math.hypot(w["ball"]["px"] - ball[0], w["ball"]["py"] - ball[1]) < 4
+
+
+def test_searches_run_in_a_child_process_and_apply_between_frames():
+    """The service's split: wanted() once a frame, the search in SearchWorker's child process
+    while frames go on being processed, apply() between frames; stale results are dropped, and
+    a child that dies is replaced."""
+    import os
+    import signal
+    import time
+
+    from services.vision.worker import SearchWorker
+
+    img = cv2.imread(str(SHARED / "data" / "pitch1.png"))
+    pitch = load_pitch(1, SHARED / "data")
+    vision = Vision(VisionConfig.from_pitch(pitch, thresholds={}))
+    auto = autocal.AutoCalibration(retry=3)
+    worker = SearchWorker()
+    try:
+        deadline = time.monotonic() + 20
+        while not worker.idle and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert worker.idle
+        assert auto.wanted() and [auto.wanted() for _ in range(4)] == [False, False, False, True]
+        assert worker.submit(img, vision.pitch_for(img), auto.generation) and not worker.idle
+        assert not worker.submit(img, pitch, auto.generation)  # one search at a time
+        frames, done = 0, None
+        while done is None and time.monotonic() < deadline:
+            vision.process(img)  # the frame loop goes on meanwhile
+            frames += 1
+            done = worker.poll()
+        assert done is not None and done.error == "" and frames >= 2 and done.seconds > 0
+        assert not any(r.visible for r in vision.last.world.robots)
+        assert autocal.AutoCalibration().apply(vision, done.result, done.generation + 1) is False  # stale
+        assert auto.apply(vision, done.result, done.generation)
+        assert set(vision.config.thresholds) == {"red", "yellow", "blue", "green", "pink"}
+        robots, _ = REAL[1]
+        assert {(r.team, r.marker) for r in vision.process(img).robots if r.visible} == set(robots)
+        auto.reset()
+        assert not auto.apply(vision, done.result, done.generation)  # started before the reset
+
+        worker.RESTART_AFTER_S = 0.0
+        os.kill(worker._proc.pid, signal.SIGKILL)
+        while (d := worker.poll()) is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert d is not None and d.result is None and "died" in d.error
+        while not worker.idle and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert worker.idle and worker.restarts == 1
+        path = worker._path
+    finally:
+        worker.close()
+    assert not os.path.exists(path) and worker._proc is None

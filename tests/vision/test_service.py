@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import math
 import shutil
 import time
 
@@ -107,30 +108,75 @@ def test_service_camera_that_vanishes_and_comes_back(router, procs, tmp_path):
         assert beats[-1].counters["camera.lost"] >= lost
 
 
-def test_service_auto_calibrates_from_no_thresholds_over_zenoh(router, procs):
-    """--auto --no-thresholds on pitch 1's real frame: the colours come from the frame alone."""
+def without_ball(img: np.ndarray, x: float, y: float) -> np.ndarray:
+    """The frame with the ball painted over in the carpet's colour around it."""
+    ring = [img[int(y + 12 * math.sin(a)), int(x + 12 * math.cos(a))] for a in np.linspace(0, 2 * math.pi, 24)]
+    out = img.copy()
+    cv2.circle(out, (int(round(x)), int(round(y))), 9, tuple(int(v) for v in np.median(ring, axis=0)), -1)
+    return out
+
+
+def test_service_auto_calibrates_off_its_frame_loop_over_zenoh(router, procs):
+    """--auto --no-thresholds on pitch 1's real frame, first with the ball painted out: the colours
+    come from the frame alone, and while the search for the missing red runs again and again
+    (every 8 frames) every frame still gives a world in time; then the ball comes into view and
+    a later search adds its red."""
+    from tests.vision.test_pipeline import REAL
+
     proc = procs.python("-m", "services.vision", "--source", "zenoh", "--feed-hz", "0", "--pitch", "1",
-                        "--calibration", str(SHARED / "data"), "--auto", "--no-thresholds", *router.argv())
+                        "--calibration", str(SHARED / "data"), "--auto", "--no-thresholds", "--auto-retry", "8",
+                        *router.argv())
     img = cv2.imread(str(SHARED / "data" / "pitch1.png"))
-    png = cv2.imencode(".png", img)[1].tobytes()
-    worlds, cals = [], []
+    robots, ball = REAL[1]
+    png = {False: cv2.imencode(".png", without_ball(img, *ball))[1].tobytes(), True: cv2.imencode(".png", img)[1].tobytes()}
+    worlds, cals, beats = [], [], []
+    sent: dict[int, int] = {}  # capture stamp -> our frame number
     with bus.Node("probe", router.options(), heartbeat=False, handle_signals=False) as node:
         node.subscribe(keys.WORLD, lambda m, k: worlds.append(m))
         node.subscribe(keys.VISION_CALIBRATION, lambda m, k: cals.append(m))
+        node.subscribe(keys.HEARTBEAT, lambda m, k: beats.append(m), service="vision")
         pub = node.publisher(keys.CAMERA_FRAME, camera="cam0")
-        deadline = time.monotonic() + 30
         seq = 0
-        while time.monotonic() < deadline and len(worlds) < 5:
-            seq += 1
-            pub.put(CameraFrame(stamp_ns=time.time_ns(), seq=seq, width_px=640, height_px=480, encoding="png", data=png))
-            time.sleep(0.1)
-        assert proc.poll() is None, proc.stderr.read().decode()
-    assert len(worlds) >= 5
-    seen = {(r.team, r.marker) for r in worlds[-1].robots if r.visible}
-    assert seen == {("blue", "pink"), ("blue", "green"), ("yellow", "pink")}
-    assert worlds[-1].ball.visible
-    auto = [c for c in cals if c.source == "auto"]
-    assert auto and auto[-1].auto_calibrate and set(auto[-1].thresholds) == {"red", "yellow", "blue", "green", "pink"}
+
+        def feed(with_ball: bool, until, timeout_s: float = 20.0) -> bool:
+            nonlocal seq
+            deadline = time.monotonic() + timeout_s
+            next_t = time.monotonic()
+            while time.monotonic() < deadline and not until():
+                assert proc.poll() is None, proc.stderr.read().decode()
+                seq += 1
+                stamp = time.time_ns()
+                sent[stamp] = seq
+                pub.put(CameraFrame(stamp_ns=stamp, seq=seq, width_px=640, height_px=480, encoding="png",
+                                    data=png[with_ball]))
+                next_t += 1 / 30  # 30 frames a second
+                time.sleep(max(0.0, next_t - time.monotonic()))
+            return until()
+
+        def visible(w) -> set:
+            return {(r.team, r.marker) for r in w.robots if r.visible}
+
+        assert feed(False, lambda: worlds and visible(worlds[-1]) == set(robots)), "not calibrated"
+        first = seq
+        searches = lambda: beats[-1].counters.get("autocal.searches", 0) if beats else 0  # noqa: E731
+        done_before = searches()
+        assert feed(False, lambda: searches() >= done_before + 5, 15.0), "red was not looked for again"
+        last = seq
+        time.sleep(0.3)  # the last frames' worlds
+        got = sorted(sent[w.stamp_ns] for w in worlds if w.stamp_ns in sent and first < sent[w.stamp_ns] <= last)
+        assert len(got) >= 0.9 * (last - first), (len(got), last - first)
+        gaps = [b - a - 1 for a, b in zip([first] + got, got + [last])]
+        # searching in line, every search (0.1-0.2 s) dropped 3-6 frames in a row: a quarter of them
+        assert max(gaps) <= 3, f"frames dropped in a row while autocal searched: {max(gaps)}"
+        assert all(visible(w) == set(robots) and not w.ball.visible for w in worlds[-10:])
+        auto = [c for c in cals if c.source == "auto"]
+        assert auto and set(auto[-1].thresholds) == {"yellow", "blue", "green", "pink"} and auto[-1].auto_calibrate
+
+        assert feed(True, lambda: worlds and worlds[-1].ball.visible), "the ball's red was not added"
+        w = worlds[-1]
+        assert math.hypot(w.ball.px - ball[0], w.ball.py - ball[1]) < 4 and visible(w) == set(robots)
+        assert set(cals[-1].thresholds) == {"red", "yellow", "blue", "green", "pink"} and cals[-1].source == "auto"
+        assert beats[-1].counters.get("autocal.errors", 0) == 0
 
 
 def test_service_applies_a_pitch_geometry_sent_over_zenoh(router, procs):

@@ -128,6 +128,7 @@ def test_motor_board_writes_are_decoded(board):
     mark = board.mark()
     for cmd in (b"m 0 50", b"m 3 -100", b"m 5 0", b"m 1 1", b"f 4", b"s"):
         assert ask(port, cmd) == b"ok"
+    board.wait_event("stopall", since=mark)  # the side channel and the pty are two pipes
     got = [(e.word, *e.args) for e in board.events[mark:] if e.word in ("motor", "float", "stopall")]
     assert got == [("motor", "0", "50"), ("motor", "3", "-100"), ("motor", "5", "0"),
                    ("motor", "1", "1"), ("float", "4"), ("stopall",)]

@@ -7,6 +7,8 @@ position / heading error and identity accuracy against the simulator's ground tr
 The last line is one JSON object with the figures. `peak_rss_mb` is this process (which holds
 every rendered frame); `service_peak_rss_mb` is the vision service itself, run as a child process
 in batch mode over rendered frames written to a folder (its VmHWM from /proc while it runs).
+`ms_*_autocal_searching`: the pipeline while automatic calibration searches in its child
+process, as the service runs it; `autocal_inline_search_ms`: the stall one search in line was.
 """
 from __future__ import annotations
 
@@ -138,6 +140,49 @@ def service_rss(n: int, seed: int) -> dict:
             "service_wall_s": round(wall, 2), "service_robots_seen": visible / max(1, 4 * len(lines))}
 
 
+def autocal_off_loop(n: int, seed: int) -> dict:
+    """ms per frame of the pipeline while automatic calibration searches without pause in its
+    child process (SearchWorker, as the service runs it), beside the same frames with no search,
+    and the search's own time in line (what each search used to stall the frame loop by)."""
+    from services.vision.autocal import AutoCalibration
+    from services.vision.worker import SearchWorker
+    base = load_pitch(0)
+    renderer = Renderer(base)
+    rng = np.random.default_rng(seed)
+    frames = [renderer.render(random_truth(rng), rng).image for _ in range(20)]
+    inline = []
+    for img in frames[:5]:
+        t0 = time.perf_counter()
+        AutoCalibration.search(img, base)
+        inline.append((time.perf_counter() - t0) * 1e3)
+    worker = SearchWorker()
+    try:
+        while not worker.idle:
+            time.sleep(0.01)
+        out = {}
+        for searching in (False, True):
+            vision = Vision(VisionConfig.from_pitch(base))
+            ms, searches = [], 0
+            for i in range(n):
+                img = frames[i % len(frames)]
+                t0 = time.perf_counter()
+                if searching:
+                    searches += worker.poll() is not None
+                    if worker.idle:
+                        worker.submit(img, base, 0)
+                vision.process(img, (i + 1) * 33_000_000)
+                ms.append((time.perf_counter() - t0) * 1e3)
+                time.sleep(0.002)  # a paced loop, as with a camera (the child gets the CPU it needs)
+            key = "searching" if searching else "idle"
+            out[f"ms_p50_{key}"], out[f"ms_p99_{key}"] = float(np.median(ms)), float(np.percentile(ms, 99))
+            if searching:
+                out["searches"] = searches
+    finally:
+        worker.close()
+    out["inline_search_ms_p50"] = float(np.median(inline[1:]))
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--frames", type=int, default=200)
@@ -148,6 +193,7 @@ def main() -> None:
     km = kmeans_accuracy(max(40, args.frames // 4), 3)
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     svc = service_rss(max(30, args.frames // 2), 4)
+    ac = autocal_off_loop(max(200, 2 * args.frames), 5)
     print(f"640x480   whole pipeline: {r640['ms_p50']:.3f} ms median, {r640['ms_p99']:.3f} ms p99; "
           f"K-means spot grouping alone: {r640['kmeans_spots_ms_p50']:.3f} ms median")
     print(f"1280x720  whole pipeline: {r1280['ms_p50']:.3f} ms median, {r1280['ms_p99']:.3f} ms p99; "
@@ -158,6 +204,10 @@ def main() -> None:
     print(f"peak RSS {rss_mb:.0f} MB (this process, holding the rendered frames); the vision service alone: "
           f"{svc['service_peak_rss_mb']:.0f} MB over {svc['service_frames']} frames in batch mode "
           f"({svc['service_wall_s']} s with start-up, robots seen {100 * svc['service_robots_seen']:.1f}%)")
+    print(f"autocal searching in its child process ({ac['searches']} searches): the pipeline "
+          f"{ac['ms_p50_searching']:.3f} ms median, {ac['ms_p99_searching']:.3f} ms p99 (no search: "
+          f"{ac['ms_p50_idle']:.3f} / {ac['ms_p99_idle']:.3f}); one search in line stalled it "
+          f"{ac['inline_search_ms_p50']:.0f} ms")
     print(json.dumps({"ms_p50_640": round(r640["ms_p50"], 3), "ms_p99_640": round(r640["ms_p99"], 3),
                       "ms_p50_1280": round(r1280["ms_p50"], 3), "ms_p99_1280": round(r1280["ms_p99"], 3),
                       "kmeans_ms_p50_640": round(r640["kmeans_spots_ms_p50"], 3),
@@ -165,7 +215,10 @@ def main() -> None:
                       "pos_err_mm_median": round(r640["pos_err_mm_median"], 3),
                       "heading_err_deg_p95": round(r640["heading_err_deg_p95"], 3),
                       "id_accuracy": r640["id_accuracy"], "peak_rss_mb": round(rss_mb, 1),
-                      "service_peak_rss_mb": svc["service_peak_rss_mb"]}))
+                      "service_peak_rss_mb": svc["service_peak_rss_mb"],
+                      "ms_p50_640_autocal_searching": round(ac["ms_p50_searching"], 3),
+                      "ms_p99_640_autocal_searching": round(ac["ms_p99_searching"], 3),
+                      "autocal_inline_search_ms": round(ac["inline_search_ms_p50"], 1)}))
 
 
 if __name__ == "__main__":

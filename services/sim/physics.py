@@ -46,6 +46,7 @@ KICK_BOOST = 1.3  # the claw's push on release, on top of the point velocity
 HOLD_RATE = 0.5  # how fast closed arms draw a caught ball in to HOLD_X [m/s]
 CONTACT_PASSES = 32  # robot contact solving: passes at most per step
 CONTACT_SLOP = 3e-4  # overlap left unsolved [m]
+CONTACT_SOR = 1.6  # passes after the first push an overlapping pair apart by this much more (over-relaxation)
 BALL_REACH = ROBOT_HALF + BALL_RADIUS + ARM_LENGTH  # a touching ball's centre is within this, per axis of the robot's frame [m]
 CHASSIS_BOX = (-ROBOT_HALF, ROBOT_HALF, -ROBOT_HALF, ROBOT_HALF)  # solid parts, robot frame: x0, x1, y0, y1 [m]
 GRABBER_BOX = (ROBOT_HALF, ROBOT_HALF + ARM_LENGTH, -MOUTH_HALF - 0.015, MOUTH_HALF + 0.015)  # the closed arms
@@ -218,12 +219,18 @@ class World:
         r.heading = (r.heading + w * dt + math.pi) % (2 * math.pi) - math.pi
         _pose_cache(r)
 
-    def _robot_contacts(self, active: list[Robot], with_ball: bool = False) -> None:
+    def _robot_contacts(self, active: list[Robot], with_ball: bool = False) -> bool:
         """Robots as equal discs: every overlap is split evenly between the two (equal and
         opposite pushes, so a pair keeps its common motion), walls hold each chassis inside;
         repeated until nothing overlaps, so a robot pinned against a wall or in a pile pushes
         back with everything behind it. `with_ball`: the ball, which has already moved, is an
-        obstacle too (see _ball_pushes_back)."""
+        obstacle too (see _ball_pushes_back). Returns whether it settled (False: a jam, still
+        overlapping after CONTACT_PASSES).
+
+        The first pass splits each overlap exactly; later ones push a pair CONTACT_SOR times
+        further (successive over-relaxation): in a pile pressed against a wall each exact pass
+        only undoes part of the last one's wall push, and the over-relaxed passes settle it in
+        about half as many passes. A lone pushing pair is solved exactly by the first pass."""
         b = self.ball
         holder = None
         if with_ball and b.held_by is not None:
@@ -232,6 +239,7 @@ class World:
         pairs = [(active[i], active[j]) for i in range(n) for j in range(i + 1, n)]
         dd = 2 * ROBOT_RADIUS
         hl, hw, wx, wy = self._hl, self._hw, self._robot_clear_x, self._robot_clear_y
+        share = 0.5  # of an overlap, each robot of the pair; over-relaxed after the first pass
         for _ in range(CONTACT_PASSES):
             worst = walls = 0.0
             for a, c in pairs:
@@ -248,6 +256,7 @@ class World:
                     push = (dd - d) / 2
                     if push > worst:
                         worst = push
+                    push = (dd - d) * share
                     nx, ny = dx / d, dy / d
                     a.x -= nx * push
                     a.y -= ny * push
@@ -269,7 +278,9 @@ class World:
             if holder is not None:
                 self._carry_ball(holder=holder)
             if max(worst, walls) < CONTACT_SLOP:  # a pass that moved nothing
-                return
+                return True
+            share = 0.5 * CONTACT_SOR
+        return False
 
     def _robots_off_ball(self, active: list[Robot], holder: Robot | None) -> float:
         """One pass of robots giving way to the ball; returns the deepest overlap found."""
@@ -314,8 +325,8 @@ class World:
                 touching = True
                 break
         if touching or (holder is not None and self._ball_wall_overlap()[0] > CONTACT_SLOP):
-            self._robot_contacts(active, with_ball=True)
-            self._robot_contacts(active)  # in a jam with no room for all, robots keep apart
+            if not self._robot_contacts(active, with_ball=True):
+                self._robot_contacts(active)  # in a jam with no room for all, robots keep apart
             if holder is not None:
                 self._carry_ball(holder=holder)
 

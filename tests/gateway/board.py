@@ -86,6 +86,7 @@ class Board:
             except (OSError, subprocess.TimeoutExpired, ValueError):
                 self.proc.kill()
                 self.proc.wait()
+        self._reader.join(2.0)  # the process is gone: its stdout ends, then close the pipes
         for s in (self.proc.stdin, self.proc.stdout):
             try:
                 s.close()

@@ -11,8 +11,8 @@
 A search is 0.1-0.3 s of NumPy, OpenCV and Python loops. In a thread of the service it would
 hold the GIL for long stretches (frames measured at 35-50 ms p99 instead of ~2), so it runs in
 a child process, `python -m services.vision.worker` (started afresh, not forked: the parent has
-Zenoh's threads), at a lower priority. The frame goes to it through a file in /dev/shm (a
-0.1 ms copy), the job and the result over a socket pair (pickles, through multiprocessing's
+Zenoh's threads), at a lower priority. The frame goes to it through an unlinked file in
+/dev/shm both map (a 0.1 ms copy), the job and the result over a socket pair (pickles, through multiprocessing's
 Connection). The child ends when the socket closes (the service exited or died) or on `close`.
 A search that raises is sent back as an error; a child that dies is started again after
 `RESTART_AFTER_S`.
@@ -20,6 +20,7 @@ A search that raises is sent back as an error; a child that dies is started agai
 from __future__ import annotations
 
 import logging
+import mmap
 import os
 import signal
 import socket
@@ -44,7 +45,7 @@ class Done:
     seconds: float = 0.0  # the search's own time, in the child
 
 
-def _serve(conn: Connection) -> None:
+def _serve(conn: Connection, frame_fd: int) -> None:
     """The child: search what arrives until the socket closes."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent ends it (Ctrl-C reaches both)
     try:
@@ -58,9 +59,10 @@ def _serve(conn: Connection) -> None:
     conn.send("ready")
     while True:
         try:
-            generation, path, shape, pitch = conn.recv()
-            frame = np.array(np.memmap(path, dtype=np.uint8, mode="r", shape=shape))  # a copy of its own
-        except (EOFError, OSError):
+            generation, shape, pitch = conn.recv()
+            with mmap.mmap(frame_fd, int(np.prod(shape)), prot=mmap.PROT_READ) as mm:
+                frame = np.frombuffer(mm, np.uint8).reshape(shape).copy()  # a copy of its own
+        except (EOFError, OSError, ValueError):
             return
         t = time.perf_counter()
         try:
@@ -78,6 +80,7 @@ class SearchWorker:
 
     def __init__(self) -> None:
         self._proc: subprocess.Popen | None = None
+        self._pending: Done | None = None
         self._retry_at = 0.0
         self.restarts = -1
         self.ready = self.busy = False
@@ -85,18 +88,18 @@ class SearchWorker:
 
     def _start(self) -> None:
         mine, theirs = socket.socketpair()
+        shm = Path("/dev/shm")
+        self._frame_fd, path = tempfile.mkstemp(prefix="venus-autocal-", dir=shm if shm.is_dir() else None)
+        os.unlink(path)  # both hold it open: it goes when they do, however they end
         root = Path(__file__).resolve().parents[2]
-        self._proc = subprocess.Popen([sys.executable, "-m", "services.vision.worker", str(theirs.fileno())],
-                                      pass_fds=(theirs.fileno(),), cwd=root, stdin=subprocess.DEVNULL,
-                                      stdout=subprocess.DEVNULL)
+        self._proc = subprocess.Popen([sys.executable, "-m", "services.vision.worker", str(theirs.fileno()),
+                                       str(self._frame_fd)], pass_fds=(theirs.fileno(), self._frame_fd), cwd=root,
+                                      stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL)
         theirs.close()
         self._sock = mine
         self._conn = Connection(os.dup(mine.fileno()))
-        shm = Path("/dev/shm")
-        fd, self._path = tempfile.mkstemp(prefix="venus-autocal-", suffix=".frame",
-                                          dir=shm if shm.is_dir() else None)
-        os.close(fd)
-        self._buf = None
+        self._mm: mmap.mmap | None = None
+        self._buf: np.ndarray | None = None
         self.ready = self.busy = False
         self.restarts += 1
 
@@ -106,7 +109,7 @@ class SearchWorker:
         if self._proc is None and time.monotonic() >= self._retry_at:
             self._start()
         if self._proc is not None and not self.ready:
-            self.poll()
+            self._pending = self.poll() or self._pending  # a death is told by the next poll
         return self.ready and not self.busy
 
     def submit(self, frame: np.ndarray, pitch, generation: int) -> bool:
@@ -114,17 +117,26 @@ class SearchWorker:
             return False
         try:
             if self._buf is None or self._buf.shape != frame.shape:
-                self._buf = np.memmap(self._path, dtype=np.uint8, mode="w+", shape=frame.shape)
+                self._buf = None
+                if self._mm is not None:
+                    self._mm.close()
+                os.ftruncate(self._frame_fd, frame.nbytes)
+                self._mm = mmap.mmap(self._frame_fd, frame.nbytes)
+                self._buf = np.ndarray(frame.shape, np.uint8, buffer=self._mm)
             self._buf[...] = frame  # ~0.1 ms: the frame itself does not go through the socket
-            self._conn.send((generation, self._path, frame.shape, pitch))
+            self._conn.send((generation, frame.shape, pitch))
         except (BrokenPipeError, EOFError, OSError):
             self._died()
+            self._pending = Done(generation, None, "the search process died")
             return False
         self.busy = True
         return True
 
     def poll(self) -> Done | None:
         """A finished search, if there is one (never blocks)."""
+        if self._pending is not None:
+            done, self._pending = self._pending, None
+            return done
         if self._proc is None:
             return None
         try:
@@ -151,18 +163,18 @@ class SearchWorker:
 
     def close(self) -> None:
         proc, self._proc = self._proc, None
-        self.ready = self.busy = False
+        busy, self.ready, self.busy = self.busy, False, False
         if proc is None:
             return
         self._conn.close()
         self._sock.close()  # the child sees the end of its socket and returns
         self._buf = None
+        if self._mm is not None:
+            self._mm.close()
+            self._mm = None
+        os.close(self._frame_fd)
         try:
-            os.unlink(self._path)
-        except OSError:
-            pass
-        try:
-            proc.wait(1.0)
+            proc.wait(0.1 if busy else 1.0)  # idle, it is gone at once; mid-search, it is ended
         except subprocess.TimeoutExpired:
             proc.terminate()  # mid-search: SIGTERM (its own pid)
             try:
@@ -175,4 +187,4 @@ class SearchWorker:
 if __name__ == "__main__":  # the child, started by SearchWorker with its socket's fd
     from services.vision import worker  # Done pickled as services.vision.worker.Done, not __main__'s
 
-    worker._serve(Connection(int(sys.argv[1])))
+    worker._serve(Connection(int(sys.argv[1])), int(sys.argv[2]))

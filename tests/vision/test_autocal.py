@@ -232,7 +232,7 @@ def test_searches_run_in_a_child_process_and_apply_between_frames():
         while not worker.idle and time.monotonic() < deadline:
             time.sleep(0.01)
         assert worker.idle and worker.restarts == 1
-        path = worker._path
+        child = worker._proc
     finally:
         worker.close()
-    assert not os.path.exists(path) and worker._proc is None
+    assert worker._proc is None and child.poll() is not None

@@ -204,6 +204,17 @@ class BoardProcess:
                     return got
                 self._cond.wait(left)
 
+    def wait_until(self, test: Callable[[list[Event]], bool], timeout_s: float = 3.0) -> bool:
+        """Wait until test(events so far) holds; False if it still does not after timeout_s."""
+        deadline = time.monotonic() + timeout_s
+        with self._cond:
+            while not test(self.events):
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return False
+                self._cond.wait(left)
+            return True
+
     def wait_stderr(self, text: str, timeout_s: float = 3.0) -> str:
         deadline = time.monotonic() + timeout_s
         with self._cond:

@@ -169,6 +169,10 @@ class World:
         self._robot_clear_y = f.half_width - ROBOT_CORNER
         self._ball_clear_x = f.half_length - BALL_RADIUS - 1e-6  # a ball centre nearer the middle neither
         self._ball_clear_y = f.half_width - BALL_RADIUS - 1e-6
+        m = BALL_RADIUS + 1e-6  # each wall's box grown by that: a ball centre outside it does not touch the wall
+        self._wall_reach = [(min(x0, x1) - m, max(x0, x1) + m, min(y0, y1) - m, max(y0, y1) + m)
+                            for x0, y0, x1, y1, _ in self._walls]
+        self._goal_x, self._goal_half = f.half_length + f.goal_depth, f.goal_half
 
     def robot(self, robot_id: str) -> Robot:
         for r in self.robots:
@@ -288,6 +292,9 @@ class World:
         for r in active:
             if r is holder:
                 continue
+            dx, dy = b.x - r.x, b.y - r.y
+            if dx > _BALL_FAR or dx < -_BALL_FAR or dy > _BALL_FAR or dy < -_BALL_FAR:
+                continue  # out of reach at any heading
             depth, nx, ny = _overlap(r, b.x, b.y)
             if depth <= CONTACT_SLOP:
                 continue
@@ -485,7 +492,9 @@ class World:
         b = self.ball
         if -self._ball_clear_x < b.x < self._ball_clear_x and -self._ball_clear_y < b.y < self._ball_clear_y:
             return  # farther than its radius from every wall, and inside
-        for x0, y0, x1, y1, e in self._walls:
+        for (x0, y0, x1, y1, e), (lox, hix, loy, hiy) in zip(self._walls, self._wall_reach):
+            if b.x < lox or b.x > hix or b.y < loy or b.y > hiy:
+                continue  # farther than its radius from this wall
             dx, dy = x1 - x0, y1 - y0
             den = dx * dx + dy * dy
             t = max(0.0, min(1.0, ((b.x - x0) * dx + (b.y - y0) * dy) / den))
@@ -510,10 +519,9 @@ class World:
         self._contain()
 
     def _inside(self, x: float, y: float) -> bool:
-        f = self.field
-        if abs(x) <= f.half_length and abs(y) <= f.half_width:
+        if -self._hl <= x <= self._hl and -self._hw <= y <= self._hw:
             return True
-        return abs(x) <= f.half_length + f.goal_depth and abs(y) <= f.goal_half
+        return -self._goal_x <= x <= self._goal_x and -self._goal_half <= y <= self._goal_half
 
     def _contain(self) -> None:
         """Last line of defence: a ball squeezed out of the pitch comes back to the nearest point."""
@@ -531,8 +539,8 @@ class World:
 
     def ball_in_goal(self) -> str | None:
         """'left' or 'right' once the whole ball is past the goal line inside a goal, else None."""
-        b, f = self.ball, self.field
-        if abs(b.y) < f.goal_half and abs(b.x) > f.half_length + BALL_RADIUS:
+        b = self.ball
+        if -self._goal_half < b.y < self._goal_half and abs(b.x) > self._hl + BALL_RADIUS:
             return "right" if b.x > 0 else "left"
         return None
 

@@ -10,7 +10,9 @@ bodies, scalar maths beats numpy's per-call overhead by a wide margin.
 - The ball rolls with constant rolling-friction deceleration, bounces off walls (restitution
   BALL_WALL_E) and off robots (BALL_ROBOT_E, relative to the robot's surface velocity); robots
   are far heavier than the ball, so a free ball never moves a robot, but a pinned one (against
-  a wall or between robots) stops the robot driving into it.
+  a wall or between robots) stops the robot driving into it. If that robot cannot give way
+  either (a wall or a pile behind it), the ball is squeezed out of it and the robots on its
+  other side give way instead: the ball is never left inside a robot, even crushed into a corner.
 - The grabber (motor 4) sits at the front. Closed, its arms are a solid box in front of the
   chassis; open, the ball can reach the chassis's front face. Closing with the ball's centre in
   the mouth holds the ball (where it was caught, drawn in to HOLD_X; a robot that runs into a
@@ -46,6 +48,7 @@ KICK_BOOST = 1.3  # the claw's push on release, on top of the point velocity
 HOLD_RATE = 0.5  # how fast closed arms draw a caught ball in to HOLD_X [m/s]
 CONTACT_PASSES = 32  # robot contact solving: passes at most per step
 CONTACT_SLOP = 3e-4  # overlap left unsolved [m]
+BALL_GIVES_WAY_PASS = 3  # from this pass on, a pinned ball a robot cannot leave is squeezed out of it
 CONTACT_SOR = 1.6  # passes after the first push an overlapping pair apart by this much more (over-relaxation)
 BALL_REACH = ROBOT_HALF + BALL_RADIUS + ARM_LENGTH  # a touching ball's centre is within this, per axis of the robot's frame [m]
 CHASSIS_BOX = (-ROBOT_HALF, ROBOT_HALF, -ROBOT_HALF, ROBOT_HALF)  # solid parts, robot frame: x0, x1, y0, y1 [m]
@@ -244,7 +247,7 @@ class World:
         dd = 2 * ROBOT_RADIUS
         hl, hw, wx, wy = self._hl, self._hw, self._robot_clear_x, self._robot_clear_y
         share = 0.5  # of an overlap, each robot of the pair; over-relaxed after the first pass
-        for _ in range(CONTACT_PASSES):
+        for k in range(CONTACT_PASSES):
             worst = walls = 0.0
             for a, c in pairs:
                 dx = c.x - a.x
@@ -281,6 +284,8 @@ class World:
                     walls = moved
             if holder is not None:
                 self._carry_ball(holder=holder)
+            elif with_ball and k >= BALL_GIVES_WAY_PASS:
+                worst = max(worst, self._ball_gives_way(active))
             if max(worst, walls) < CONTACT_SLOP:  # a pass that moved nothing
                 return True
             share = 0.5 * CONTACT_SOR
@@ -316,6 +321,32 @@ class World:
                 holder.y += ny * depth
                 self._carry_ball(holder=holder)
         return worst
+
+    def _ball_gives_way(self, active: list[Robot]) -> float:
+        """A pinned ball that a robot still overlaps after a pass (walls or other robots held it
+        back) is squeezed out of the deepest such robot, and kept inside the walls: whatever is
+        on its other side gives way to it in the next pass. Returns how far it moved."""
+        b = self.ball
+        best, deepest = _NO_CONTACT, None
+        for r in active:
+            dx, dy = b.x - r.x, b.y - r.y
+            if dx > _BALL_FAR or dx < -_BALL_FAR or dy > _BALL_FAR or dy < -_BALL_FAR:
+                continue
+            contact = _overlap(r, b.x, b.y)
+            if contact[0] > best[0]:
+                best, deepest = contact, r
+        if deepest is None or best[0] <= CONTACT_SLOP:
+            return 0.0
+        depth, nx, ny = best
+        x0, y0 = b.x, b.y
+        b.x += nx * depth
+        b.y += ny * depth
+        wd, wx, wy = self._ball_wall_overlap()
+        if wd > 0.0:
+            b.x += wx * wd
+            b.y += wy * wd
+        self._contain()
+        return abs(b.x - x0) + abs(b.y - y0)
 
     def _ball_pushes_back(self, active: list[Robot]) -> None:
         """The ball is light and never moves a robot, unless it cannot give way. After its own

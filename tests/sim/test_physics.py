@@ -325,3 +325,40 @@ def test_a_ball_pinned_against_a_wall_stops_the_robot_driving_into_it():
     b = sim.world.ball
     assert b.y > f.half_width - BALL_RADIUS - 0.002  # pushed up to the wall
     assert abs(r.vy) < 0.05 and r.y < f.half_width - 2 * BALL_RADIUS - ROBOT_HALF + 0.01  # and held there
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_a_ball_crushed_into_a_corner_against_a_grabber_stays_out_of_every_robot(seed):
+    """The jam: one robot in a corner with its grabber closed and its side to the pocket where
+    the ball is, three more driving at the ball (jittered per seed). The robots cannot all give
+    way, so the ball is squeezed out along the robots and walls; it never ends up inside one."""
+    sim = Simulation(SimConfig(seed=seed))
+    f = sim.world.field
+    hl, hw = f.half_length, f.half_width
+    rng = np.random.default_rng(700 + seed)
+
+    def jitter() -> float:
+        return float(rng.normal(0, 0.004)) if seed else 0.0
+
+    corner, above, behind, beside = ROBOT_IDS[1], ROBOT_IDS[2], ROBOT_IDS[0], ROBOT_IDS[3]
+    poses = {corner: (hl - 0.1243, -hw + 0.1243, 0.288), above: (hl - 0.1127, -hw + 0.3453, 0.137),
+             behind: (hl - 0.3318, -hw + 0.325, -1.952), beside: (hl - 0.3435, -hw + 0.105, 0.02)}
+    for rid, (x, y, h) in poses.items():
+        sim.place_robot(rid, x + jitter(), y + jitter(), h + 10 * jitter())
+    assert sim.robot(corner).grabber_closed
+    sim.place_ball(hl - 0.027 + jitter(), -hw + 0.231 + jitter())
+    worst = 0.0
+    for i in range(600):
+        if i % 6 == 0:
+            b = sim.world.ball
+            for rid in ROBOT_IDS:
+                r = sim.robot(rid)
+                sim.drive(rid, math.atan2(b.y - r.y, b.x - r.x) - r.heading + rng.normal(0, 0.2), 100,
+                          rng.uniform(-30, 30))
+        sim.step()
+        b = sim.world.ball
+        for r in sim.world.robots:
+            if b.held_by != r.robot_id:
+                worst = max(worst, ball_depth(r, b))
+        assert on_pitch(sim, b.x, b.y, margin=1e-3)
+    assert worst < 0.001, worst

@@ -73,6 +73,15 @@ class Processes:
                     stream.close()
 
 
+def pytest_sessionstart(session) -> None:
+    """Build the firmware binaries the tests run (the AVR image, the simavr harness, the host
+    build) before any test is collected: a test never skips for want of them."""
+    out = subprocess.run(["make", "-s", "-C", str(ROOT / "firmware"), "avr", "simavr", "host"],
+                         capture_output=True, text=True)
+    if out.returncode != 0:
+        raise pytest.UsageError(f"building the firmware failed:\n{out.stdout}\n{out.stderr}")
+
+
 @pytest.fixture
 def procs():
     p = Processes()

@@ -18,10 +18,6 @@ ELF = BUILD / "venus.elf"
 MOTOR_WORDS = ("motor", "float", "stopall")
 
 
-def available(kind: str) -> bool:
-    return HOST.exists() if kind == "host" else (SIMAVR.exists() and ELF.exists())
-
-
 class Board:
     def __init__(self, kind: str = "host", link: str | None = None, hold: bool = True,
                  extra: list[str] | None = None) -> None:

@@ -22,12 +22,10 @@ from services.arduino_gateway.protocol import PROTOCOL_JSON, load_spec, reply_na
 from services.arduino_gateway.serial_link import SerialDriver
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from board import Board, available  # noqa: E402
+from board import Board  # noqa: E402
 
 VECTORS = PROTOCOL_JSON.parent / "vectors.json"
-KINDS = [pytest.param("host", marks=pytest.mark.skipif(not available("host"), reason="no firmware/build/venus_host")),
-         pytest.param("simavr", marks=pytest.mark.skipif(not available("simavr"), reason="no simavr image"))]
-needs_host = pytest.mark.skipif(not available("host"), reason="no firmware/build/venus_host")
+KINDS = ["host", "simavr"]
 
 
 @pytest.fixture
@@ -57,8 +55,6 @@ def events_after(board: Board, word: str, start: int):
     return [(w, a) for _, w, a in board.events()[start:] if w == word]
 
 
-@pytest.mark.skipif(not VECTORS.exists(), reason="no shared vectors yet")
-@needs_host
 def test_shared_vectors_replayed_on_the_host_build(boards):
     """Every shared vector, through a real pty: the replies are codes the gateway knows, as listed."""
     spec = load_spec()
@@ -139,7 +135,6 @@ def test_every_command_path_through_the_link(kind, boards):
     driver.close(time.monotonic())
 
 
-@needs_host
 def test_original_wire_format(boards):
     """`--firmware original`: plain H, no CRC token, the original checksum only."""
     board = boards("host")
@@ -153,7 +148,6 @@ def test_original_wire_format(boards):
     driver.close(time.monotonic())
 
 
-@needs_host
 def test_unplug_and_replug_under_a_new_name(boards, tmp_path):
     first = boards("host", link=str(tmp_path / "ttyACM0"))
     link = Link(firmware="venus", margin_s=0.01)
@@ -169,7 +163,6 @@ def test_unplug_and_replug_under_a_new_name(boards, tmp_path):
     driver.close(time.monotonic())
 
 
-@needs_host
 def test_board_reset_mid_command_is_found_and_the_state_restored(boards):
     board = boards("host")
     link = Link(firmware="venus", probe_period_s=0.05)
@@ -187,7 +180,6 @@ def test_board_reset_mid_command_is_found_and_the_state_restored(boards):
     driver.close(time.monotonic())
 
 
-@needs_host
 def test_fault_relay_every_command_once_and_no_corrupted_one():
     """Thousands of commands through drops, corruption, duplicates and delays, both ways."""
     from faults import run

@@ -53,7 +53,6 @@ def _vector_sends():
     return [s["send"] for c in cases for s in c["steps"] if "send" in s]
 
 
-@pytest.mark.skipif(not VECTORS.exists(), reason="schemas/protocol/vectors.json not there yet")
 def test_codec_writes_the_shared_vectors_byte_for_byte():
     """Every well-formed legacy command in the shared vectors is exactly what the codec writes."""
     spec = load_spec()

@@ -13,10 +13,9 @@ from schemas.messages import PRIORITY_ESTOP, PRIORITY_TELEOP, MotionCommand, Rob
 from venus import bus
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from board import Board, available  # noqa: E402
+from board import Board  # noqa: E402
 
 ROBOT = "yellow-green"
-pytestmark = pytest.mark.skipif(not available("host"), reason="no firmware/build/venus_host")
 
 
 def test_help_lists_the_flags():

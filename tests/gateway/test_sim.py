@@ -14,7 +14,6 @@ from schemas.messages import MotionCommand, SimBoard
 from services.arduino_gateway.__main__ import sim_port
 from venus import bus
 
-from tests.gateway.board import available
 
 ROBOT = "yellow-green"
 
@@ -38,7 +37,6 @@ def test_the_port_to_follow_from_a_sim_board_message():
         sim_port(SimBoard(robot="blue-pink", port="/tmp/x/blue-pink"), ROBOT)
 
 
-@pytest.mark.skipif(not available("host"), reason="no firmware/build/venus_host")
 def test_port_sim_drives_the_simulated_robot_and_follows_a_restarted_simulator(router, procs, tmp_path):
     def start_sim(link_dir):
         return procs.python("-m", "services.sim", "--start", "--fast-firmware", "--no-render",

@@ -18,8 +18,6 @@ from services.sim.runner import Runner
 
 HOST = BoardSpec(kind="host")
 SIMAVR = BoardSpec(kind="simavr")
-needs_host = pytest.mark.skipif(not HOST.available(), reason="firmware/build/venus_host not built")
-needs_simavr = pytest.mark.skipif(not SIMAVR.available(), reason="venus_simavr or venus.elf not built")
 
 
 def line(cmd: str, seq: int, *params: int) -> bytes:
@@ -118,17 +116,14 @@ def drive_and_check(spec: BoardSpec, sim: Simulation, tmp_path) -> None:
         boards.stop()
 
 
-@needs_host
 def test_host_firmware_through_its_pty_moves_the_robot_as_commanded(one_robot_sim, tmp_path):
     drive_and_check(HOST, one_robot_sim, tmp_path)
 
 
-@needs_simavr
 def test_avr_firmware_in_simavr_moves_the_robot_as_commanded(one_robot_sim, tmp_path):
     drive_and_check(SIMAVR, one_robot_sim, tmp_path)
 
 
-@needs_host
 def test_a_killed_board_is_restarted_behind_the_same_link(one_robot_sim, tmp_path):
     sim = one_robot_sim
     rid = ROBOT_IDS[0]
@@ -186,7 +181,6 @@ def test_parse_line():
             parse_line(bad)
 
 
-@needs_host
 def test_fast_host_firmware_and_the_sim_share_one_clock(one_robot_sim, tmp_path):
     """--speed 4: the host board's millis() and the physics both run four times faster, so a
     timed M move of 600 board-ms drives for 600 simulated ms (150 ms of wall time)."""

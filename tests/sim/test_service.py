@@ -22,7 +22,6 @@ from venus.pitch import PLATE_HEIGHT_M, load_pitch
 
 from tests.conftest import ROOT
 
-pytestmark = pytest.mark.skipif(not BoardSpec(kind="host").available(), reason="venus_host not built")
 
 
 def wait_for(pred, timeout_s: float = 10.0, period_s: float = 0.02):

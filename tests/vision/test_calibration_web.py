@@ -20,7 +20,7 @@ from tests.conftest import SHARED, free_port, wait_port
 from venus import bus
 from venus.pitch import load_pitch, read_original
 
-sync_api = pytest.importorskip("playwright.sync_api")
+from playwright import sync_api  # noqa: E402  (requirements.lock; drives Debian's chromium)
 CHROMIUM = "/usr/bin/chromium"
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
 FRAME = SHARED / "data" / "pitch0.png"
@@ -37,8 +37,7 @@ MASK_AT = """([x, y]) => {
 
 @pytest.fixture(scope="module")
 def browser(tmp_path_factory):
-    if not shutil.which(CHROMIUM):
-        pytest.skip("no /usr/bin/chromium")
+    assert shutil.which(CHROMIUM), f"{CHROMIUM} is missing: `make test` installs Debian's chromium (as root)"
     with sync_api.sync_playwright() as p:
         ctx = p.chromium.launch_persistent_context(str(tmp_path_factory.mktemp("chromium-profile")),
                                                    executable_path=CHROMIUM, headless=True, args=ARGS,

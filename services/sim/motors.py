@@ -145,27 +145,24 @@ class Drive:
                 self._lag_dt = dt
                 self._lag = tuple(1.0 - math.exp(-dt / tau) for tau in (TAU, TAU_BRAKE, TAU_COAST))
             up, brake, coast = self._lag
-            deltas = []
-            peak = 0.0
-            for t, s, fl in zip(targets, speed, self.floating):
-                if t == 0.0:
-                    d = (t - s) * (coast if fl else brake)
-                elif t * s < 0 or abs(t) > abs(s):
-                    d = (t - s) * up
-                else:
-                    d = (t - s) * brake
-                deltas.append(d)
-                if d > peak:
-                    peak = d
-                elif -d > peak:
-                    peak = -d
+            # per wheel: coast or brake to a stop, speed up (or reverse) with TAU, slow with TAU_BRAKE
+            (t0, t1, t2, t3), (s0, s1, s2, s3), fl = targets, speed, self.floating
+            d0 = (t0 - s0) * ((coast if fl[0] else brake) if t0 == 0.0 else
+                              (up if t0 * s0 < 0 or abs(t0) > abs(s0) else brake))
+            d1 = (t1 - s1) * ((coast if fl[1] else brake) if t1 == 0.0 else
+                              (up if t1 * s1 < 0 or abs(t1) > abs(s1) else brake))
+            d2 = (t2 - s2) * ((coast if fl[2] else brake) if t2 == 0.0 else
+                              (up if t2 * s2 < 0 or abs(t2) > abs(s2) else brake))
+            d3 = (t3 - s3) * ((coast if fl[3] else brake) if t3 == 0.0 else
+                              (up if t3 * s3 < 0 or abs(t3) > abs(s3) else brake))
+            peak = max(abs(d0), abs(d1), abs(d2), abs(d3))
             lim = p.accel * dt
             k = lim / peak if peak > lim else 1.0
-            new = []
-            for s, d, t in zip(speed, deltas, targets):
-                s = s + d * k
-                new.append(0.0 if t == 0.0 and abs(s) < 1e-4 else s)
-            speed = self.speed = new
+            s0, s1, s2, s3 = s0 + d0 * k, s1 + d1 * k, s2 + d2 * k, s3 + d3 * k
+            speed = self.speed = [0.0 if t0 == 0.0 and abs(s0) < 1e-4 else s0,
+                                  0.0 if t1 == 0.0 and abs(s1) < 1e-4 else s1,
+                                  0.0 if t2 == 0.0 and abs(s2) < 1e-4 else s2,
+                                  0.0 if t3 == 0.0 and abs(s3) < 1e-4 else s3]
         enc = self._enc
         s0, s1, s2, s3 = speed
         running = False

@@ -43,16 +43,35 @@ class Event:
         return [int(a) for a in self.args]
 
 
-def parse_event(line: str, wall: float = 0.0) -> Event | None:
-    """A stdout line -> Event, or None for a line that is not one (logged by the caller)."""
+EVENT_WORDS = frozenset({"ready", "open", "close", "reset"}) | BUS_WORDS
+
+
+def check_event(line: str, wall: float = 0.0) -> Event:
+    """A stdout line -> Event, checked against SIDE_CHANNEL.md; raises ValueError saying why."""
     parts = line.split()
     if len(parts) < 2:
-        return None
+        raise ValueError("too short")
+    clock, word, args = parts[0], parts[1], parts[2:]
+    if not clock.isdigit() or word not in EVENT_WORDS:
+        raise ValueError("no clock or unknown word")
     try:
-        us = int(parts[0])
+        if word == "motor" and (len(args) != 2 or not 0 <= int(args[0]) <= 5 or not -100 <= int(args[1]) <= 100):
+            raise ValueError("motor M P out of range")
+        if word == "float" and (len(args) != 1 or not 0 <= int(args[0]) <= 5):
+            raise ValueError("float M out of range")
+    except ValueError as exc:
+        raise ValueError(str(exc) if "range" in str(exc) else f"{word}: not numbers") from None
+    if word == "ready" and (not args or not args[0].startswith("pty=")):
+        raise ValueError("ready without pty=")
+    return Event(int(clock), word, args, wall)
+
+
+def parse_event(line: str, wall: float = 0.0) -> Event | None:
+    """A stdout line -> Event, or None for a line that is not a valid event."""
+    try:
+        return check_event(line, wall)
     except ValueError:
         return None
-    return Event(us, parts[1], parts[2:], wall)
 
 
 def pid_alive(pid: int) -> bool:

@@ -19,10 +19,11 @@ import subprocess
 import threading
 import time
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from venus.logs import RateLimitedLog
+from venus.sidechannel import Event, check_event
 
 log = logging.getLogger("venus.sim.boards")
 
@@ -31,7 +32,6 @@ BUILD = ROOT / "firmware" / "build"
 SIMAVR = BUILD / "venus_simavr"
 HOST = BUILD / "venus_host"
 VENUS_ELF = BUILD / "venus.elf"
-WORDS = {"ready", "open", "close", "reset", "motor", "float", "stopall", "i2c"}
 
 
 @dataclass(frozen=True)
@@ -73,31 +73,12 @@ class BoardSpec:
         return binary.exists() and (self.kind == "host" or Path(self.elf).exists())
 
 
-@dataclass
-class BoardEvent:
-    board_us: int
-    word: str
-    args: list[str] = field(default_factory=list)
+BoardEvent = Event
 
 
-def parse_line(line: str) -> BoardEvent:
+def parse_line(line: str) -> Event:
     """One side-channel line from a board; raises ValueError when it is malformed."""
-    parts = line.split()
-    if len(parts) < 2:
-        raise ValueError("too short")
-    clock, word, args = parts[0], parts[1], parts[2:]
-    if not clock.isdigit() or word not in WORDS:
-        raise ValueError("no clock or unknown word")
-    if word == "motor":
-        if len(args) != 2 or not (0 <= int(args[0]) <= 5) or not (-100 <= int(args[1]) <= 100):
-            raise ValueError("motor M P out of range")
-    elif word == "float":
-        if len(args) != 1 or not (0 <= int(args[0]) <= 5):
-            raise ValueError("float M out of range")
-    elif word == "ready":
-        if not args or not args[0].startswith("pty="):
-            raise ValueError("ready without pty=")
-    return BoardEvent(int(clock), word, args)
+    return check_event(line)
 
 
 class Board:
@@ -221,7 +202,7 @@ class Board:
                     self.ratelog.warning(f"bad:{self.robot_id}", "%s: bad side-channel line %r (%s)",
                                          self.robot_id, line.strip()[:80], exc)
                     continue
-                stamp = (time.monotonic(), ev.board_us)
+                stamp = (time.monotonic(), ev.us)
                 if ev.word == "reset" or self.clock_first is None:
                     self.clock_first = stamp
                     self.clock_samples.clear()

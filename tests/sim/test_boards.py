@@ -174,7 +174,7 @@ def test_malformed_lines_and_a_dying_board_never_stop_the_sim(one_robot_sim, tmp
 
 def test_parse_line():
     ev = parse_line("123 motor 2 -45\n")
-    assert (ev.board_us, ev.word, ev.args) == (123, "motor", ["2", "-45"])
+    assert (ev.us, ev.word, ev.args) == (123, "motor", ["2", "-45"])
     assert parse_line("0 ready pty=/dev/pts/3").args == ["pty=/dev/pts/3"]
     for bad in ("", "motor 1 2", "5 motor 1", "5 motor 6 10", "5 float x", "5 unknown", "-1 reset"):
         with pytest.raises(ValueError):

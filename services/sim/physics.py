@@ -176,6 +176,8 @@ class World:
         self._wall_reach = [(min(x0, x1) - m, max(x0, x1) + m, min(y0, y1) - m, max(y0, y1) + m)
                             for x0, y0, x1, y1, _ in self._walls]
         self._goal_x, self._goal_half = f.half_length + f.goal_depth, f.goal_half
+        self._pairs_key: tuple[int, ...] = ()
+        self._pairs: list[tuple[Robot, Robot]] = []
 
     def robot(self, robot_id: str) -> Robot:
         for r in self.robots:
@@ -223,8 +225,12 @@ class World:
         r.vx, r.vy, r.omega = c * fx - s * fy, s * fx + c * fy, w
         r.x += r.vx * dt
         r.y += r.vy * dt
-        r.heading = (r.heading + w * dt + math.pi) % (2 * math.pi) - math.pi
-        _pose_cache(r)
+        h = r.heading = (r.heading + w * dt + math.pi) % (2 * math.pi) - math.pi
+        c, s = math.cos(h), math.sin(h)  # _pose_cache(r), inline
+        r._c, r._s = c, s
+        r._ext = ROBOT_HALF * (abs(c) + abs(s))
+        r._closed = closed = r.drive.grabber < GRAB_CLOSED
+        r._boxes = _CLOSED_BOXES if closed else _OPEN_BOXES
 
     def _robot_contacts(self, active: list[Robot], with_ball: bool = False) -> bool:
         """Robots as equal discs: every overlap is split evenly between the two (equal and
@@ -242,8 +248,11 @@ class World:
         holder = None
         if with_ball and b.held_by is not None:
             holder = next((r for r in active if r.robot_id == b.held_by), None)
-        n = len(active)
-        pairs = [(active[i], active[j]) for i in range(n) for j in range(i + 1, n)]
+        key = tuple(map(id, active))
+        if key != self._pairs_key:  # the robots on the pitch have changed
+            n = len(active)
+            self._pairs_key, self._pairs = key, [(active[i], active[j]) for i in range(n) for j in range(i + 1, n)]
+        pairs = self._pairs
         dd = 2 * ROBOT_RADIUS
         hl, hw, wx, wy = self._hl, self._hw, self._robot_clear_x, self._robot_clear_y
         share = 0.5  # of an overlap, each robot of the pair; over-relaxed after the first pass

@@ -50,7 +50,7 @@ CONTACT_PASSES = 32  # robot contact solving: passes at most per step
 CONTACT_SLOP = 3e-4  # overlap left unsolved [m]
 BALL_GIVES_WAY_PASS = 3  # from this pass on, a pinned ball a robot cannot leave is squeezed out of it
 CONTACT_SOR = 1.6  # passes after the first push an overlapping pair apart by this much more (over-relaxation)
-BALL_REACH = ROBOT_HALF + BALL_RADIUS + ARM_LENGTH  # a touching ball's centre is within this, per axis of the robot's frame [m]
+BALL_REACH = ROBOT_HALF + BALL_RADIUS + ARM_LENGTH  # a touching ball's centre: within this on both axes of the robot [m]
 CHASSIS_BOX = (-ROBOT_HALF, ROBOT_HALF, -ROBOT_HALF, ROBOT_HALF)  # solid parts, robot frame: x0, x1, y0, y1 [m]
 GRABBER_BOX = (ROBOT_HALF, ROBOT_HALF + ARM_LENGTH, -MOUTH_HALF - 0.015, MOUTH_HALF + 0.015)  # the closed arms
 _OPEN_BOXES = (CHASSIS_BOX,)
@@ -93,6 +93,7 @@ class Robot:
     vy: float = 0.0
     omega: float = 0.0
     lifted: bool = False
+    _h = math.nan  # (not a field) the heading World's per-step pose cache is for
 
     def to_local(self, x: float, y: float) -> tuple[float, float]:
         c, s = math.cos(self.heading), math.sin(self.heading)
@@ -119,7 +120,7 @@ class Robot:
 def _pose_cache(r: Robot) -> None:
     """Per-step constants of a robot's pose (valid until its heading or grabber changes)."""
     c, s = math.cos(r.heading), math.sin(r.heading)
-    r._c, r._s = c, s
+    r._h, r._c, r._s = r.heading, c, s
     r._ext = ROBOT_HALF * (abs(c) + abs(s))  # half its extent along x or y at this heading
     r._closed = r.drive.grabber < GRAB_CLOSED
     r._boxes = _CLOSED_BOXES if r._closed else _OPEN_BOXES
@@ -197,7 +198,6 @@ class World:
     def step(self, dt: float) -> None:
         """Advance by dt seconds (keep dt <= 10 ms; the ball is sub-stepped when fast)."""
         active = [r for r in self.robots if not r.lifted]
-        before = [(r.x, r.y) for r in active]
         for r in self.robots:
             r.drive.step(dt)
         for r in active:
@@ -212,8 +212,8 @@ class World:
             for _ in range(n):
                 self._move_ball(dt / n, active)
         self._ball_pushes_back(active)
-        for r, (x0, y0) in zip(active, before):
-            r.vx, r.vy = (r.x - x0) / dt, (r.y - y0) / dt  # what the robot actually did
+        for r in active:
+            r.vx, r.vy = (r.x - r._x0) / dt, (r.y - r._y0) / dt  # what the robot actually did
         self.time_s += dt
 
     def _move_robot(self, r: Robot, dt: float) -> None:
@@ -221,13 +221,17 @@ class World:
         fx = 0.5 * (((0.0 + s0 * _U0X) + s1 * _U1X) + s2 * _U2X + s3 * _U3X)
         fy = 0.5 * (((0.0 + s0 * _U0Y) + s1 * _U1Y) + s2 * _U2Y + s3 * _U3Y)
         w = ((((0 + s0) + s1) + s2) + s3) / _TWIST_W
-        c, s = math.cos(r.heading), math.sin(r.heading)
+        if r.heading == r._h:  # not turned since the last step's cache
+            c, s = r._c, r._s
+        else:
+            c, s = math.cos(r.heading), math.sin(r.heading)
         r.vx, r.vy, r.omega = c * fx - s * fy, s * fx + c * fy, w
+        r._x0, r._y0 = r.x, r.y
         r.x += r.vx * dt
         r.y += r.vy * dt
         h = r.heading = (r.heading + w * dt + math.pi) % (2 * math.pi) - math.pi
         c, s = math.cos(h), math.sin(h)  # _pose_cache(r), inline
-        r._c, r._s = c, s
+        r._h, r._c, r._s = h, c, s
         r._ext = ROBOT_HALF * (abs(c) + abs(s))
         r._closed = closed = r.drive.grabber < GRAB_CLOSED
         r._boxes = _CLOSED_BOXES if closed else _OPEN_BOXES

@@ -25,7 +25,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests" / "gateway"))
 
-from board import Board, available  # noqa: E402
+import board as board_mod  # noqa: E402
+from board import Board  # noqa: E402
 import faults  # noqa: E402
 from services.arduino_gateway.link import Link, Request  # noqa: E402
 from services.arduino_gateway.serial_link import SerialDriver  # noqa: E402
@@ -33,6 +34,13 @@ from services.arduino_gateway.serial_link import SerialDriver  # noqa: E402
 N_WIRE = int(os.environ.get("BENCH_GATEWAY_WIRE", "3000"))
 N_FAULT = int(os.environ.get("BENCH_GATEWAY_FAULTS", "10000"))
 N_LEGACY = int(os.environ.get("BENCH_GATEWAY_LEGACY", "2000"))
+
+
+def available(kind: str) -> bool:
+    """The board binaries this bench can run (tests/gateway/board.py no longer says)."""
+    if kind == "host":
+        return board_mod.HOST.exists()
+    return board_mod.SIMAVR.exists() and board_mod.ELF.exists()
 
 
 def vm_hwm_kb(pid: int) -> int:

@@ -25,7 +25,7 @@ target_compile_options(venus_core PRIVATE -Wall -Wextra -Werror -Wpedantic)
 target_include_directories(venus_core PUBLIC src)
 
 file(GLOB TEST_SRC ${CMAKE_CURRENT_SOURCE_DIR}/test/test_*.cpp)
-add_executable(venus_tests ${TEST_SRC} ${VEC_INC})
+add_executable(venus_tests ${TEST_SRC} test/parse_ref.cpp ${VEC_INC})
 target_include_directories(venus_tests PRIVATE ${CMAKE_CURRENT_BINARY_DIR} src test)
 target_link_libraries(venus_tests venus_core GTest::gtest_main)
 target_compile_options(venus_tests PRIVATE -Wall -Wextra)

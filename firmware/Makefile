@@ -118,9 +118,9 @@ tests:
 # ---- libFuzzer target -------------------------------------------------------------------------
 fuzz: $(BUILD)/fuzz_core
 
-$(BUILD)/fuzz_core: $(CORE_SRC) emu/boards.cpp test/fake_hal.cpp fuzz/fuzz_core.cpp $(CORE_HDR)
+$(BUILD)/fuzz_core: $(CORE_SRC) emu/boards.cpp test/fake_hal.cpp test/parse_ref.cpp fuzz/fuzz_core.cpp $(CORE_HDR) test/parse_ref.h
 	@mkdir -p $(BUILD)
-	$(FUZZ_CXX) $(FUZZ_FLAGS) -o $@ $(CORE_SRC) emu/boards.cpp test/fake_hal.cpp fuzz/fuzz_core.cpp
+	$(FUZZ_CXX) $(FUZZ_FLAGS) -o $@ $(CORE_SRC) emu/boards.cpp test/fake_hal.cpp test/parse_ref.cpp fuzz/fuzz_core.cpp
 
 # ---- simavr harness (the other half of the firmware team owns simavr/) -----------------------
 simavr:

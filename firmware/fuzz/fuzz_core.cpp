@@ -6,6 +6,8 @@
 //   c & 3 == 2   the next 5 bytes are signed encoder counts (an `enc` side-channel line)
 //   c & 3 == 3   the next byte is the light sensor's value
 // tools/fuzz_seeds.py writes every line of the shared vectors in this form as seeds.
+// Besides, the whole input (its first 255 bytes) is parsed as one buffer by parse_line and by the
+// previous parser (test/parse_ref.cpp) in both CRC modes: same reply, same message if accepted.
 // Besides the sanitizers, three invariants are checked and trap when broken:
 //   - every reply byte is one of protocol.json's reply codes;
 //   - exactly one reply per line: a terminated non-blank line (or an overflowing one) gets one,
@@ -17,7 +19,9 @@
 
 #include <string>
 
+#include "../src/parse.h"
 #include "../src/proto_codes.h"
+#include "../test/parse_ref.h"
 #include "../src/venus.h"
 #include "../test/fake_hal.h"
 
@@ -45,6 +49,28 @@ struct line_model {
   }
 };
 
+void check_parse_diff(const uint8_t *data, size_t size)
+{
+  uint8_t len = (uint8_t)(size > 255 ? 255 : size);
+  const char *buf = (const char *)data;
+  for (int crc = 0; crc < 2; crc++) {
+    parse_msg_t a, b;
+    char ra = parse_line(buf, len, crc != 0, &a);
+    char rb = parse_ref::parse_line(buf, len, crc != 0, &b);
+    bool eq = ra == rb;
+    if (eq && ra == PARSE_OK) {
+      eq = a.letter == b.letter && a.cmd == b.cmd && a.seq == b.seq && a.has_crc == b.has_crc &&
+           a.nfixed == b.nfixed && a.npairs == b.npairs;
+      for (uint8_t i = 0; eq && i < a.nfixed; i++) { eq = a.fixed[i] == b.fixed[i]; }
+      for (uint8_t i = 0; eq && i < a.npairs; i++) { eq = a.motor[i] == b.motor[i] && a.power[i] == b.power[i]; }
+    }
+    if (!eq) {
+      fprintf(stderr, "parse_line differs from the reference: %d vs %d\n", ra, rb);
+      __builtin_trap();
+    }
+  }
+}
+
 void check_events()
 {
   for (const std::string &e : fake::take_events()) {
@@ -65,6 +91,7 @@ void check_events()
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
+  check_parse_diff(data, size);
   fake::Board board;
   line_model model;
   size_t replies = 0;

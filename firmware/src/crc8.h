@@ -3,7 +3,8 @@
 // Why CRC-8 and not the original sum of |params|: the sum cannot see a changed command letter,
 // a changed seq (seq is not summed), a sign flip (|-50| = |50|) or two swapped parameters. A
 // CRC-8 detects every error burst of up to 8 bits, so any one changed character, and all but 1
-// in 256 of the rest. Bitwise, no table: 256 bytes of flash are not worth 10 us per line.
+// in 256 of the rest. A 256-byte table in flash: the line reader runs it on each byte as it
+// arrives (line.h), so the CRC of a line is known when its terminator comes.
 #ifndef CRC8_H
 #define CRC8_H
 

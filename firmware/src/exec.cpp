@@ -91,10 +91,25 @@ static char exec_run(const parse_msg_t *m, uint32_t now)
   }
 }
 
+static char exec_msg(char r, const parse_msg_t &m, uint32_t now);
+
 char exec_line(const char *buf, uint8_t len, uint32_t now)
 {
   parse_msg_t m;
   char r = parse_line(buf, len, exec_crc, &m);
+  return exec_msg(r, m, now);
+}
+
+char exec_tokens(const char *buf, parse_tok_t *tok, uint32_t now)
+{
+  parse_msg_t m;
+  char r = parse_tokens(buf, tok, exec_crc, &m);
+  return exec_msg(r, m, now);
+}
+
+// The parser's verdict r on a line, then the duplicate check and the command itself.
+static char exec_msg(char r, const parse_msg_t &m, uint32_t now)
+{
   if (r == PARSE_EMPTY) { return 0; }
   if (r != PARSE_OK) { return r; }
   if (m.seq >= 0 && m.seq == exec_seq) { return PROTO_REPLY_DONE; }   // resend: ack only

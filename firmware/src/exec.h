@@ -11,10 +11,13 @@
 #define EXEC_H
 
 #include <stdint.h>
+#include "parse.h"
 
 void exec_init(void);
 // Returns the reply byte, or 0 for a blank line (no reply).
 char exec_line(const char *buf, uint8_t len, uint32_t now);
+// The same for a line the line reader has tokenised as it arrived (line_t's buf and tok).
+char exec_tokens(const char *buf, parse_tok_t *tok, uint32_t now);
 bool exec_crc_mode(void);
 int8_t exec_last_seq(void);          // -1 after reset or H
 

@@ -6,6 +6,7 @@ void line_init(line_t *line)
   line->len = 0;
   line->overflow = false;
   line->done = false;
+  parse_tok_init(&line->tok);
 }
 
 uint8_t line_feed(line_t *line, uint8_t c)
@@ -26,5 +27,6 @@ uint8_t line_feed(line_t *line, uint8_t c)
     return LINE_PENDING;
   }
   line->buf[line->len++] = (char)c;
+  parse_tok_put(&line->tok, c);
   return LINE_PENDING;
 }

@@ -5,10 +5,14 @@
 // the facts file work with no lookahead. A line longer than PROTO_LINE_MAX is not cut into pieces
 // that could each look like a command: the reader swallows the rest up to the terminator and
 // reports LINE_TOO_LONG once, so that line too gets exactly one reply.
+// Each byte kept is also handed to the parser's tokeniser as it arrives (running CRC-8, token
+// boundaries, numbers, the letter): the AVR has ~86 us between two bytes at 115200, and the
+// line's terminator then leaves only the final checks and the reply (parse_tokens).
 #ifndef LINE_H
 #define LINE_H
 
 #include <stdint.h>
+#include "parse.h"
 #include "proto_codes.h"
 
 enum line_status_t {
@@ -22,6 +26,7 @@ struct line_t {
   uint8_t len;
   bool overflow;      // set when a byte did not fit: discard until the terminator
   bool done;          // the previous call returned a line: start afresh on the next byte
+  parse_tok_t tok;    // buf[0..len) tokenised so far (for parse_tokens / exec_tokens)
 };
 
 void line_init(line_t *line);

@@ -24,9 +24,10 @@ static const int32_t parse_range[PROTO_V_COUNT][2] VENUS_ROM = {PROTO_VALUES(PAR
 // Largest sum the checksum can be compared with; bigger sums saturate here and never match.
 #define PARSE_SUM_CAP 1000000000L
 
-// Raw numbers of one line: the tokens after the letter, before any '*HH'.
-#define PARSE_RAW_MAX (PROTO_PARAMS_MAX + 1)
-#define PARSE_NUM_OK 0
+// A token's number status, in order of precedence: any B beats any O.
+#define PARSE_TOK_NUM 0       // a decimal integer: optional '-', then 1..PROTO_DIGITS_MAX digits
+#define PARSE_TOK_LONG 1      // a '-' and digits only, but more than PROTO_DIGITS_MAX of them: O
+#define PARSE_TOK_BAD 2       // anything else: B
 
 static bool parse_is_space(char c) { return c == ' ' || c == '\t'; }
 
@@ -36,29 +37,6 @@ static int8_t parse_hex(char c)
   if (c >= 'A' && c <= 'F') { return (int8_t)(c - 'A' + 10); }
   if (c >= 'a' && c <= 'f') { return (int8_t)(c - 'a' + 10); }
   return -1;
-}
-
-// A decimal integer: optional '-', then 1..PROTO_DIGITS_MAX digits, nothing else.
-// Returns PARSE_NUM_OK, or the reply (B not a number, O too many digits to be in any range).
-static char parse_number(const char *s, uint8_t n, int32_t *out)
-{
-  uint8_t i = 0;
-  bool neg = false;
-  if (n > 0 && s[0] == '-') { neg = true; i = 1; }
-  if (i >= n) { return PROTO_REPLY_BAD_TOKEN; }
-  for (uint8_t j = i; j < n; j++) {
-    if (s[j] < '0' || s[j] > '9') { return PROTO_REPLY_BAD_TOKEN; }
-  }
-  if (n - i > PROTO_DIGITS_MAX) { return PROTO_REPLY_RANGE; }   // all scanned: "1234567890x" is a B
-  // The first four digits in 16 bits, the rest (if any) in 32: the line is answered only after
-  // it is parsed, and 32-bit multiplies are slow on the AVR.
-  uint16_t head = 0;
-  uint8_t end4 = (uint8_t)(n - i > 4 ? i + 4 : n);
-  for (; i < end4; i++) { head = (uint16_t)(head * 10u + (uint8_t)(s[i] - '0')); }
-  int32_t v = head;
-  for (; i < n; i++) { v = v * 10 + (s[i] - '0'); }
-  *out = neg ? -v : v;
-  return PARSE_NUM_OK;
 }
 
 static bool parse_in_range(int32_t v, uint8_t kind)
@@ -73,70 +51,110 @@ char parse_letter(uint8_t cmd)
   return c;
 }
 
-char parse_line(const char *buf, uint8_t len, bool crc_required, parse_msg_t *msg)
+void parse_tok_init(parse_tok_t *t)
 {
-  // Find the first and the last token; the tokens in between are walked again below.
-  uint8_t first = 0;
-  while (first < len && parse_is_space(buf[first])) { first++; }
-  if (first == len) { return PARSE_EMPTY; }
-  uint8_t end = len;                                 // one past the last non-space
-  while (parse_is_space(buf[end - 1])) { end--; }
-  uint8_t last = end;                                // start of the last token
-  while (last > first && !parse_is_space(buf[last - 1])) { last--; }
+  t->pos = 0;
+  t->ntok = 0;
+  t->in_tok = false;
+  t->crc = PROTO_CRC8_INIT;
+  t->crc_sp = PROTO_CRC8_INIT;
+  t->crc_last = PROTO_CRC8_INIT;
+  t->cmd = PARSE_CMD_COUNT;
+  t->worst = PARSE_TOK_NUM;
+  t->worst_prev = PARSE_TOK_NUM;
+}
+
+// The token that has just ended (by a separator, or by the end of the line).
+static void parse_tok_close(parse_tok_t *t)
+{
+  t->in_tok = false;
+  uint8_t k = (uint8_t)(t->ntok - 1);
+  if (k == 0) { return; }   // the command letter: parse_tok_put has looked it up
+  uint8_t st = t->bad || t->ndig == 0 ? PARSE_TOK_BAD
+             : t->ndig > PROTO_DIGITS_MAX ? PARSE_TOK_LONG : PARSE_TOK_NUM;
+  if (k - 1 < PARSE_RAW_MAX) { t->raw[k - 1] = st == PARSE_TOK_NUM ? (t->neg ? -t->v : t->v) : 0; }
+  t->worst_prev = t->worst;
+  if (st > t->worst) { t->worst = st; }
+}
+
+void parse_tok_put(parse_tok_t *t, uint8_t c)
+{
+  if (parse_is_space((char)c)) {
+    if (t->in_tok) { parse_tok_close(t); }
+    t->crc_sp = t->crc;
+  } else {
+    if (!t->in_tok) {   // a token starts
+      t->in_tok = true;
+      t->crc_last = t->crc_sp;
+      t->last_start = t->pos;
+      t->last_len = 0;
+      t->ndig = 0;
+      t->neg = false;
+      t->bad = false;
+      t->v = 0;
+      if (t->ntok < 255) { t->ntok++; }
+    }
+    if (t->ntok == 1 && t->last_len == 0) {
+      // The letter: looked up now, while the rest of the line is still on the wire.
+      t->cmd = PARSE_CMD_COUNT;
+      for (uint8_t i = 0; i < PARSE_CMD_COUNT; i++) {
+        if (parse_letter(i) == (char)c) { t->cmd = i; break; }
+      }
+    } else if (t->ntok == 1 && t->last_len == 1) {
+      t->cmd = PARSE_CMD_COUNT;   // more than one character: no command
+    }
+    if (c >= '0' && c <= '9') {
+      if (t->ndig < PROTO_DIGITS_MAX) { t->v = t->v * 10 + (int32_t)(c - '0'); }
+      if (t->ndig <= PROTO_DIGITS_MAX) { t->ndig++; }
+    } else if (c == '-' && t->last_len == 0) {
+      t->neg = true;
+    } else {
+      t->bad = true;
+    }
+    if (t->last_len < 255) { t->last_len++; }
+  }
+  t->crc = crc8_update(t->crc, c);
+  t->pos++;
+}
+
+char parse_tokens(const char *buf, parse_tok_t *t, bool crc_required, parse_msg_t *msg)
+{
+  if (t->in_tok) { parse_tok_close(t); }
+  // 1. Blank.
+  if (t->ntok == 0) { return PARSE_EMPTY; }
 
   // 2. The CRC token, only ever the last one and never the first: "*3A" alone is no command.
+  // The body it covers is the line before the one separator in front of '*': exactly what a
+  // sender without CRC would have sent, so the gateway appends " *HH" to its legacy line.
+  uint8_t argc = (uint8_t)(t->ntok - 1);
+  uint8_t worst = t->worst;
   msg->has_crc = false;
-  if (last > first && buf[last] == '*') {
-    int8_t hi = (end - last == 3) ? parse_hex(buf[last + 1]) : -1;
-    int8_t lo = (end - last == 3) ? parse_hex(buf[last + 2]) : -1;
+  if (t->ntok >= 2 && buf[t->last_start] == '*') {
+    int8_t hi = t->last_len == 3 ? parse_hex(buf[t->last_start + 1]) : -1;
+    int8_t lo = t->last_len == 3 ? parse_hex(buf[t->last_start + 2]) : -1;
     if (hi < 0 || lo < 0) { return PROTO_REPLY_BAD_TOKEN; }
-    // The body is the line before the one separator in front of '*': exactly what a sender
-    // without CRC would have sent, so the gateway appends " *HH" to its legacy line.
-    if (crc8_buf(buf, (uint8_t)(last - 1)) != (uint8_t)((hi << 4) | lo)) {
-      return PROTO_REPLY_CHECKSUM;
-    }
+    if (t->crc_last != (uint8_t)((hi << 4) | lo)) { return PROTO_REPLY_CHECKSUM; }
     msg->has_crc = true;
-    end = (uint8_t)(last - 1);
-    while (end > first && parse_is_space(buf[end - 1])) { end--; }
+    argc--;
+    worst = t->worst_prev;
   }
 
   // In CRC mode every line needs its token, H included: a bit flip can turn the gateway's bare
   // probe `I` (0x49) into `H` (0x48), which must not switch CRC mode off and forget the seq.
   if (crc_required && !msg->has_crc) { return PROTO_REPLY_CHECKSUM; }
 
-  // 3. The command letter: one character, in the table.
-  uint8_t i = first;
-  while (i < end && !parse_is_space(buf[i])) { i++; }
-  uint8_t cmd = PARSE_CMD_COUNT;
-  parse_entry_t e;
-  if (i - first == 1) {
-    for (uint8_t c = 0; c < PARSE_CMD_COUNT; c++) {
-      if (parse_letter(c) == buf[first]) { cmd = c; break; }
-    }
-  }
+  // 3. The command letter.
+  uint8_t cmd = t->cmd;
   if (cmd == PARSE_CMD_COUNT) { return PROTO_REPLY_UNKNOWN; }
+  parse_entry_t e;
   rom_copy(&e, &parse_table[cmd], sizeof e);
   msg->letter = e.letter;
   msg->cmd = cmd;
 
-  // 4. Every parameter must be a number; only the first PARSE_RAW_MAX are kept, since a line
-  // with more is refused with K anyway (after B, so "M x x x ..." still says B).
-  int32_t raw[PARSE_RAW_MAX];
-  uint8_t argc = 0;
-  char worst = PARSE_NUM_OK;
-  while (i < end) {
-    while (i < end && parse_is_space(buf[i])) { i++; }
-    uint8_t t = i;
-    while (i < end && !parse_is_space(buf[i])) { i++; }
-    if (i == t) { break; }
-    int32_t v = 0;
-    char r = parse_number(buf + t, (uint8_t)(i - t), &v);
-    if (r == PROTO_REPLY_BAD_TOKEN) { return r; }
-    if (r != PARSE_NUM_OK) { worst = r; }
-    if (argc < PARSE_RAW_MAX) { raw[argc] = v; }
-    if (argc < 255) { argc++; }
-  }
-  if (worst != PARSE_NUM_OK) { return worst; }
+  // 4. Every parameter must be a number (B before O: "M x x x ..." says B).
+  if (worst == PARSE_TOK_BAD) { return PROTO_REPLY_BAD_TOKEN; }
+  if (worst == PARSE_TOK_LONG) { return PROTO_REPLY_RANGE; }
+  const int32_t *raw = t->raw;
 
   // 5. Parameter count: [seq chk] fixed... [(motor power)...].
   bool has_seq = (e.seq == PROTO_SEQ_REQUIRED);
@@ -189,4 +207,12 @@ char parse_line(const char *buf, uint8_t len, bool crc_required, parse_msg_t *ms
     msg->power[j] = (int8_t)raw[k + 1];
   }
   return PARSE_OK;
+}
+
+char parse_line(const char *buf, uint8_t len, bool crc_required, parse_msg_t *msg)
+{
+  parse_tok_t t;
+  parse_tok_init(&t);
+  for (uint8_t i = 0; i < len; i++) { parse_tok_put(&t, (uint8_t)buf[i]); }
+  return parse_tokens(buf, &t, crc_required, msg);
 }

@@ -39,7 +39,39 @@ struct parse_msg_t {
   int8_t power[PROTO_PAIRS_MAX];
 };
 
-// crc_required: the executor's CRC mode. Returns PARSE_OK, PARSE_EMPTY or a PROTO_REPLY_* code.
+// Raw numbers kept for a line: the parameters after the letter (a line with more is a K anyway).
+#define PARSE_RAW_MAX (PROTO_PARAMS_MAX + 1)
+
+// What parse_tok_put has learnt of a line so far, one byte at a time: the line reader runs it on
+// each byte as it arrives, so that after the terminator only the checks above remain. Tokens are
+// runs of bytes other than ' ' and '\t' (a '\r' inside a buffer is a token byte, as before).
+struct parse_tok_t {
+  uint8_t pos;            // bytes put
+  uint8_t ntok;           // tokens started
+  bool in_tok;            // the last byte put was a token byte
+  uint8_t crc;            // CRC-8 of bytes [0, pos)
+  uint8_t crc_sp;         // CRC-8 of the bytes before the last separator put
+  uint8_t crc_last;       // CRC-8 of the bytes before the separator in front of the last token
+  uint8_t cmd;            // token 0 as a parse_cmd_t, PARSE_CMD_COUNT if it is none
+  uint8_t last_start;     // start and length of the last token
+  uint8_t last_len;
+  uint8_t ndig;           // current token: digits (saturating at PROTO_DIGITS_MAX + 1)
+  bool neg;               //   a leading '-'
+  bool bad;               //   a byte that is no digit (or a '-' not in front)
+  int32_t v;              //   the value of its first PROTO_DIGITS_MAX digits
+  uint8_t worst;          // worst number status of the parameters closed so far (PARSE_TOK_*)
+  uint8_t worst_prev;     // the same before the last token closed (it may be the '*HH' token)
+  int32_t raw[PARSE_RAW_MAX];   // tokens 1.. as numbers (0 where not a number)
+};
+
+void parse_tok_init(parse_tok_t *t);
+void parse_tok_put(parse_tok_t *t, uint8_t c);
+
+// buf[0..t->pos) are the bytes t was fed. crc_required: the executor's CRC mode. Returns
+// PARSE_OK, PARSE_EMPTY or a PROTO_REPLY_* code. Closes t's last token (t is used up).
+char parse_tokens(const char *buf, parse_tok_t *t, bool crc_required, parse_msg_t *msg);
+
+// The same for a whole buffer at once (tokenised here): len may be up to 255.
 char parse_line(const char *buf, uint8_t len, bool crc_required, parse_msg_t *msg);
 
 // The command table entry's letter for a parse_cmd_t (for tests and diagnostics).

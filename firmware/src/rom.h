@@ -13,10 +13,12 @@
 #define VENUS_ROM PROGMEM
 #define rom_copy(dst, src, n) memcpy_P((dst), (src), (n))
 #define rom_i32(p) ((int32_t)pgm_read_dword(p))
+#define rom_u8(p) ((uint8_t)pgm_read_byte(p))
 #else
 #define VENUS_ROM
 #define rom_copy(dst, src, n) memcpy((dst), (src), (n))
 #define rom_i32(p) (*(const int32_t *)(p))
+#define rom_u8(p) (*(const uint8_t *)(p))
 #endif
 
 #endif

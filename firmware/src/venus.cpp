@@ -33,10 +33,10 @@ void venus_poll(void)
     if (c < 0) { break; }
     uint8_t st = line_feed(&venus_line, (uint8_t)c);
     char reply = 0;
-    if (st == LINE_READY) { reply = exec_line(venus_line.buf, venus_line.len, hal_millis()); }
+    if (st == LINE_READY) { reply = exec_tokens(venus_line.buf, &venus_line.tok, hal_millis()); }
     else if (st == LINE_TOO_LONG) { reply = PROTO_REPLY_TOO_LONG; }
     if (reply) { hal_serial_write((uint8_t)reply); }
-    // The line's motor-board orders were queued by exec_line: written now, after the reply byte
+    // The line's motor-board orders were queued by exec_tokens: written now, after the reply byte
     // is with the UART, so the host's next line is already on its way during the transfers.
     mboard_flush();
   }

@@ -13,6 +13,7 @@ Peak RSS of the processes involved. The last line is one JSON object.
 """
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import resource
@@ -138,6 +139,9 @@ def floor_run(kind: str, n: int) -> dict:
 
 
 def main() -> int:
+    parser = argparse.ArgumentParser(prog="bench/gateway.py", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.parse_args()
     out: dict = {}
     kind = "simavr" if available("simavr") else "host"
     w = wire_run(kind, N_WIRE)

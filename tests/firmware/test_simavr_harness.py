@@ -84,7 +84,8 @@ def test_no_hold_runs_at_once_and_first_open_does_not_reset():
         port.close()
         board.wait_event("close")
         booted(board)
-        assert len(board.events_of("reset")) == 2
+        # the serial port and the side channel are two channels: the reset line may come second
+        assert len(board.wait_count({"reset"}, 2, since=0, timeout_s=2.0)) == 2
 
 
 def test_uart_both_ways(board):
@@ -141,7 +142,7 @@ def test_every_power_round_trips_through_the_motor_byte(board):
     for p in powers:
         port.write(b"m 2 %d\n" % p)
         assert port.readline() == b"ok\n"
-    got = [int(e.args[1]) for e in board.events_of("motor", mark)]
+    got = [int(e.args[1]) for e in board.wait_count({"motor"}, len(powers), since=mark, timeout_s=2.0)]
     assert got == powers
 
 

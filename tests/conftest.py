@@ -38,6 +38,17 @@ def wait_port(port: int, timeout_s: float = 10.0) -> None:
     raise TimeoutError(f"nothing listening on 127.0.0.1:{port} after {timeout_s} s")
 
 
+def wait_for(pred, timeout_s: float = 10.0, period_s: float = 0.02):
+    """Poll pred() until it returns something true, and return that; TimeoutError if it never does."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        value = pred()
+        if value:
+            return value
+        time.sleep(period_s)
+    raise TimeoutError(f"condition not met in {timeout_s} s")
+
+
 class Processes:
     """Child processes of one test, each ended by its pid at teardown."""
 

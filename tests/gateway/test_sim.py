@@ -12,20 +12,13 @@ import pytest
 from schemas import keys
 from schemas.messages import MotionCommand, SimBoard
 from services.arduino_gateway.__main__ import sim_port
+from tests.conftest import wait_for
 from venus import bus
 
 
 ROBOT = "yellow-green"
 
 
-def wait_for(pred, timeout_s: float = 10.0, period_s: float = 0.02):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        value = pred()
-        if value:
-            return value
-        time.sleep(period_s)
-    raise AssertionError("condition not met in time")
 
 
 def test_the_port_to_follow_from_a_sim_board_message():

@@ -15,23 +15,14 @@ import serial
 
 from schemas import keys
 from schemas.messages import SimControl
-from services.sim.boards import BoardSpec
 from services.sim.motors import spec_powers
 from venus import bus
 from venus.pitch import PLATE_HEIGHT_M, load_pitch
 
-from tests.conftest import ROOT
+from tests.conftest import ROOT, wait_for
 
 
 
-def wait_for(pred, timeout_s: float = 10.0, period_s: float = 0.02):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        value = pred()
-        if value:
-            return value
-        time.sleep(period_s)
-    raise TimeoutError("condition not met")
 
 
 def test_help():

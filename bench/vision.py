@@ -27,27 +27,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from schemas.messages import Ball, GroundTruth, Robot  # noqa: E402
 from services.sim.render import Renderer  # noqa: E402
+from services.sim.scenes import random_truth  # noqa: E402
 from services.vision.kmeans import kmeans_spots  # noqa: E402
 from services.vision.pipeline import Vision, VisionConfig  # noqa: E402
 from venus.pitch import load_pitch  # noqa: E402
-
-IDS = [("yellow", "green"), ("yellow", "pink"), ("blue", "green"), ("blue", "pink")]
-
-
-def random_truth(rng: np.random.Generator) -> GroundTruth:
-    robots: list[Robot] = []
-    while len(robots) < 4:
-        x, y = rng.uniform(-1.2, 1.2), rng.uniform(-0.9, 0.9)
-        if all(math.hypot(x - r.x, y - r.y) > 0.32 for r in robots):
-            t, m = IDS[len(robots)]
-            robots.append(Robot(team=t, marker=m, x=x, y=y, heading=rng.uniform(-math.pi, math.pi)))
-    while True:
-        bx, by = rng.uniform(-1.2, 1.2), rng.uniform(-0.9, 0.9)
-        if all(math.hypot(bx - r.x, by - r.y) > 0.2 for r in robots):
-            return GroundTruth(ball=Ball(x=bx, y=by), robots=robots)
-
 
 def run(size: tuple[int, int], n: int, seed: int) -> dict:
     base = load_pitch(0)

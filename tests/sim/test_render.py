@@ -10,6 +10,7 @@ import pytest
 
 from schemas.messages import Ball, GroundTruth, Robot
 from services.sim.render import PLATE_SPOTS, RenderOptions, Renderer, plate_spots_m, render
+from services.sim.scenes import random_truth
 from venus.pitch import PLATE_HEIGHT_M, load_pitch, read_original, BUNDLED
 
 IDS = [("yellow", "green"), ("yellow", "pink"), ("blue", "green"), ("blue", "pink")]
@@ -24,20 +25,6 @@ def pitch():
 @pytest.fixture(scope="module")
 def thresholds():
     return read_original(BUNDLED, 0).colors
-
-
-def random_truth(rng: np.random.Generator, field_half=(1.2, 0.9)) -> GroundTruth:
-    robots: list[Robot] = []
-    while len(robots) < 4:
-        x, y = rng.uniform(-field_half[0], field_half[0]), rng.uniform(-field_half[1], field_half[1])
-        if all(math.hypot(x - r.x, y - r.y) > 0.32 for r in robots):
-            team, marker = IDS[len(robots)]
-            robots.append(Robot(team=team, marker=marker, x=x, y=y, heading=rng.uniform(-math.pi, math.pi)))
-    while True:
-        bx, by = rng.uniform(-1.2, 1.2), rng.uniform(-0.9, 0.9)
-        if all(math.hypot(bx - r.x, by - r.y) > 0.2 for r in robots):
-            break
-    return GroundTruth(ball=Ball(x=bx, y=by), robots=robots)
 
 
 def blob_centre(image: np.ndarray, ranges, px: float, py: float, win: int = 9) -> tuple[float, float] | None:

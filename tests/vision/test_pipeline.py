@@ -8,26 +8,11 @@ import numpy as np
 import pytest
 
 from schemas.messages import Ball, GroundTruth, Robot
+from services.sim import scenes
 from services.sim.render import RenderOptions, Renderer
 from services.vision.pipeline import Vision, VisionConfig
 from tests.conftest import ROOT, SHARED
 from venus.pitch import load_pitch
-
-IDS = [("yellow", "green"), ("yellow", "pink"), ("blue", "green"), ("blue", "pink")]
-
-
-def random_truth(rng, n=4):
-    robots = []
-    while len(robots) < n:
-        x, y = rng.uniform(-1.2, 1.2), rng.uniform(-0.9, 0.9)
-        if all(math.hypot(x - r.x, y - r.y) > 0.32 for r in robots):
-            t, m = IDS[len(robots)]
-            robots.append(Robot(team=t, marker=m, x=x, y=y, heading=rng.uniform(-math.pi, math.pi)))
-    while True:
-        bx, by = rng.uniform(-1.2, 1.2), rng.uniform(-0.9, 0.9)
-        if all(math.hypot(bx - r.x, by - r.y) > 0.25 for r in robots):
-            return GroundTruth(ball=Ball(x=bx, y=by), robots=robots)
-
 
 @pytest.fixture(scope="module")
 def pitch():
@@ -134,3 +119,8 @@ def test_bad_frames_do_not_crash(pitch, frame):
     world = vision.process(frame, 1)
     assert not world.ball.visible or world.ball.visible in (True, False)
     assert len(world.robots) == 4
+
+
+def random_truth(rng, n=4):
+    """The simulator's seeded scenes, with the ball kept clear of the plates."""
+    return scenes.random_truth(rng, n=n, ball_gap_m=0.25)

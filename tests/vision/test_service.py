@@ -215,6 +215,10 @@ def test_service_applies_a_pitch_geometry_sent_over_zenoh(router, procs):
 
         assert until(lambda: worlds and robot(worlds[-1]).visible), "no robot seen"
         before = robot(worlds[-1])
+        # the calibration the service published at its start may have gone before we subscribed:
+        # an empty vision_control asks for it again
+        ctl.put(VisionControl())
+        assert until(lambda: cals), "no calibration published"
         assert [tuple(p) for p in cals[-1].geometry_px["pitch"]] == outline
 
         ctl.put(VisionControl(geometry_px={"pitch": [outline[0], outline[2], outline[1], outline[3]]}))  # crossed

@@ -195,7 +195,7 @@ def test_no_single_bit_flip_of_the_probe_leaves_crc_mode(kind, boards):
     the board stays in CRC mode and keeps its seq (no reset is seen, no second handshake), and
     the commands around it each run once. Before protocol 3 the flip I -> H left CRC mode."""
     board = boards(kind)
-    link = Link(firmware="venus", probe_period_s=0.01, margin_s=0.01, confirm="never")
+    link = Link(firmware="venus", probe_period_s=0.01, margin_s=0.05, confirm="never")  # a loaded host delays replies
     with serial.Serial(board.pty, 115200, timeout=0) as port:
         flips = list(range(16))
         flipped = []

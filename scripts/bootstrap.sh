@@ -26,6 +26,17 @@ if [ ${#need_apt[@]} -gt 0 ]; then
   fi
 fi
 
+# Every tool the build uses must really produce a binary (a package can be installed and still
+# miss a runtime); checked again whenever a listed package or the check itself changes.
+mkdir -p .venv
+tools_key=$( { cat scripts/toolcheck.sh scripts/apt-packages.txt
+               grep -vE '^(#|$)' scripts/apt-packages.txt | xargs dpkg-query -W 2>&1; } | sha1sum | cut -c1-12)
+if [ ! -f ".venv/.toolcheck-$tools_key" ]; then
+  bash scripts/toolcheck.sh || { echo "bootstrap: the build's tools are not all usable (see above)" >&2; exit 1; }
+  rm -f .venv/.toolcheck-*
+  touch ".venv/.toolcheck-$tools_key"
+fi
+
 if ! "$PY" -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else 1)'; then
   echo "bootstrap: Python 3.11 or newer is needed ($PY is $("$PY" --version 2>&1))" >&2
   exit 1

@@ -18,7 +18,7 @@ import pytest
 from venus import bus
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT.parent / "shared"
+DATA = ROOT / "data"  # the sample frames and original calibration files (data/README.md)
 PY = sys.executable
 
 

@@ -12,7 +12,7 @@ Pure: no I/O, no Zenoh. The API (`render`, `Renderer`, `RenderOptions`, `Spot`, 
 What is drawn, all through the shared camera model (venus.pitch, lens distortion included):
 - the background, computed once per pitch: carpet tiles, the white lines, the walls, the goal
   boxes, the room's floor outside, and a lighting gradient (darker towards the corners and to
-  one side, as in ../shared/data/pitch0.png);
+  one side, as in data/pitch0.png);
 - the ball (red, at its centre's height) and then the robots over it, so a ball behind a robot
   (`hidden_from`: the ray to the camera crosses a chassis top or a plate) is hidden; each robot is a dark chassis, its grabber arms, and a plate at PLATE_HEIGHT_M with
   the five spots of PLATE_SPOTS; lifted robots (truth `ghost`) are not drawn;

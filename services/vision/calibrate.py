@@ -1,6 +1,6 @@
 """`python -m services.vision.calibrate`: calibrate vision from a web page, no desktop needed.
 
-    python -m services.vision.calibrate --frame /work/shared/data/pitch0.png --no-bus
+    python -m services.vision.calibrate --frame data/pitch0.png --no-bus
     python -m services.vision.calibrate --source zenoh --http 127.0.0.1:8765   # the camera_frame topic
     python -m services.vision.calibrate --source camera:0 --no-bus             # a camera of its own
 

@@ -15,7 +15,7 @@ from schemas.messages import Ball, GroundTruth, Robot
 from services.sim.render import RenderOptions, Renderer
 from services.vision import autocal
 from services.vision.pipeline import Vision, VisionConfig
-from tests.conftest import SHARED
+from tests.conftest import DATA
 from tests.vision.test_pipeline import REAL, random_truth
 from venus.pitch import load_pitch
 
@@ -84,8 +84,8 @@ def test_hue_shift_is_found_and_colours_named_through_it(pitch, renderer):
                                    (0, 1.0, 1.2), (8, 0.7, 0.8)])
 @pytest.mark.parametrize("n", [0, 1])
 def test_real_frames_from_no_thresholds(n, shift):
-    img = shifted(cv2.imread(str(SHARED / "data" / f"pitch{n}.png")), *shift)
-    pitch = load_pitch(n, SHARED / "data")
+    img = shifted(cv2.imread(str(DATA / f"pitch{n}.png")), *shift)
+    pitch = load_pitch(n, DATA)
     th = autocal.calibrate(img, pitch)
     world = Vision(VisionConfig.from_pitch(pitch, thresholds=th)).process(img, 1)
     robots, ball = REAL[n]
@@ -172,11 +172,11 @@ def test_batch_auto_from_no_thresholds_on_the_real_frames(tmp_path, procs):
     for n in (0, 1):
         folder = tmp_path / f"p{n}"
         folder.mkdir()
-        shutil.copy(SHARED / "data" / f"pitch{n}.png", folder / "a.png")
-        shutil.copy(SHARED / "data" / f"pitch{n}.png", folder / "b.png")
+        shutil.copy(DATA / f"pitch{n}.png", folder / "a.png")
+        shutil.copy(DATA / f"pitch{n}.png", folder / "b.png")
         out = tmp_path / f"w{n}.jsonl"
         p = procs.python("-m", "services.vision", "--batch", str(folder), "--out", str(out), "--pitch", str(n),
-                         "--calibration", str(SHARED / "data"), "--auto", "--no-thresholds")
+                         "--calibration", str(DATA), "--auto", "--no-thresholds")
         assert p.wait(60) == 0, p.stderr.read().decode()
         robots, ball = REAL[n]
         for line in out.read_text().splitlines():
@@ -196,8 +196,8 @@ def test_searches_run_in_a_child_process_and_apply_between_frames():
 
     from services.vision.worker import SearchWorker
 
-    img = cv2.imread(str(SHARED / "data" / "pitch1.png"))
-    pitch = load_pitch(1, SHARED / "data")
+    img = cv2.imread(str(DATA / "pitch1.png"))
+    pitch = load_pitch(1, DATA)
     vision = Vision(VisionConfig.from_pitch(pitch, thresholds={}))
     auto = autocal.AutoCalibration(retry=3)
     worker = SearchWorker()

@@ -12,10 +12,9 @@ from schemas import codec
 from schemas.messages import HsvRange, VisionCalibration
 from services.vision import calibration as C
 from services.vision.pipeline import Vision, VisionConfig
-from tests.conftest import SHARED
+from tests.conftest import DATA
 from venus.pitch import load_pitch, pitch_from_files, read_original, undistort_normalised
 
-DATA = SHARED / "data"
 YELLOW_CENTRE = (237, 314)  # the centre spot of the plate at the lower left of pitch0.png
 BALL = (599, 313)  # the red ball at the right of pitch0.png
 

@@ -16,14 +16,14 @@ import pytest
 from schemas import keys
 from schemas.messages import CameraFrame
 from services.vision import calibration as C
-from tests.conftest import SHARED, free_port, wait_port
+from tests.conftest import DATA, free_port, wait_port
 from venus import bus
 from venus.pitch import load_pitch, read_original
 
 from playwright import sync_api  # noqa: E402  (requirements.lock; drives Debian's chromium)
 CHROMIUM = "/usr/bin/chromium"
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
-FRAME = SHARED / "data" / "pitch0.png"
+FRAME = DATA / "pitch0.png"
 YELLOW_CENTRE = (237, 314)  # the centre spot of the plate at the lower left of pitch0.png
 
 MASK_AT = """([x, y]) => {
@@ -48,7 +48,7 @@ def browser(tmp_path_factory):
 
 def files_copy(folder):
     folder.mkdir(parents=True, exist_ok=True)
-    for p in (SHARED / "data").glob("*0.txt"):
+    for p in (DATA).glob("*0.txt"):
         shutil.copy(p, folder)
     return folder
 

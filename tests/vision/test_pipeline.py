@@ -11,7 +11,7 @@ from schemas.messages import Ball, GroundTruth, Robot
 from services.sim import scenes
 from services.sim.render import RenderOptions, Renderer
 from services.vision.pipeline import Vision, VisionConfig
-from tests.conftest import ROOT, SHARED
+from tests.conftest import ROOT, DATA
 from venus.pitch import load_pitch
 
 @pytest.fixture(scope="module")
@@ -99,7 +99,7 @@ TUNED = ROOT / "services" / "vision" / "tuned"  # the thresholds tuned by hand o
 
 @pytest.mark.parametrize("n", [0, 1])
 def test_real_frame_identities_and_ball(n):
-    img = cv2.imread(str(SHARED / "data" / f"pitch{n}.png"))
+    img = cv2.imread(str(DATA / f"pitch{n}.png"))
     pitch = load_pitch(n, TUNED)  # the per-pitch calibration the service loads (--calibration)
     assert pitch.files.colors != load_pitch(n).files.colors  # not the original thresholds
     world = Vision(VisionConfig.from_pitch(pitch)).process(img, 1)

@@ -4,10 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.conftest import SHARED
+from tests.conftest import DATA
 from venus import pitch as P
-
-DATA = SHARED / "data"
 
 
 @pytest.mark.parametrize("n", [0, 1])

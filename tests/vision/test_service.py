@@ -11,13 +11,13 @@ import numpy as np
 
 from schemas import keys
 from schemas.messages import CameraFrame, VisionCalibration, VisionControl, WorldState
-from tests.conftest import PY, ROOT, SHARED
+from tests.conftest import PY, ROOT, DATA
 from venus import bus
 
 
 def test_batch_mode_writes_one_world_per_frame(tmp_path, procs):
-    shutil.copy(SHARED / "data" / "pitch0.png", tmp_path / "a.png")
-    shutil.copy(SHARED / "data" / "pitch1.png", tmp_path / "b.png")
+    shutil.copy(DATA / "pitch0.png", tmp_path / "a.png")
+    shutil.copy(DATA / "pitch1.png", tmp_path / "b.png")
     (tmp_path / "c.png").write_bytes(b"not an image")
     out = tmp_path / "world.jsonl"
     p = procs.python("-m", "services.vision", "--batch", str(tmp_path), "--out", str(out))
@@ -29,7 +29,7 @@ def test_batch_mode_writes_one_world_per_frame(tmp_path, procs):
 
 def test_service_over_zenoh_survives_bad_frames(router, procs):
     proc = procs.python("-m", "services.vision", "--source", "zenoh", "--feed-hz", "50", *router.argv())
-    img = cv2.imread(str(SHARED / "data" / "pitch0.png"))
+    img = cv2.imread(str(DATA / "pitch0.png"))
     ok, jpg = cv2.imencode(".jpg", img)
     worlds, feeds, cals, beats = [], [], [], []
     with bus.Node("probe", router.options(), heartbeat=False, handle_signals=False) as node:
@@ -75,7 +75,7 @@ def test_service_over_zenoh_survives_bad_frames(router, procs):
 def test_service_camera_that_vanishes_and_comes_back(router, procs, tmp_path):
     """A real OpenCV source (a video file as the camera's device) that goes away and returns:
     the service counts the loss in its heartbeat, reopens it and goes on."""
-    img = cv2.imread(str(SHARED / "data" / "pitch0.png"))
+    img = cv2.imread(str(DATA / "pitch0.png"))
     path = tmp_path / "cam.avi"
     w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 30, (640, 480))
     for _ in range(40):
@@ -124,9 +124,9 @@ def test_service_auto_calibrates_off_its_frame_loop_over_zenoh(router, procs):
     from tests.vision.test_pipeline import REAL
 
     proc = procs.python("-m", "services.vision", "--source", "zenoh", "--feed-hz", "0", "--pitch", "1",
-                        "--calibration", str(SHARED / "data"), "--auto", "--no-thresholds", "--auto-retry", "8",
+                        "--calibration", str(DATA), "--auto", "--no-thresholds", "--auto-retry", "8",
                         *router.argv())
-    img = cv2.imread(str(SHARED / "data" / "pitch1.png"))
+    img = cv2.imread(str(DATA / "pitch1.png"))
     robots, ball = REAL[1]
     png = {False: cv2.imencode(".png", without_ball(img, *ball))[1].tobytes(), True: cv2.imencode(".png", img)[1].tobytes()}
     worlds, cals, beats = [], [], []
@@ -186,7 +186,7 @@ def test_service_applies_a_pitch_geometry_sent_over_zenoh(router, procs):
     from venus.pitch import PLATE_HEIGHT_M, load_pitch
 
     proc = procs.python("-m", "services.vision", "--source", "zenoh", "--feed-hz", "0", *router.argv())
-    jpg = cv2.imencode(".jpg", cv2.imread(str(SHARED / "data" / "pitch0.png")))[1].tobytes()
+    jpg = cv2.imencode(".jpg", cv2.imread(str(DATA / "pitch0.png")))[1].tobytes()
     pitch = load_pitch(0)
     outline = pitch.geometry_px["pitch"]
     shifted = [(x + 20, y) for x, y in outline]

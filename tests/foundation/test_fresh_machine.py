@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import os
 import re
-import subprocess
 import shutil
+import subprocess
+from pathlib import Path
 
 from tests.conftest import DATA, ROOT
 from venus.pitch import BUNDLED
@@ -64,7 +65,8 @@ def test_the_sample_data_is_in_the_repo_and_the_bundled_calibration_is_the_origi
 def test_no_file_of_the_repo_reads_outside_the_clone():
     files = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
     outside = re.compile(r"\.\./shared|/work/|parents?\[\d+\]\s*/\s*['\"]shared['\"]|parent\s*/\s*['\"]shared['\"]")
-    code = [f for f in files if re.search(r"(\.(py|sh|json5?|ya?ml|c|cpp|h|txt|toml|cmake)|Makefile|/run)$", f)]
+    this = Path(__file__).resolve().relative_to(ROOT).as_posix()  # it names the patterns
+    code = [f for f in files if f != this and re.search(r"(\.(py|sh|json5?|ya?ml|c|cpp|h|txt|toml|cmake)|Makefile|/run)$", f)]
     hits = [f"{f}:{n}" for f in code if (ROOT / f).exists()
             for n, line in enumerate((ROOT / f).read_text(errors="replace").splitlines(), 1) if outside.search(line)]
     assert code and not hits, hits

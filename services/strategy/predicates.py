@@ -13,7 +13,8 @@ Point = tuple[float, float]
 BALL_RANGE_M = 0.15  # hasBallInRange: the ball within 15 cm of a robot's centre
 
 
-def is_safe_kick(source: Point, target: Point, defenders: Iterable[Point], angle: float) -> bool:
+def is_safe_kick(source: Point, target: Point, defenders: Iterable[Point], angle: float,
+                 clearance: float = 0.0) -> bool:
     """isSafeKick: the intended trajectory source -> target, and for each defending robot the
     vector source -> defender; the angle between the two comes from their dot product. The kick
     is safe when that angle is at least `angle` [rad] for every defender that can meet the ball
@@ -21,6 +22,10 @@ def is_safe_kick(source: Point, target: Point, defenders: Iterable[Point], angle
     path. (The section says "less than a certain angle"; taken literally a kick would be safe
     only straight at a defender, so the comparison is the one that makes the method useful.)
     A target at the source is never a safe kick.
+
+    `clearance` [m] (0: the section's test alone) also rules out a defender whose centre is
+    nearer than that to the path: a fixed angle lets a ball through a robot close by (12
+    degrees is only 6 cm at 30 cm), so the strategy passes a robot's radius plus the ball's.
     """
     tx, ty = target[0] - source[0], target[1] - source[1]
     reach = math.hypot(tx, ty)
@@ -35,6 +40,8 @@ def is_safe_kick(source: Point, target: Point, defenders: Iterable[Point], angle
         if along <= 0.0 or along > reach:
             continue  # behind the kicker, or past the target: it cannot meet the ball
         if along / dist > cos_limit:  # cos(angle to the path) > cos(limit): inside the cone
+            return False
+        if clearance > 0.0 and abs(dx * ty - dy * tx) / reach < clearance:  # in the ball's way
             return False
     return True
 

@@ -21,6 +21,14 @@ def test_is_safe_kick_takes_the_angle_as_a_parameter():
     assert not is_safe_kick(source, target, [(0.5, 0.9), (0.6, 0.01)], 10 * DEG)
 
 
+def test_is_safe_kick_with_a_clearance_rules_out_a_robot_close_to_the_path():
+    source, target = (0.0, 0.0), (1.0, 0.0)
+    near = (0.3, 0.3 * math.tan(13 * DEG))  # 13 degrees off, but only 7 cm from the path
+    assert is_safe_kick(source, target, [near], 12 * DEG)
+    assert not is_safe_kick(source, target, [near], 12 * DEG, clearance=0.14)
+    assert is_safe_kick(source, target, [(0.8, 0.3)], 12 * DEG, clearance=0.14)
+
+
 def test_is_safe_kick_ignores_defenders_behind_the_kicker_or_past_the_target():
     source, target = (0.0, 0.0), (1.0, 0.0)
     assert is_safe_kick(source, target, [(-0.4, 0.0)], 30 * DEG)  # behind

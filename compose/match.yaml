@@ -1,0 +1,34 @@
+# A simulated match on one laptop: the router, the simulator (four robots, each running its own
+# firmware behind a pty), one gateway per robot (with the simulated robots' calibration), vision on
+# the simulator's camera, and four strategy instances: ours and our team mate (yellow, the state
+# machine of the specification's 3.4) against two chasers (blue).
+# `venus launch compose/match.yaml`, then e.g. `venus topic echo strategy/yellow-green/status`.
+roles:
+  laptop:
+    - name: router
+      module: services.router
+      args: [--listen, "tcp/127.0.0.1:7447"]
+      delay_s: 0.5
+    - name: sim
+      module: services.sim
+      args: [--start]            # add --fast-firmware (--speed N) for the host build
+      session: true
+      delay_s: 1.0
+    - {name: gateway-yellow-green, module: services.arduino_gateway, session: true,
+       args: [--robot, yellow-green, --port, sim, --calibration, services/arduino_gateway/robots/sim.yaml]}
+    - {name: gateway-yellow-pink, module: services.arduino_gateway, session: true,
+       args: [--robot, yellow-pink, --port, sim, --calibration, services/arduino_gateway/robots/sim.yaml]}
+    - {name: gateway-blue-green, module: services.arduino_gateway, session: true,
+       args: [--robot, blue-green, --port, sim, --calibration, services/arduino_gateway/robots/sim.yaml]}
+    - {name: gateway-blue-pink, module: services.arduino_gateway, session: true,
+       args: [--robot, blue-pink, --port, sim, --calibration, services/arduino_gateway/robots/sim.yaml]}
+    - name: vision
+      module: services.vision
+      args: [--source, zenoh, --pitch, "0"]
+      session: true
+    - {name: strategy-yellow-green, module: services.strategy, session: true, args: [--robot, yellow-green]}
+    - {name: strategy-yellow-pink, module: services.strategy, session: true, args: [--robot, yellow-pink]}
+    - {name: strategy-blue-green, module: services.strategy, session: true,
+       args: [--robot, blue-green, --behaviour, chaser]}
+    - {name: strategy-blue-pink, module: services.strategy, session: true,
+       args: [--robot, blue-pink, --behaviour, chaser]}

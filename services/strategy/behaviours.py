@@ -105,6 +105,8 @@ class Commander:
             kw["grabber"] = self._grabber_field(kw["grabber"], now)
         if kw.get("kick", "none") != "none":
             self.grabber, self.grabber_t, self.grabber_cut = "open", now, False  # the kick opens it
+        elif not self.grabber_settled(now) and kw.get("grabber", "none") == "none":
+            self.grabber_cut = True  # the move ends with a stop-all, which may cut the grabber short
         self.moving = False
         return self._cmd(stamp_ns, self.cfg.primitive_lease_ms, **kw)
 

@@ -25,8 +25,8 @@ from schemas.messages import MotionCommand, Referee, RobotStatus, StrategyStatus
 from services.strategy import plans as P
 from services.strategy import predicates as pr
 from services.strategy import scene as S
-from services.strategy.behaviours import (Behaviour, Commander, Context, DriveGrab, Grab, Kick, PushShot, bearing,
-                                          ctx_turn, in_mouth, wrap)
+from services.strategy.behaviours import (GRABBER_TRAVEL_S, Behaviour, Commander, Context, DriveGrab, Grab, Kick,
+                                          PushShot, bearing, ctx_turn, in_mouth, wrap)
 from services.strategy.config import StrategyConfig
 from services.strategy.geometry import Geometry
 from services.strategy.planner import PLANNERS
@@ -150,8 +150,11 @@ class Strategy:
         the mouth is not believed."""
         if status is None or not status.valid or not status.ball_sensor_stamp_ns:
             return None
-        if now - status.ball_sensor_stamp_ns * 1e-9 > self.cfg.sensor_max_age_s:
+        read_at = status.ball_sensor_stamp_ns * 1e-9
+        if now - read_at > self.cfg.sensor_max_age_s:
             return None
+        if read_at < self.cmd.grabber_t + GRABBER_TRAVEL_S:
+            return None  # read before the grabber last moved: it says nothing about now
         if status.ball_sensor and world.ball.visible:
             me = next(r for r in world.robots if r.robot_id == self.cfg.robot)
             mx, my = me.x + 0.14 * math.cos(me.heading), me.y + 0.14 * math.sin(me.heading)
@@ -240,6 +243,8 @@ class VenusBrain:
                     self.retry_at = now + GRAB_RETRY_S
             u = float(P.evaluate(plan.terms, scene.me.xy)[0])
             return Decision(row.state, b.action, u, b.target), True
+        if holding(self.core, scene) and plan.grabber == "open":
+            plan.grabber = "none"  # never let go of the ball but to kick it
         hold = plan.satisfied is not None and self._satisfied(plan, scene, now)
         u = self.planner.drive(ctx, plan, hold)
         what = plan.action + (" (satisfied)" if hold else "")

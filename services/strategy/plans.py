@@ -16,6 +16,7 @@ from typing import Callable
 import numpy as np
 
 from venus import fields as F
+from services.strategy.behaviours import spin_for
 from services.strategy.config import StrategyConfig
 from services.strategy.scene import Body, Facts, Point, Scene
 
@@ -246,9 +247,15 @@ def position(state: str) -> Callable:
         if facts.venus_has_ball:
             terms = base_terms(scene, cfg) + [shadow_term(f"goal_shadow{k + 1}", goal, e.xy, scene, cfg)
                                               for k, e in enemies]
-            spot = push_spot(scene)
+            spot = (goal[0] + scene.side * 0.7, max(-0.3, min(0.3, me.y)))
             terms.append(anchor_term(spot, cfg))
-            return Plan(state, "carry the ball out of the goal's shadows, towards the goal", terms, face=goal,
+            # holonomic: travel towards the goal already turned the way the spin kick starts, the
+            # ball (and the enemies chasing it) on the far side from the goal
+            _, h0 = spin_for(scene, goal, cfg)
+            face = (me.x + math.cos(h0), me.y + math.sin(h0))
+            if abs(me.x - scene.own_goal[0]) < 0.9:  # near our own goal the ball faces away from it
+                face = goal
+            return Plan(state, "carry the ball out of the goal's shadows, turned for the kick", terms, face=face,
                         grabber="close", target=spot, droppable=[f"goal_shadow{k + 1}" for k, _ in by_distance])
         if threatened(scene):
             terms = base_terms(scene, cfg) + [block_term("block", scene.own_goal, scene.ball.xy, cfg.fields.goal_block_amp, cfg)]

@@ -1,10 +1,11 @@
-"""The `venus` command: `venus topic ...`, `venus launch ...`, `venus demo`."""
+"""The `venus` command: `venus topic ...`, `venus launch ...`, `venus demo`, `venus record|play|info`."""
 from __future__ import annotations
 
 import argparse
 import sys
 
 from venus import demo, launch, topic
+from venus.bag import info, play, record
 from venus.logs import setup_logging
 
 
@@ -14,6 +15,9 @@ def build_parser() -> argparse.ArgumentParser:
     topic.add_parsers(sub)
     launch.add_parser(sub)
     demo.add_parser(sub)
+    record.add_parser(sub)
+    play.add_parser(sub)
+    info.add_parser(sub)
     return parser
 
 

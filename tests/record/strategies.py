@@ -20,8 +20,8 @@ def _ints(t: I.IntType) -> st.SearchStrategy:
     return st.integers(lo, hi)
 
 
-def _floats(t: I.FloatType) -> st.SearchStrategy:
-    bounded = any(b is not None for b in (t.ge, t.gt, t.le, t.lt))
+def _floats(t: I.FloatType, finite: bool) -> st.SearchStrategy:
+    bounded = finite or any(b is not None for b in (t.ge, t.gt, t.le, t.lt))
     lo = t.ge if t.ge is not None else t.gt
     hi = t.le if t.le is not None else t.lt
     values = st.floats(min_value=lo, max_value=hi, exclude_min=t.gt is not None, exclude_max=t.lt is not None,
@@ -30,16 +30,16 @@ def _floats(t: I.FloatType) -> st.SearchStrategy:
     return values.map(lambda v: math.nan if v != v else v)
 
 
-def strategy(t: I.Type) -> st.SearchStrategy:
+def strategy(t: I.Type, finite: bool = False) -> st.SearchStrategy:
     if isinstance(t, I.StructType):
-        fields = {f.name: strategy(f.type) for f in t.fields}
+        fields = {f.name: strategy(f.type, finite) for f in t.fields}
         return st.fixed_dictionaries(fields).map(lambda kw: t.cls(**kw))
     if isinstance(t, I.BoolType):
         return st.booleans()
     if isinstance(t, I.IntType):
         return _ints(t)
     if isinstance(t, I.FloatType):
-        return _floats(t)
+        return _floats(t, finite)
     if isinstance(t, I.StrType):
         return st.text(min_size=t.min_length or 0, max_size=t.max_length if t.max_length is not None else 20)
     if isinstance(t, I.BytesType):
@@ -49,18 +49,19 @@ def strategy(t: I.Type) -> st.SearchStrategy:
     if isinstance(t, I.LiteralType):
         return st.sampled_from(t.values)
     if isinstance(t, I.UnionType):
-        return st.one_of([strategy(x) for x in t.types])
+        return st.one_of([strategy(x, finite) for x in t.types])
     if isinstance(t, I.ListType):
-        return st.lists(strategy(t.item_type), max_size=5)
+        return st.lists(strategy(t.item_type, finite), max_size=5)
     if isinstance(t, I.TupleType):
-        return st.tuples(*(strategy(x) for x in t.item_types))
+        return st.tuples(*(strategy(x, finite) for x in t.item_types))
     if isinstance(t, I.VarTupleType):
-        return st.lists(strategy(t.item_type), max_size=5).map(tuple)
+        return st.lists(strategy(t.item_type, finite), max_size=5).map(tuple)
     if isinstance(t, I.DictType):
-        return st.dictionaries(strategy(t.key_type), strategy(t.value_type), max_size=4)
+        return st.dictionaries(strategy(t.key_type, finite), strategy(t.value_type, finite), max_size=4)
     raise TypeError(f"no strategy for {t!r}: teach tests/record/strategies.py this type")
 
 
 @lru_cache(maxsize=None)
-def messages(msg_type: type) -> st.SearchStrategy:
-    return strategy(I.type_info(msg_type))
+def messages(msg_type: type, finite: bool = False) -> st.SearchStrategy:
+    """Any valid message of the type; `finite`: no NaN or infinity anywhere."""
+    return strategy(I.type_info(msg_type), finite)

@@ -18,6 +18,7 @@ from pathlib import Path
 import zenoh
 
 from schemas import keys
+from schemas.messages import VisionControl, now_ns
 from venus import bus
 from venus.bag import progress
 from venus.bag.topics import NOT_BY_DEFAULT, TopicError, resolve_subscriptions
@@ -76,6 +77,10 @@ class Recorder:
         self._subs = [node.session.declare_subscriber(k, self._on_sample) for _, k in subscriptions]
         self._thread = threading.Thread(target=self._write_loop, name="record-writer", daemon=True)
         self._thread.start()
+        if any(t is keys.VISION_CALIBRATION for t, _ in subscriptions):
+            # vision publishes its calibration when it changes and when asked (an empty
+            # vision_control): ask, so the recording starts with the calibration in force
+            node.publisher(keys.VISION_CONTROL).put(VisionControl(stamp_ns=now_ns()))
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)

@@ -3,6 +3,7 @@
     python -m services.sim                        # AVR firmware in simavr, real time, 30 Hz camera
     python -m services.sim --fast-firmware --speed 4 --fps 60
     python -m services.sim --firmware none --start
+    python -m services.sim --camera-profile recording   # frames like the lab's recordings
 
 Each robot's serial port is a pty behind a stable symlink (`--link-dir`, default
 /tmp/venus-sim/<namespace>/<robot>), published on sim/board/<robot> for its gateway. Frames go
@@ -57,6 +58,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--match-s", type=float, default=600.0, help="match length in seconds (default 600)")
     p.add_argument("--left-team", choices=("yellow", "blue"), default="yellow", help="who defends the left goal")
     p.add_argument("--no-render", action="store_true", help="publish ground truth only, no frames")
+    p.add_argument("--camera-profile", choices=("clean", "recording"), default="clean",
+                   help="clean: the renderer's frames as JPEG 80 (default); recording: like the lab's "
+                        "recordings (interlaced, washed out, colours drifting, heavy JPEG; camera_profile.py)")
     p.add_argument("--ideal-motors", action="store_true", help="no dead band, spread or acceleration limit")
     p.add_argument("--battery-drain", type=float, default=0.0, metavar="FRACTION_PER_S",
                    help="speed lost per second of driving, e.g. 0.0004 (about 20%% over a match; default off)")
@@ -87,7 +91,8 @@ def main(argv: list[str] | None = None) -> int:
                           height=args.height, speed=args.speed, firmware=args.firmware, elf=args.elf,
                           link_dir=args.link_dir, seed=args.seed, match_s=args.match_s,
                           left_team=args.left_team, render=not args.no_render, start=args.start,
-                          ideal_motors=args.ideal_motors, battery_drain_per_s=args.battery_drain)
+                          ideal_motors=args.ideal_motors, battery_drain_per_s=args.battery_drain,
+                          camera_profile=args.camera_profile)
     with bus.Node("sim", session_options(args)) as node:
         SimService(node, opts).run()
     return 0

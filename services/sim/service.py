@@ -19,6 +19,7 @@ import numpy as np
 from schemas import keys
 from schemas.messages import CameraFrame, SimBoard, SimControl, now_ns
 from services.sim.boards import Boards, BoardSpec
+from services.sim.camera_profile import ProfiledCamera
 from services.sim.engine import SimConfig, Simulation
 from services.sim.field import Field
 from services.sim.motors import MotorParams
@@ -48,6 +49,7 @@ class ServiceOptions:
     start: bool = False  # start the match (kick-off) at once
     ideal_motors: bool = False
     battery_drain_per_s: float = 0.0
+    camera_profile: str = "clean"  # or "recording" (services/sim/camera_profile.py)
 
 
 class SimService:
@@ -61,6 +63,8 @@ class SimService:
                                         match_s=opts.match_s, left_team=opts.left_team), pitch=self.pitch)
         self.rng = np.random.default_rng(opts.seed + 1)
         self.renderer = Renderer(self.pitch, self.sim.world.field, RenderOptions(seed=opts.seed + 7)) if opts.render else None
+        self.camera = (ProfiledCamera(self.pitch, opts.camera_profile, seed=opts.seed, field_m=self.sim.world.field)
+                       if opts.render and opts.camera_profile != "clean" else None)
         self.boards: Boards | None = None
         if opts.firmware != "none":
             spec = BoardSpec(kind=opts.firmware, speed=opts.speed if opts.firmware == "host" else 1.0,
@@ -123,14 +127,18 @@ class SimService:
         self.truth_pub.put(truth)
         if self.renderer is None:
             return
-        frame = self.renderer.render(truth, self.rng)
-        ok, jpeg = cv2.imencode(".jpg", frame.image, [cv2.IMWRITE_JPEG_QUALITY, self.opts.jpeg_quality])
-        if not ok:
-            self.node.counters.add("sim.jpeg_errors")
-            return
-        h, w = frame.image.shape[:2]
+        w, h = self.pitch.camera.size
+        if self.camera is not None:  # a camera profile: its own JPEG
+            data = self.camera.shoot(truth, truth.sim_time_s).jpeg
+        else:
+            frame = self.renderer.render(truth, self.rng)
+            ok, jpeg = cv2.imencode(".jpg", frame.image, [cv2.IMWRITE_JPEG_QUALITY, self.opts.jpeg_quality])
+            if not ok:
+                self.node.counters.add("sim.jpeg_errors")
+                return
+            data = jpeg.tobytes()
         self.frame_pub.put(CameraFrame(stamp_ns=stamp, camera_id=self.opts.camera_id, seq=self.frame_seq,
-                                       width_px=w, height_px=h, encoding="jpeg", data=jpeg.tobytes()))
+                                       width_px=w, height_px=h, encoding="jpeg", data=data))
         self.frame_seq += 1
 
     def _publish_boards(self, now: float) -> None:

@@ -5,7 +5,7 @@ import argparse
 import sys
 
 from schemas import jsonschema
-from schemas.keys import TOPICS, default_namespace
+from schemas.keys import TOPICS, alive_pattern, default_namespace
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -30,6 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     for t in TOPICS:
         rate = f"{t.rate_hz:g} Hz" if t.rate_hz else "events"
         print(f"{t.pattern(args.namespace):45} {t.type.__name__:15} {rate:8} {t.publisher}")
+    print(f"{alive_pattern(args.namespace):45} {'(liveliness)':15} {'token':8} every service")
     return 0
 
 

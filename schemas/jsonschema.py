@@ -7,7 +7,7 @@ from pathlib import Path
 import msgspec
 
 from schemas.keys import TOPICS
-from schemas.messages import ALL_MESSAGES, Message
+from schemas.messages import ALL_MESSAGES, REQUIRED_ON_WIRE, Message
 
 JSON_DIR = Path(__file__).resolve().parent / "json"
 
@@ -15,6 +15,11 @@ JSON_DIR = Path(__file__).resolve().parent / "json"
 def schema_of(msg_type: type[Message]) -> dict:
     (schema,), components = msgspec.json.schema_components([msg_type], ref_template="#/$defs/{name}")
     body = dict(components[msg_type.__name__])
+    body["required"] = sorted(set(body.get("required", [])) | set(REQUIRED_ON_WIRE))
+    props = dict(body["properties"])
+    for name in REQUIRED_ON_WIRE:  # required on the wire, and more than 0 (codec.decode)
+        props[name] = {**props[name], "minimum": 1}
+    body["properties"] = props
     defs = {k: v for k, v in components.items() if k != msg_type.__name__}
     doc = {
         "$schema": "https://json-schema.org/draft/2020-12/schema",

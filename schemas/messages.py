@@ -1,18 +1,21 @@
 """Every message Venus sends over Zenoh, as typed msgspec Structs.
 
-Conventions (see schemas/README.md):
-- SI units (metres, radians, seconds, metres per second) unless the field name says otherwise
-  (`_ms`, `_cm`, `_deg`, `_px`, `_pct`, `_ns`).
+Conventions (see schemas/README.md, which also states the control contract):
+- SI units (metres, radians, seconds, metres per second, radians per second) unless the field
+  name says otherwise (`_ms`, `_cm`, `_deg`, `_px`, `_pct`, `_ns`). Every field's meaning and
+  unit is in its `description`, which the JSON Schemas (schemas/json/) carry.
 - Pitch frame: origin at the centre spot, x towards the goal on the camera's right, y towards the
   top of the image, heading anticlockwise from +x.
 - Every message carries `stamp_ns` (the capture time of the data it rests on, UNIX epoch
   nanoseconds, `time.time_ns()`), `valid` and `schema_version`.
-- On the wire: a MessagePack map with string keys, every field present. Fields are only ever
-  added (with a default); a retired field is renamed `..._deprecated`, never reused. Decoders
-  ignore unknown fields, so an older reader keeps working.
+- On the wire: a MessagePack map with string keys. A writer sends every field (this encoder
+  does); a reader fills a missing field with its default, except the required ones: `stamp_ns`
+  (every message: missing or 0 is refused), `MotionCommand.source` and `SimControl.action`,
+  whose defaults could do harm. Fields are only ever added (with a default); a retired field is
+  renamed `..._deprecated`, never reused. Decoders ignore unknown fields, so an older reader keeps
+  working.
 """
-from __future__ import annotations
-
+import math
 import time
 from typing import Annotated, Literal
 
@@ -28,18 +31,29 @@ UnitFloat = Annotated[float, Meta(ge=0.0, le=1.0)]
 NonNeg = Annotated[int, Meta(ge=0)]
 
 
+def doc(tp, text: str, **constraints):
+    """A field type with its meaning and unit (the JSON Schema's `description`) and its limits."""
+    return Annotated[tp, Meta(description=text, **constraints)]
+
+
 def now_ns() -> int:
     """The wall clock in UNIX nanoseconds, the clock every `stamp_ns` uses."""
     return time.time_ns()
+
+
+REQUIRED_ON_WIRE = ("stamp_ns",)  # besides the fields without a default (codec.decode checks)
 
 
 class Message(Struct, kw_only=True, omit_defaults=False, forbid_unknown_fields=False):
     """Base of every message: capture time, validity and schema version."""
 
     # A type whose layout changes redefines this default in its own class body.
-    schema_version: int = 1
-    stamp_ns: NonNeg = 0
-    valid: bool = True
+    schema_version: doc(int, "layout version of this message type; bumped when a field's meaning changes") = 1
+    stamp_ns: doc(int, "capture time of the data this message rests on, UNIX epoch nanoseconds "
+                       "(time.time_ns()); required on the wire, and > 0 (the bus stamps a message "
+                       "published with 0 at publication)", ge=0) = 0
+    valid: doc(bool, "false: the publisher says the content is not to be trusted (e.g. link down, no frame); "
+                     "a reader keeps its last valid state") = True
 
     @classmethod
     def type_name(cls) -> str:
@@ -52,43 +66,49 @@ class Message(Struct, kw_only=True, omit_defaults=False, forbid_unknown_fields=F
 class CameraFrame(Message, kw_only=True):
     """One image from a camera (or the simulator's renderer, or vision's annotated feed)."""
 
-    camera_id: str = "cam0"
-    seq: NonNeg = 0
-    width_px: NonNeg = 0
-    height_px: NonNeg = 0
-    encoding: Literal["jpeg", "png", "bgr8"] = "jpeg"
-    data: bytes = b""
+    camera_id: doc(str, "which camera, as in the key camera/{camera}/frame") = "cam0"
+    seq: doc(NonNeg, "frame counter of this camera, +1 a frame (a gap = frames lost)") = 0
+    width_px: doc(NonNeg, "image width, pixels") = 0
+    height_px: doc(NonNeg, "image height, pixels") = 0
+    encoding: doc(Literal["jpeg", "png", "bgr8"], "jpeg or png: `data` is the file's bytes; bgr8: "
+                  "height x width x 3 bytes, row-major, blue green red") = "jpeg"
+    data: doc(bytes, "the image (MessagePack bin)") = b""
 
 
 # --------------------------------------------------------------------------- world
 
 
 class Ball(Struct, kw_only=True, omit_defaults=False):
-    x: float = 0.0
-    y: float = 0.0
-    vx: float = 0.0
-    vy: float = 0.0
-    visible: bool = False
-    imaginary: bool = False  # placed along the heading of the robot hiding it
-    px: float = 0.0  # position in the raw (distorted) image, pixels
-    py: float = 0.0
+    """The ball in the pitch frame."""
+
+    x: doc(float, "centre, pitch frame, metres") = 0.0
+    y: doc(float, "centre, pitch frame, metres") = 0.0
+    vx: doc(float, "velocity along x, m/s (vision: filtered from its positions)") = 0.0
+    vy: doc(float, "velocity along y, m/s") = 0.0
+    visible: doc(bool, "seen in this frame; false: x, y are the last known (or imaginary) position") = False
+    imaginary: doc(bool, "not seen, and placed by vision just ahead of the robot hiding it (along that "
+                         "robot's heading, where its grabber would hold it), as the original system did") = False
+    px: doc(float, "centre in the raw (distorted) camera image, pixels from the left (0 when unknown)") = 0.0
+    py: doc(float, "centre in the raw (distorted) camera image, pixels from the top (0 when unknown)") = 0.0
 
 
 class Robot(Struct, kw_only=True, omit_defaults=False):
     """One robot, identified by its plate: team (centre spot) and marker (the three corners)."""
 
-    team: Team = "yellow"
-    marker: Marker = "green"
-    x: float = 0.0
-    y: float = 0.0
-    heading: float = 0.0
-    vx: float = 0.0
-    vy: float = 0.0
-    omega: float = 0.0  # rad/s, anticlockwise positive
-    visible: bool = False  # found in this frame (else: last known position)
-    ghost: bool = False  # lifted off the pitch: strategy ignores it
-    px: float = 0.0
-    py: float = 0.0
+    team: doc(Team, "the plate's centre spot colour") = "yellow"
+    marker: doc(Marker, "the colour of the plate's corner spots") = "green"
+    x: doc(float, "plate centre, pitch frame, metres") = 0.0
+    y: doc(float, "plate centre, pitch frame, metres") = 0.0
+    heading: doc(float, "where the robot's front (its grabber) points, radians anticlockwise from +x, "
+                        "-pi..pi") = 0.0
+    vx: doc(float, "velocity along x, m/s") = 0.0
+    vy: doc(float, "velocity along y, m/s") = 0.0
+    omega: doc(float, "turn rate, rad/s, anticlockwise positive") = 0.0
+    visible: doc(bool, "found in this frame (else: its last known position)") = False
+    ghost: doc(bool, "lifted off the pitch, off the pitch, or not seen for a while: still listed at its "
+                     "last position, but strategy ignores it (drawn in blue on vision's feed)") = False
+    px: doc(float, "plate centre in the raw (distorted) camera image, pixels from the left") = 0.0
+    py: doc(float, "plate centre in the raw (distorted) camera image, pixels from the top") = 0.0
 
     @property
     def robot_id(self) -> str:
@@ -103,21 +123,21 @@ def robot_id(team: str, marker: str) -> str:
 class WorldState(Message, kw_only=True):
     """What vision sees in one frame; `stamp_ns` is the frame's capture time."""
 
-    frame_seq: NonNeg = 0
-    camera_id: str = "cam0"
-    latency_ns: NonNeg = 0  # capture -> publication, processing included
-    undistorted: bool = True
-    ball: Ball = field(default_factory=Ball)
-    robots: list[Robot] = field(default_factory=list)
+    frame_seq: doc(NonNeg, "the camera frame's seq") = 0
+    camera_id: doc(str, "the camera the frame came from") = "cam0"
+    latency_ns: doc(NonNeg, "capture -> publication, processing included, nanoseconds") = 0
+    undistorted: doc(bool, "positions were corrected for lens distortion") = True
+    ball: doc(Ball, "the ball") = field(default_factory=Ball)
+    robots: doc(list[Robot], "the four robots (each identity once), found or not") = field(default_factory=list)
 
 
 class GroundTruth(Message, kw_only=True):
     """The simulator's exact world at `stamp_ns` (simulated time mapped to wall time)."""
 
-    sim_time_s: float = 0.0
-    ball: Ball = field(default_factory=Ball)
-    robots: list[Robot] = field(default_factory=list)
-    grabbing: list[str] = field(default_factory=list)  # robot ids holding the ball
+    sim_time_s: doc(float, "simulated time since the simulator started, seconds") = 0.0
+    ball: doc(Ball, "the ball, exact") = field(default_factory=Ball)
+    robots: doc(list[Robot], "every robot, exact; ghost: lifted off the pitch") = field(default_factory=list)
+    grabbing: doc(list[str], "ids of the robots holding the ball in their grabber") = field(default_factory=list)
 
 
 # --------------------------------------------------------------------------- control
@@ -128,62 +148,109 @@ Kick = Literal["none", "clockwise", "anticlockwise"]
 PRIORITY_STRATEGY = 10
 PRIORITY_TELEOP = 50
 PRIORITY_ESTOP = 100
+DEADMAN_MS = 250  # the gateway's cap on a velocity command's lease (its --deadman-ms)
+
+# Why a gateway refused a command: the keys of RobotStatus.refused (append-only).
+REFUSED_UNDECODABLE = "undecodable"  # not a MessagePack map
+REFUSED_MISSING_FIELD = "missing_field"  # a required field absent (stamp_ns, source)
+REFUSED_INVALID = "invalid"  # a wrong type, a value out of range, or a contradiction (see check_command)
+REFUSED_STALE = "stale"  # too old by its stamp_ns, or valid: false
+REFUSED_LOWER_PRIORITY = "lower_priority"  # well-formed, but another source is in control
+REFUSAL_REASONS = (REFUSED_UNDECODABLE, REFUSED_MISSING_FIELD, REFUSED_INVALID, REFUSED_STALE,
+                   REFUSED_LOWER_PRIORITY)
 
 
 class MotionCommand(Message, kw_only=True):
-    """A wish to move one robot, from one source, valid for `lease_ms`.
+    """A wish to move one robot, from one source, valid for `lease_ms` (the control contract:
+    schemas/README.md "Control").
 
-    The gateway obeys the highest-priority source whose lease is live. A velocity command is
-    `direction` (rad, relative to the robot's heading, anticlockwise from its front) with
-    `speed` (m/s) and `turn_rate` (rad/s, anticlockwise). `stop` overrides motion; the
-    primitive moves (`move_cm` forward, negative back; `rotate_deg` anticlockwise, negative
-    clockwise), `grabber` and `kick` run once per `seq`.
+    The gateway obeys the highest-priority source whose lease is live (strategy 10, teleop 50,
+    e-stop >= 100, which must say `stop`); a tie goes to the most recent command. A velocity
+    command is `direction` (rad, relative to the robot's front, anticlockwise) with `speed` (m/s,
+    true in every direction) and `turn_rate` (rad/s, anticlockwise); its lease counts for at most
+    the gateway's deadman (250 ms), so a source sends it again at 10 Hz or more. Beyond what the
+    robot can do, the motion is scaled down keeping its direction and RobotStatus says
+    `saturated`. `stop` holds the robot still for the lease. The primitive moves (`move_cm`,
+    `rotate_deg`, `kick`) and `grabber` run once per (source, seq) and keep the lease they ask
+    for. `release` (or `lease_ms` 0) hands control back at once; RobotStatus.released acknowledges
+    it. Refused commands are counted by reason in RobotStatus.refused.
     """
 
-    source: str = "unknown"
-    priority: Annotated[int, Meta(ge=0, le=255)] = PRIORITY_STRATEGY
-    lease_ms: Annotated[int, Meta(ge=0, le=60_000)] = 300
-    seq: NonNeg = 0
-    stop: bool = False
-    direction: Annotated[float, Meta(ge=-10.0, le=10.0)] = 0.0
-    speed: Annotated[float, Meta(ge=0.0, le=5.0)] = 0.0
-    turn_rate: Annotated[float, Meta(ge=-50.0, le=50.0)] = 0.0
-    grabber: Grabber = "none"
-    kick: Kick = "none"
-    move_cm: Annotated[float, Meta(ge=-500.0, le=500.0)] = 0.0
-    rotate_deg: Annotated[float, Meta(ge=-3600.0, le=3600.0)] = 0.0
-    query_ball: bool = False
+    schema_version: doc(int, "2: source is required, direction is -pi..pi, release and lease_ms 0 added") = 2
+    source: doc(str, "who sends it (e.g. strategy-yellow-green, teleop): one lease per source; required",
+                min_length=1, max_length=64)
+    priority: doc(int, "rank of the source: strategy 10, teleop 50, e-stop >= 100 (must say stop); "
+                       "the highest live lease is obeyed", ge=0, le=255) = PRIORITY_STRATEGY
+    lease_ms: doc(int, "how long this command holds control, ms; velocity commands count for at most the "
+                       "gateway's deadman (250 ms); 0 releases control (as release)", ge=0, le=60_000) = 300
+    seq: doc(NonNeg, "the source's command number: a primitive, grabber or kick runs once per (source, seq); "
+                     "a release is acknowledged with its seq") = 0
+    stop: doc(bool, "hold the robot still for the lease (motors stopped); overrides motion") = False
+    direction: doc(float, "direction of travel relative to the robot's front, radians anticlockwise, -pi..pi "
+                          "(wrap with math.remainder(angle, math.tau))", ge=-math.pi, le=math.pi) = 0.0
+    speed: doc(float, "speed of travel over the pitch, m/s (0: turn on the spot)", ge=0.0, le=5.0) = 0.0
+    turn_rate: doc(float, "turn rate, rad/s, anticlockwise positive", ge=-50.0, le=50.0) = 0.0
+    grabber: doc(Grabber, "open or close the grabber (a timed run of motor 4), once per seq") = "none"
+    kick: doc(Kick, "the spin kick: open the grabber and spin about 200 encoder units this way, once per seq") = "none"
+    move_cm: doc(float, "drive straight forward (negative: back) this far, centimetres, on the encoders, once "
+                        "per seq", ge=-500.0, le=500.0) = 0.0
+    rotate_deg: doc(float, "rotate on the spot this far, degrees, anticlockwise positive, on the encoders, once "
+                           "per seq", ge=-3600.0, le=3600.0) = 0.0
+    query_ball: doc(bool, "read the light sensor now (RobotStatus.ball_sensor)") = False
+    release: doc(bool, "hand control back now: this source's lease ends, the next live source (or none: "
+                       "motors stopped) takes over; acknowledged in RobotStatus.released") = False
+
+
+MOTOR_NAMES = ("back_right", "back_left", "front_left", "front_right", "grabber", "unused")
 
 
 class RobotStatus(Message, kw_only=True):
-    """The gateway's view of one robot's link and motors."""
+    """The gateway's view of one robot's link, motors and control (published at 10 Hz)."""
 
-    robot: str = ""
-    link_up: bool = False
-    port: str = ""
-    firmware: str = ""  # "venus" or "original"
-    line_check: Literal["sum", "crc8"] = "sum"
-    rtt_s: float = 0.0
-    acks: NonNeg = 0
-    retries: NonNeg = 0
-    timeouts: NonNeg = 0
-    checksum_errors: NonNeg = 0
-    reconnects: NonNeg = 0
-    motor_powers: list[Power] = field(default_factory=lambda: [0] * 6)
-    ball_sensor: bool = False
-    ball_sensor_stamp_ns: NonNeg = 0
-    source_in_control: str = ""
-    control_reason: str = ""
-    rejected_commands: NonNeg = 0
+    robot: doc(str, "robot id, e.g. yellow-green") = ""
+    link_up: doc(bool, "the board answers on its serial port") = False
+    port: doc(str, "the serial port in use") = ""
+    firmware: doc(str, "the board's firmware: venus or original (empty before the handshake)") = ""
+    line_check: doc(Literal["sum", "crc8"], "the serial lines' check: the original checksum or CRC-8") = "sum"
+    rtt_s: doc(float, "median ack round trip of the last 16 state-changing lines, seconds") = 0.0
+    acks: doc(NonNeg, "lines acknowledged by the board") = 0
+    retries: doc(NonNeg, "copies of lines sent again (timeout or damaged-line reply)") = 0
+    timeouts: doc(NonNeg, "lines whose ack did not come in time") = 0
+    checksum_errors: doc(NonNeg, "lines the board refused as damaged") = 0
+    reconnects: doc(NonNeg, "times the serial port was opened again") = 0
+    motor_powers: doc(list[Power], "power in force on motors 0..5, -100..100 percent: 0 back-right, 1 "
+                                   "back-left, 2 front-left, 3 front-right (drive; positive alone would "
+                                   "spin the robot anticlockwise), 4 grabber (positive opens), 5 unused") = \
+        field(default_factory=lambda: [0] * 6)
+    ball_sensor: doc(bool, "the light sensor sees the ball in the grabber") = False
+    ball_sensor_stamp_ns: doc(NonNeg, "when ball_sensor was read, UNIX nanoseconds") = 0
+    source_in_control: doc(str, "the source whose command is obeyed (empty: none, motors stopped)") = ""
+    control_reason: doc(str, "why that source is in control, or why none is, in words") = ""
+    rejected_commands: doc(NonNeg, "commands refused since the gateway started (the sum of refused but "
+                                   "lower_priority)") = 0
+    refused: doc(dict[str, NonNeg], "commands refused since the gateway started, by reason: undecodable "
+                                    "(not a MessagePack map), missing_field (stamp_ns or source absent), "
+                                    "invalid (wrong type, out of range, contradictory), stale (too old by "
+                                    "its stamp_ns, or valid false), lower_priority (well-formed but another "
+                                    "source is in control); every reason is listed, 0 when none") = \
+        field(default_factory=lambda: dict.fromkeys(REFUSAL_REASONS, 0))
+    saturated: doc(bool, "the velocity command in force asks more than the robot can do: it is scaled "
+                         "down by command_scale, keeping its direction and its turn-to-speed ratio") = False
+    command_scale: doc(float, "the factor the velocity command in force is scaled by (1: done as asked)",
+                       ge=0.0, le=1.0) = 1.0
+    released: doc(dict[str, NonNeg], "sources that released control -> the seq of the release, as "
+                                     "acknowledgement") = field(default_factory=dict)
 
 
 class StrategyStatus(Message, kw_only=True):
-    robot: str = ""
-    state: str = ""
-    potential: float = 0.0
-    action: str = ""
-    target_x: float = 0.0
-    target_y: float = 0.0
+    """What one robot's strategy is doing."""
+
+    robot: doc(str, "robot id") = ""
+    state: doc(str, "the state machine's state, e.g. FREE_BALL_YOURS") = ""
+    potential: doc(float, "the potential field's value at the robot (dimensionless)") = 0.0
+    action: doc(str, "what the state does now, e.g. grab, kick") = ""
+    target_x: doc(float, "the point it heads for, pitch frame, metres") = 0.0
+    target_y: doc(float, "the point it heads for, pitch frame, metres") = 0.0
 
 
 class FieldMap(Message, kw_only=True):
@@ -192,93 +259,118 @@ class FieldMap(Message, kw_only=True):
     Cell (i, j) (row i, column j) is at x = x0 + j * resolution, y = y0 + i * resolution.
     """
 
-    robot: str = ""
-    state: str = ""
-    x0: float = 0.0
-    y0: float = 0.0
-    resolution: Annotated[float, Meta(gt=0.0)] = 0.05
-    rows: NonNeg = 0
-    cols: NonNeg = 0
-    potential: list[float] = field(default_factory=list)
-    force_x: list[float] = field(default_factory=list)
-    force_y: list[float] = field(default_factory=list)
+    robot: doc(str, "robot id whose fields these are") = ""
+    state: doc(str, "the strategy state the fields are for") = ""
+    x0: doc(float, "x of cell (0, 0), pitch frame, metres") = 0.0
+    y0: doc(float, "y of cell (0, 0), pitch frame, metres") = 0.0
+    resolution: doc(float, "cell size, metres", gt=0.0) = 0.05
+    rows: doc(NonNeg, "cells along y") = 0
+    cols: doc(NonNeg, "cells along x") = 0
+    potential: doc(list[float], "rows * cols values, row-major (dimensionless)") = field(default_factory=list)
+    force_x: doc(list[float], "rows * cols x components of the force (minus the gradient, per metre)") = \
+        field(default_factory=list)
+    force_y: doc(list[float], "rows * cols y components of the force") = field(default_factory=list)
 
 
 class HsvRange(Struct, kw_only=True, omit_defaults=False):
-    low: tuple[int, int, int] = (0, 0, 0)
-    high: tuple[int, int, int] = (180, 255, 255)
+    """One HSV box, OpenCV ranges (H 0..180, S and V 0..255), bounds included."""
+
+    low: doc(tuple[int, int, int], "lowest H, S, V") = (0, 0, 0)
+    high: doc(tuple[int, int, int], "highest H, S, V") = (180, 255, 255)
 
 
 class VisionControl(Message, kw_only=True):
     """Settings for vision; a field left None is left as it is."""
 
-    undistort: bool | None = None
-    thresholds: dict[str, list[HsvRange]] | None = None
-    min_area_px: dict[str, int] | None = None
-    auto_calibrate: bool | None = None
-    # pitch polygon name (original pitchN.txt names: pitch, leftgoal, rightgoal, leftdefend,
-    # rightdefend) -> its [x, y] points in raw pixels of the 640x480 original files; the
-    # polygons given replace the current ones, the rest are kept; vision refuses a malformed set
-    geometry_px: dict[str, list[tuple[int, int]]] | None = None
+    undistort: doc(bool | None, "correct lens distortion") = None
+    thresholds: doc(dict[str, list[HsvRange]] | None, "colour name -> its HSV boxes (red has two)") = None
+    min_area_px: doc(dict[str, int] | None, "colour name -> smallest spot area, pixels at 640x480") = None
+    auto_calibrate: doc(bool | None, "let vision re-tune its thresholds from the frames") = None
+    geometry_px: doc(dict[str, list[tuple[int, int]]] | None,
+                     "pitch polygon name (the original pitchN.txt names: pitch, leftgoal, rightgoal, "
+                     "leftdefend, rightdefend) -> its [x, y] points in raw pixels of the 640x480 original "
+                     "files; the polygons given replace the current ones, the rest are kept; vision refuses "
+                     "a malformed set") = None
+
+
+class Pitch(Struct, kw_only=True, omit_defaults=False):
+    """The pitch's geometry in metres, in the pitch frame: walls at x = +-length_m/2 and
+    y = +-width_m/2, a goal centred on y = 0 in each end wall (left: x < 0, right: x > 0), each
+    defence area a box against its end wall. 0 everywhere: the publisher does not know."""
+
+    length_m: doc(float, "end wall to end wall, along x, metres", ge=0.0) = 0.0
+    width_m: doc(float, "side wall to side wall, along y, metres", ge=0.0) = 0.0
+    goal_width_m: doc(float, "the opening in each end wall, along y, metres", ge=0.0) = 0.0
+    goal_depth_m: doc(float, "the goal box behind the opening, along x, metres", ge=0.0) = 0.0
+    defence_depth_m: doc(float, "defence area, from the end wall inwards along x, metres", ge=0.0) = 0.0
+    defence_width_m: doc(float, "defence area, along the end wall (y), metres", ge=0.0) = 0.0
+
+
+Side = Literal["left", "right"]
 
 
 class Referee(Message, kw_only=True):
-    phase: Literal["pre_game", "kickoff", "play", "goal", "paused", "ended"] = "pre_game"
-    score_yellow: NonNeg = 0
-    score_blue: NonNeg = 0
-    match_time_s: float = 0.0
-    remaining_s: float = 0.0
-    kickoff_team: Team = "yellow"
-    last_goal_team: Team | None = None
+    """The match: phase, score, clock, who attacks which goal, and the pitch (10 Hz)."""
+
+    phase: doc(Literal["pre_game", "kickoff", "play", "goal", "paused", "ended"],
+               "pre_game -> kickoff -> play -> goal -> kickoff ... -> ended; paused stops the clock; robots "
+               "stay in their half at kickoff") = "pre_game"
+    score_yellow: doc(NonNeg, "goals scored by yellow") = 0
+    score_blue: doc(NonNeg, "goals scored by blue") = 0
+    match_time_s: doc(float, "match clock, seconds played") = 0.0
+    remaining_s: doc(float, "seconds left to play") = 0.0
+    kickoff_team: doc(Team, "who kicks off (next, or at this kickoff)") = "yellow"
+    last_goal_team: doc(Team | None, "who scored last (null: nobody yet)") = None
+    yellow_attacks: doc(Side, "the goal yellow scores in: right is the end wall at x = +length_m/2, left "
+                              "at x = -length_m/2") = "right"
+    blue_attacks: doc(Side, "the goal blue scores in (the other one)") = "left"
+    pitch: doc(Pitch, "the pitch's geometry in metres") = field(default_factory=Pitch)
 
 
 class Heartbeat(Message, kw_only=True):
-    """Published by every running service instance, with its counters."""
+    """Published by every running service instance once a second, with its counters."""
 
-    service: str = ""
-    instance: str = ""
-    host: str = ""
-    pid: NonNeg = 0
-    uptime_s: float = 0.0
-    counters: dict[str, int] = field(default_factory=dict)
+    service: doc(str, "service name, as in alive/{service}/{instance}") = ""
+    instance: doc(str, "instance name") = ""
+    host: doc(str, "host name") = ""
+    pid: doc(NonNeg, "process id") = 0
+    uptime_s: doc(float, "seconds since the instance started") = 0.0
+    counters: doc(dict[str, int], "'<topic>.received', '<topic>.dropped', '<topic>.errors', '<topic>.sent' "
+                                  "per topic, and received / dropped / errors totals") = field(default_factory=dict)
 
 
 class VisionCalibration(Message, kw_only=True):
-    """Vision's current calibration, published when it changes and on request (latest state).
+    """Vision's current calibration, published when it changes and on request (latest state)."""
 
-    thresholds: HSV boxes per colour (OpenCV ranges, H 0..180); min_area_px: per colour at
-    640x480; geometry_px: the pitch polygons in raw pixels (original pitchN.txt names);
-    capture: camera settings (brightness, contrast, hue, saturation).
-    """
-
-    pitch: int = 0
-    thresholds: dict[str, list[HsvRange]] = field(default_factory=dict)
-    min_area_px: dict[str, int] = field(default_factory=dict)
-    geometry_px: dict[str, list[tuple[int, int]]] = field(default_factory=dict)
-    capture: dict[str, int] = field(default_factory=dict)
-    undistort: bool = True
-    auto_calibrate: bool = False
-    source: str = ""  # "files", "auto", "operator"
+    pitch: doc(int, "the pitch number (0, 1: the original files' N)") = 0
+    thresholds: doc(dict[str, list[HsvRange]], "colour name -> its HSV boxes (OpenCV ranges, H 0..180)") = \
+        field(default_factory=dict)
+    min_area_px: doc(dict[str, int], "colour name -> smallest spot area, pixels at 640x480") = \
+        field(default_factory=dict)
+    geometry_px: doc(dict[str, list[tuple[int, int]]], "the pitch polygons in raw pixels (original pitchN.txt "
+                                                     "names)") = field(default_factory=dict)
+    capture: doc(dict[str, int], "camera settings: brightness, contrast, hue, saturation") = field(default_factory=dict)
+    undistort: doc(bool, "lens distortion is corrected") = True
+    auto_calibrate: doc(bool, "vision re-tunes its thresholds from the frames") = False
+    source: doc(str, "where the calibration came from: files, auto, operator") = ""
 
 
 # --------------------------------------------------------------------------- simulator
 
 
 class SimBoard(Message, kw_only=True):
-    """One simulated robot's board: the serial port its gateway opens, and the board's health.
+    """One simulated robot's board: the serial port its gateway opens, and the board's health."""
 
-    `port` is a stable symlink to the pty (kept across board restarts); `pty` the pty itself.
-    """
-
-    robot: str = ""
-    port: str = ""
-    pty: str = ""
-    firmware: Literal["simavr", "host", "none"] = "none"
-    pid: NonNeg = 0
-    alive: bool = False
-    client_open: bool = False
-    restarts: NonNeg = 0
-    bad_lines: NonNeg = 0
+    robot: doc(str, "robot id") = ""
+    port: doc(str, "stable symlink to the pty, kept across board restarts: what a gateway opens") = ""
+    pty: doc(str, "the pty itself") = ""
+    firmware: doc(Literal["simavr", "host", "none"], "what runs the firmware: the AVR image in simavr, the host "
+                                                     "build, or no board") = "none"
+    pid: doc(NonNeg, "the board process's pid") = 0
+    alive: doc(bool, "the board process runs") = False
+    client_open: doc(bool, "a gateway has the port open") = False
+    restarts: doc(NonNeg, "times the board was started again") = 0
+    bad_lines: doc(NonNeg, "malformed side-channel lines from the board") = 0
 
 
 SimAction = Literal["lift", "put_back", "place_robot", "place_ball", "reset", "start", "kickoff",
@@ -293,14 +385,15 @@ class SimControl(Message, kw_only=True):
     take `team` (who kicks off); reset puts everything back to before the match.
     """
 
-    action: SimAction = "reset"
-    robot: str = ""
-    team: Team = "yellow"
-    x: float | None = None
-    y: float | None = None
-    heading: float | None = None
-    vx: float = 0.0
-    vy: float = 0.0
+    schema_version: doc(int, "2: action is required") = 2
+    action: doc(SimAction, "the order; required (a missing action is refused, never taken as reset)")
+    robot: doc(str, "robot id, for lift, put_back and place_robot") = ""
+    team: doc(Team, "who kicks off, for start and kickoff") = "yellow"
+    x: doc(float | None, "pitch frame, metres (place_robot, put_back, place_ball)") = None
+    y: doc(float | None, "pitch frame, metres") = None
+    heading: doc(float | None, "radians anticlockwise from +x (place_robot, put_back)") = None
+    vx: doc(float, "ball velocity along x, m/s (place_ball)") = 0.0
+    vy: doc(float, "ball velocity along y, m/s (place_ball)") = 0.0
 
 
 ALL_MESSAGES: tuple[type[Message], ...] = (

@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Generic, TypeVar
 
+import msgspec
 import zenoh
 
 from schemas import codec, keys
@@ -170,6 +171,11 @@ class Counters:
         with self._lock:
             return self._counts.get(name, 0)
 
+    def by_reason(self, topic: Topic) -> dict[str, int]:
+        """The payloads dropped on `topic`, by codec.DecodeError's reason (undecodable, ...)."""
+        prefix = f"{topic.name}.dropped."
+        return {k[len(prefix):]: n for k, n in self.snapshot().items() if k.startswith(prefix)}
+
     def snapshot(self) -> dict[str, int]:
         with self._lock:
             return dict(self._counts)
@@ -195,8 +201,11 @@ class Publisher(Generic[M]):
         self._pub = node.session.declare_publisher(key)
 
     def put(self, msg: M) -> None:
+        """Publish; a message with stamp_ns 0 is stamped now (receivers refuse a message without one)."""
         if not isinstance(msg, self.topic.type):
             raise TypeError(f"{self.key} carries {self.topic.type.__name__}, not {type(msg).__name__}")
+        if not msg.stamp_ns:
+            msg = msgspec.structs.replace(msg, stamp_ns=now_ns())
         self._pub.put(codec.encode(msg))
         self._node.counters.add(f"{self.topic.name}.sent")
 
@@ -231,7 +240,8 @@ class _Decoding:
             return codec.decode(sample.payload.to_bytes(), self.topic.type)
         except codec.DecodeError as exc:
             self.node.counters.add(f"{self.topic.name}.dropped")
-            self.node.ratelog.warning(f"decode:{key}", "dropped a bad payload on %s: %s", key, exc)
+            self.node.counters.add(f"{self.topic.name}.dropped.{exc.reason}")  # Counters.by_reason
+            self.node.ratelog.warning(f"decode:{key}", "dropped a bad payload on %s (%s): %s", key, exc.reason, exc)
             return None
 
 

@@ -122,8 +122,7 @@ def main(argv: list[str] | None = None) -> int:
                 log.debug("step traceback", exc_info=True)
             if now >= next_status[0] or gateway.ball_fresh:
                 next_status[0] = max(next_status[0] + period, now) if now < next_status[0] + period else now + period
-                msg = gateway.status()
-                msg.rejected_commands += node.counters.get("robot_cmd.dropped")
+                msg = gateway.status(node.counters.by_reason(keys.ROBOT_CMD))
                 status_pub.put(msg)
 
         def on_open(path: str) -> None:

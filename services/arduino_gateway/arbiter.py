@@ -5,6 +5,9 @@ command. An e-stop (priority >= PRIORITY_ESTOP) outranks everyone. When the cont
 lapses, the next live source takes over; when none is left, nobody is (and the gateway stops the
 motors). Like twist_mux, the arbiter itself never invents motion.
 
+A source hands control back with a release (`MotionCommand.release`, or `lease_ms` 0): its lease
+ends at once and the decision is taken again as if it had lapsed.
+
 Velocity commands are a deadman: their lease counts for at most `deadman_s`, so motors stop
 within that time (plus one gateway tick and one line on the wire) of the last source going quiet,
 whatever lease a source asked for. Primitive moves (R on the board, which stops itself) keep the
@@ -24,6 +27,7 @@ class Source:
     expires: float  # monotonic seconds
     received: float
     cmd: MotionCommand
+    released: bool = False
 
 
 @dataclass(frozen=True)
@@ -52,12 +56,25 @@ class Arbiter:
         self.sources[cmd.source] = src
         return src
 
+    def release(self, source: str, now: float) -> None:
+        """`source` hands control back: its lease ends now."""
+        src = self.sources.get(source)
+        if src is not None and src.expires > now:
+            src.expires = now
+            src.released = True
+
+    def _ended(self, src: Source) -> str:
+        return f"{src.name} released control" if src.released else f"{src.name}'s lease lapsed"
+
     def decide(self, now: float) -> Decision:
         live = [s for s in self.sources.values() if s.expires > now]
         for name in [n for n, s in self.sources.items() if s.expires <= now and now - s.expires > 60.0]:
             del self.sources[name]  # forget sources quiet for a minute
         if not live:
-            if self._last:
+            prev = self.sources.get(self._last) if self._last else None
+            if prev is not None:
+                reason = f"no live source: motors stopped ({self._ended(prev)})"
+            elif self._last:
                 reason = f"no live source: motors stopped ({self._last}'s lease lapsed)"
             else:
                 reason = "no live source: motors stopped" if self.sources else "no source yet"
@@ -72,7 +89,7 @@ class Arbiter:
             reason = f"highest live priority {best.priority} over {others[0].name} ({others[0].priority})"
         if self._last != best.name:
             prev = self.sources.get(self._last) if self._last else None
-            self._note = f"; took over when {prev.name}'s lease lapsed" if prev and prev.expires <= now else ""
+            self._note = f"; took over when {self._ended(prev)}" if prev and prev.expires <= now else ""
         reason += self._note
         self._last = best.name
         return Decision(best, reason)

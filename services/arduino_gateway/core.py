@@ -11,7 +11,8 @@ import math
 import threading
 from collections import deque
 
-from schemas.messages import PRIORITY_ESTOP, MotionCommand, RobotStatus, now_ns
+from schemas.messages import (PRIORITY_ESTOP, REFUSAL_REASONS, REFUSED_INVALID, REFUSED_LOWER_PRIORITY,
+                              MotionCommand, RobotStatus, now_ns)
 from services.arduino_gateway import primitives as prim
 from services.arduino_gateway.arbiter import Arbiter, is_primitive
 from services.arduino_gateway.link import Link, Request
@@ -22,18 +23,26 @@ log = RateLimitedLog(logging.getLogger("venus.arduino_gateway"))
 IDLE_POLL_S = 0.05  # how often a running primitive is asked whether it has finished (I)
 
 
+def is_release(cmd: MotionCommand) -> bool:
+    """`release`, or a lease of 0 ms: the source hands control back."""
+    return cmd.release or cmd.lease_ms == 0
+
+
 def check_command(cmd: MotionCommand) -> str | None:
-    """Why a decoded command is refused, or None. Ranges are already checked by the schema."""
+    """Why a decoded command is refused (as invalid), or None. Ranges are already checked by the
+    schema; a command built in Python (not decoded) is checked here as well."""
     if not cmd.source or len(cmd.source) > 64:
         return "source must be a name of 1..64 characters"
     for name in ("direction", "speed", "turn_rate", "move_cm", "rotate_deg"):
         if not math.isfinite(getattr(cmd, name)):
             return f"{name} is not a finite number"
-    if cmd.lease_ms <= 0:
-        return "lease_ms must be > 0"
+    moving = cmd.speed > 0 or cmd.turn_rate != 0
+    if is_release(cmd):
+        if moving or cmd.stop or is_primitive(cmd):
+            return "a release (release, or lease_ms 0) hands control back: it cannot also ask for motion or stop"
+        return None
     if cmd.priority >= PRIORITY_ESTOP and not cmd.stop:
         return f"priority {cmd.priority} is the e-stop's: such a command must say stop"
-    moving = cmd.speed > 0 or cmd.turn_rate != 0
     drives = [n for n in ("move_cm", "rotate_deg") if getattr(cmd, n)] + (["kick"] if cmd.kick != "none" else [])
     if len(drives) > 1 or (drives and moving):
         return f"one drive motion at a time, got {drives + (['velocity'] if moving else [])}"
@@ -48,7 +57,8 @@ class Gateway:
         self.arbiter = Arbiter(deadman_s)
         self.port = ""
         self.reconnects = 0
-        self.rejected = 0
+        self.refused = dict.fromkeys(REFUSAL_REASONS, 0)  # RobotStatus.refused, this core's part
+        self.released: dict[str, int] = {}  # source -> seq of its last release (RobotStatus.released)
         self.send_errors = 0
         self.powers = [0] * link.spec.motor_count  # believed in force, from acked commands
         self._timed_until = [0.0] * link.spec.motor_count
@@ -76,12 +86,21 @@ class Gateway:
         """Queue a command for the next step; returns why it is refused, or None."""
         why = check_command(cmd)
         if why is not None:
-            with self._lock:
-                self.rejected += 1
-            return why
+            return self.refuse(REFUSED_INVALID, why)
         with self._lock:
             self._inbox.append((cmd, now))
         return None
+
+    def refuse(self, reason: str, why: str) -> str:
+        """Count a refused command under `reason` (a key of RobotStatus.refused); returns `why`."""
+        with self._lock:
+            self.refused[reason] = self.refused.get(reason, 0) + 1
+        return why
+
+    @property
+    def rejected(self) -> int:
+        """Commands refused for what they are (every reason but lower_priority)."""
+        return sum(n for r, n in self.refused.items() if r != REFUSED_LOWER_PRIORITY)
 
     # -- the step
     def step(self, now: float) -> None:
@@ -90,6 +109,11 @@ class Gateway:
             inbox = list(self._inbox)
             self._inbox.clear()
         for cmd, t in inbox:
+            if is_release(cmd):
+                self.arbiter.release(cmd.source, t)
+                self.released[cmd.source] = cmd.seq
+                continue
+            self.released.pop(cmd.source, None)  # it takes part again
             self.arbiter.offer(cmd, t)
             if cmd.query_ball and (cmd.source, cmd.seq, "ball") not in self._done_keys:
                 self._done_keys.add((cmd.source, cmd.seq, "ball"))
@@ -108,6 +132,10 @@ class Gateway:
         self.reason = decision.reason
         src = decision.source
         self.in_control = src.name if src else ""
+        outranked = sum(1 for cmd, _ in inbox if not is_release(cmd) and cmd.source != self.in_control)
+        if outranked:
+            with self._lock:
+                self.refused[REFUSED_LOWER_PRIORITY] += outranked
         for s in self.arbiter.sources.values():  # primitives of sources not in control are dropped
             if s is not src and is_primitive(s.cmd):
                 self._done_keys.add((s.name, s.cmd.seq))
@@ -243,13 +271,21 @@ class Gateway:
         self._next_ball = 0.0
 
     # -- output
-    def status(self) -> RobotStatus:
+    def status(self, dropped: dict[str, int] | None = None) -> RobotStatus:
+        """The RobotStatus now; `dropped`: the payloads the bus refused before they were commands
+        (bus.Counters.by_reason), added to this core's refusals."""
         s = self.link.stats
         self.ball_fresh = False
+        with self._lock:
+            refused = dict(self.refused)
+        for reason, n in (dropped or {}).items():
+            refused[reason] = refused.get(reason, 0) + n
+        rejected = sum(n for r, n in refused.items() if r != REFUSED_LOWER_PRIORITY)
         return RobotStatus(
             stamp_ns=now_ns(), valid=self.link.up, robot=self.robot, link_up=self.link.up, port=self.port,
             firmware=self.link.detected, line_check="crc8" if self.link.codec.crc else "sum",
             rtt_s=s.rtt_s, acks=s.acks, retries=s.retries, timeouts=s.timeouts,
             checksum_errors=s.checksum_errors, reconnects=self.reconnects,
             motor_powers=list(self.powers), ball_sensor=self.ball, ball_sensor_stamp_ns=self.ball_stamp_ns,
-            source_in_control=self.in_control, control_reason=self.reason, rejected_commands=self.rejected)
+            source_in_control=self.in_control, control_reason=self.reason, rejected_commands=rejected,
+            refused=refused, released=dict(self.released))

@@ -8,7 +8,7 @@ inside a test or a benchmark.
     sim.drive("yellow-green", direction=0.0)        # the specification's matrix, full power
     events = sim.run(5.0)                           # five simulated seconds
     truth = sim.truth()                             # a schemas GroundTruth
-    ref = sim.referee.message()
+    ref = sim.referee_message()                   # a schemas Referee, the pitch in metres
 
 Motors are either driven here (`set_powers`, `drive`, `spin`, `grabber`) or, in the service,
 by each robot's firmware through the board driver (boards.py), which calls the same setters
@@ -22,7 +22,7 @@ from typing import Callable
 
 import numpy as np
 
-from schemas.messages import Ball as BallMsg, GroundTruth, Robot as RobotMsg, robot_id as make_id
+from schemas.messages import Ball as BallMsg, GroundTruth, Referee as RefereeMsg, Robot as RobotMsg, robot_id as make_id
 from services.sim.field import Field
 from services.sim.motors import GRABBER, Drive, MotorParams, spec_powers
 from services.sim.physics import BALL_RADIUS, ROBOT_HALF, Ball, Robot, World
@@ -237,6 +237,10 @@ class Simulation:
                 return False
         poses = [(r.x, r.y, r.heading) for r in world.robots if not r.lifted]
         return not hidden_from(pitch.camera.centre_m, b.x, b.y, BALL_CENTRE_HEIGHT_M, poses)
+
+    def referee_message(self, stamp_ns: int = 0) -> RefereeMsg:
+        """The referee's Referee message, with who attacks which goal and this pitch's geometry."""
+        return self.referee.message(stamp_ns, self.world.field.message())
 
     def truth(self, stamp_ns: int = 0) -> GroundTruth:
         """The exact world: every pose (lifted robots `ghost`, not `visible`), the ball's exact

@@ -14,6 +14,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from schemas.messages import Pitch
+
 LINE_WIDTH_M = 0.045  # white tape on the real pitch, about 9 px wide at 2 px/cm [m]
 
 
@@ -85,6 +87,12 @@ class Field:
             for (x0, y0), (x1, y1) in zip(poly[:-1], poly[1:]):
                 out |= _dist_to_segment_np(xs, ys, x0, y0, x1, y1) <= self.line_width / 2
         return out
+
+    def message(self) -> Pitch:
+        """This geometry as the schema's Pitch (what the Referee message carries)."""
+        return Pitch(length_m=self.length, width_m=self.width, goal_width_m=self.goal_width,
+                     goal_depth_m=self.goal_depth, defence_depth_m=self.defend_depth,
+                     defence_width_m=self.defend_width)
 
     def with_size(self, **kw: float) -> "Field":
         return replace(self, lines=(), **kw)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from schemas.messages import Referee as RefereeMsg
+from schemas.messages import Pitch, Referee as RefereeMsg
 
 MATCH_S = 600.0  # ten minutes: about what one battery pack lasted
 GOAL_PAUSE_S = 2.0  # the ball sits in the net this long before the kick-off
@@ -99,8 +99,14 @@ class Referee:
     def remaining_s(self) -> float:
         return max(0.0, self.match_s - self.match_time_s)
 
-    def message(self, stamp_ns: int = 0) -> RefereeMsg:
+    def attacks(self, team: str) -> str:
+        """'left' or 'right': the goal `team` scores in (the other end from the one it defends)."""
+        return "right" if self.defending(team) == "left" else "left"
+
+    def message(self, stamp_ns: int = 0, pitch: Pitch | None = None) -> RefereeMsg:
+        """The Referee message; `pitch` is the geometry it carries (a Pitch of zeros if not given)."""
         return RefereeMsg(stamp_ns=stamp_ns, phase=self.phase, score_yellow=self.score_yellow,
                           score_blue=self.score_blue, match_time_s=self.match_time_s,
                           remaining_s=self.remaining_s, kickoff_team=self.kickoff_team,
-                          last_goal_team=self.last_goal_team)
+                          last_goal_team=self.last_goal_team, yellow_attacks=self.attacks("yellow"),
+                          blue_attacks=self.attacks("blue"), pitch=pitch or Pitch())

@@ -111,7 +111,7 @@ class SimService:
             self._publish_frame()
         if now >= self._next_ref:
             self._next_ref = now + 1.0 / keys.REFEREE.rate_hz
-            self.referee_pub.put(self.sim.referee.message(now_ns()))
+            self.referee_pub.put(self.sim.referee_message(now_ns()))
         self._publish_boards(now)
         rest = deadline - time.monotonic()
         if rest > 0:

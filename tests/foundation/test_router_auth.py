@@ -49,8 +49,8 @@ def test_a_team_commands_its_own_robots_only(lab_router):
         own = blue.publisher(keys.ROBOT_CMD, robot="blue-pink")
         other = blue.publisher(keys.ROBOT_CMD, robot="yellow-green")
         for _ in range(3):
-            own.put(m.MotionCommand(stop=True))
-            other.put(m.MotionCommand(speed=1.0))
+            own.put(m.MotionCommand(source="test", stop=True))
+            other.put(m.MotionCommand(source="test", speed=1.0))
         deadline = time.monotonic() + 3
         while len(got) < 3 and time.monotonic() < deadline:
             time.sleep(0.02)

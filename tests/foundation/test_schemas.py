@@ -43,9 +43,75 @@ def test_plain_msgpack_client_writes_every_type(msg_type):
 
 
 def test_plain_msgpack_partial_message_gets_defaults_and_unknown_fields_are_ignored():
-    data = msgpack.packb({"stamp_ns": 5, "stop": True, "some_future_field": [1, 2]})
+    data = msgpack.packb({"stamp_ns": 5, "source": "mybot", "stop": True, "some_future_field": [1, 2]})
     cmd = codec.decode(data, m.MotionCommand)
-    assert cmd.stop and cmd.stamp_ns == 5 and cmd.lease_ms == m.MotionCommand().lease_ms
+    assert cmd.stop and cmd.stamp_ns == 5 and cmd.lease_ms == m.MotionCommand(source="x").lease_ms
+
+
+@pytest.mark.parametrize("msg_type", TYPES, ids=lambda t: t.__name__)
+def test_an_empty_map_is_refused_on_every_type_as_a_missing_field(msg_type):
+    """Issue #11: `{}` on sim/control reset the match, thirty `{}` on a cmd key took control."""
+    with pytest.raises(codec.DecodeError) as err:
+        codec.decode(msgpack.packb({}), msg_type)
+    assert err.value.reason == "missing_field" and "missing required field" in str(err.value)
+
+
+@pytest.mark.parametrize("msg_type, payload, field", [
+    (m.MotionCommand, {"stamp_ns": 5, "speed": 0.3}, "source"),
+    (m.MotionCommand, {"source": "mybot", "speed": 0.3}, "stamp_ns"),
+    (m.MotionCommand, {"stamp_ns": 0, "source": "mybot"}, "stamp_ns"),
+    (m.SimControl, {"stamp_ns": 5}, "action"),
+    (m.SimControl, {"stamp_ns": 5, "robot": "blue-pink", "x": 0.0}, "action"),
+    (m.WorldState, {"robots": []}, "stamp_ns"),
+])
+def test_partial_payloads_without_a_required_field_are_refused_naming_it(msg_type, payload, field):
+    with pytest.raises(codec.DecodeError) as err:
+        codec.decode(msgpack.packb(payload), msg_type)
+    assert err.value.reason == "missing_field" and f"`{field}`" in str(err.value)
+
+
+@pytest.mark.parametrize("payload, reason", [
+    (b"", "undecodable"), (b"\xc1", "undecodable"), (msgpack.packb([1, 2]), "undecodable"),
+    (msgpack.packb("a string"), "undecodable"),
+    (msgpack.packb({"stamp_ns": 5, "source": "x", "speed": -1.0}), "invalid"),
+    (msgpack.packb({"stamp_ns": 5, "source": "x", "direction": 4.0}), "invalid"),
+    (msgpack.packb({"stamp_ns": 5, "source": "", "speed": 0.1}), "invalid"),
+    (msgpack.packb({"stamp_ns": "soon", "source": "x"}), "invalid"),
+])
+def test_decode_errors_say_their_reason(payload, reason):
+    with pytest.raises(codec.DecodeError) as err:
+        codec.decode(payload, m.MotionCommand)
+    assert err.value.reason == reason and err.value.reason in m.REFUSAL_REASONS
+
+
+def test_json_schemas_mark_the_required_fields_and_describe_every_field():
+    for t in TYPES:
+        schema = jsonschema.schema_of(t)
+        assert "stamp_ns" in schema["required"] and schema["properties"]["stamp_ns"]["minimum"] == 1
+        for name, prop in schema["properties"].items():
+            assert prop.get("description"), f"{t.__name__}.{name} has no description"
+        for sub, body in schema.get("$defs", {}).items():
+            for name, prop in body.get("properties", {}).items():
+                assert prop.get("description"), f"{sub}.{name} has no description"
+    assert "source" in jsonschema.schema_of(m.MotionCommand)["required"]
+    assert "action" in jsonschema.schema_of(m.SimControl)["required"]
+    direction = jsonschema.schema_of(m.MotionCommand)["properties"]["direction"]
+    assert direction["minimum"] == -math.pi and direction["maximum"] == math.pi
+
+
+def test_the_control_contract_is_in_what_a_teammate_reads():
+    """Priorities, leases, the deadman cap, ties and release: in the JSON Schema and the README."""
+    readme = (jsonschema.JSON_DIR.parent / "README.md").read_text()
+    desc = jsonschema.schema_of(m.MotionCommand)["description"]
+    for text in (desc, readme):
+        for words in ("strategy 10", "teleop 50", "e-stop", "250 ms", "most recent", "release", "lease_ms` 0",
+                      "saturated"):
+            assert words in text, words
+    status = jsonschema.schema_of(m.RobotStatus)["properties"]
+    for reason in m.REFUSAL_REASONS:
+        assert reason in status["refused"]["description"]
+    assert "back-right" in status["motor_powers"]["description"]
+    assert m.RobotStatus().refused == dict.fromkeys(m.REFUSAL_REASONS, 0)
 
 
 @pytest.mark.parametrize("payload", [
@@ -67,11 +133,11 @@ def test_wrong_type_payload_is_rejected_where_it_matters():
 
 
 @settings(max_examples=200, deadline=None)
-@given(direction=st.floats(-10, 10), speed=st.floats(0, 5), turn=st.floats(-50, 50),
+@given(direction=st.floats(-math.pi, math.pi), speed=st.floats(0, 5), turn=st.floats(-50, 50),
        lease=st.integers(0, 60_000), prio=st.integers(0, 255), seq=st.integers(0, 2**63 - 1),
-       grab=st.sampled_from(["none", "open", "close"]), stamp=st.integers(0, 2**63 - 1))
+       grab=st.sampled_from(["none", "open", "close"]), stamp=st.integers(1, 2**63 - 1))
 def test_motion_command_round_trips(direction, speed, turn, lease, prio, seq, grab, stamp):
-    cmd = m.MotionCommand(stamp_ns=stamp, direction=direction, speed=speed, turn_rate=turn, lease_ms=lease,
+    cmd = m.MotionCommand(stamp_ns=stamp, source="strategy", direction=direction, speed=speed, turn_rate=turn, lease_ms=lease,
                           priority=prio, seq=seq, grabber=grab)
     back = codec.decode(msgpack.packb(msgpack.unpackb(codec.encode(cmd))), m.MotionCommand)
     assert back == cmd
@@ -88,10 +154,10 @@ def test_random_bytes_never_escape_as_other_errors(data):
 
 
 def test_from_builtins_validates_yaml_like_input():
-    cmd = codec.from_builtins({"speed": 0.5, "direction": math.pi / 2}, m.MotionCommand)
+    cmd = codec.from_builtins({"source": "me", "speed": 0.5, "direction": math.pi / 2}, m.MotionCommand)
     assert cmd.speed == 0.5
     with pytest.raises(codec.DecodeError):
-        codec.from_builtins({"speed": "fast"}, m.MotionCommand)
+        codec.from_builtins({"source": "me", "speed": "fast"}, m.MotionCommand)
 
 
 def test_json_schema_files_are_up_to_date():
@@ -170,3 +236,11 @@ def test_services_type_no_key_strings():
             if key_string.search(line):
                 offenders.append(f"{path.relative_to(root)}:{n}: {line.strip()}")
     assert not offenders, offenders
+
+
+def test_the_registry_listing_names_the_liveliness_tokens(capsys):
+    from schemas.__main__ import main
+    assert main(["keys", "--namespace", "lab/team3"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert any(line.startswith("lab/team3/alive/*/*") and "liveliness" in line for line in lines)
+    assert len(lines) == len(keys.TOPICS) + 1

@@ -93,6 +93,48 @@ def test_bad_commands_are_refused_counted_and_never_sent():
     assert gw.rejected == len(bad) and w.board.executed == [] and gw.status().rejected_commands == len(bad)
 
 
+def test_a_release_hands_control_back_at_once_and_is_acknowledged():
+    """Issue #11: handing control back was undocumented and `lease_ms: 0` was refused."""
+    gw, w = rig()
+    strategy = lambda now: gw.offer(MotionCommand(source="strategy", speed=0.3), now)
+    gw.offer(MotionCommand(source="teleop", priority=PRIORITY_TELEOP, lease_ms=5000, stop=True, seq=3), w.now)
+    run(gw, w, 0.2, strategy)
+    assert gw.in_control == "teleop" and gw.powers[:4] == [0, 0, 0, 0]
+    assert gw.offer(MotionCommand(source="teleop", priority=PRIORITY_TELEOP, release=True, seq=4), w.now) is None
+    run(gw, w, 0.05, strategy)  # well inside teleop's 5 s lease
+    s = gw.status()
+    assert gw.in_control == "strategy" and s.released == {"teleop": 4}
+    assert "teleop released control" in s.control_reason and any(gw.powers[:4])
+    # lease_ms 0 is the same release; with nobody left the motors stop
+    assert gw.offer(MotionCommand(source="strategy", lease_ms=0, seq=9), w.now) is None
+    run(gw, w, 0.05)
+    s = gw.status()
+    assert gw.in_control == "" and gw.powers == [0] * 6 and s.released == {"teleop": 4, "strategy": 9}
+    assert "strategy released control" in s.control_reason
+    # a source that sends again takes part again: its release is no longer reported
+    run(gw, w, 0.05, strategy)
+    assert gw.in_control == "strategy" and gw.status().released == {"teleop": 4}
+
+
+def test_a_release_cannot_carry_motion():
+    gw, w = rig()
+    for c in (MotionCommand(source="x", release=True, speed=0.2), MotionCommand(source="x", lease_ms=0, stop=True),
+              MotionCommand(source="x", release=True, move_cm=5)):
+        assert "release" in gw.offer(c, w.now)
+    assert gw.status().refused["invalid"] == 3
+
+
+def test_refusals_are_counted_by_reason_and_outranked_commands_as_lower_priority():
+    gw, w = rig()
+    gw.offer(MotionCommand(source="x", speed=float("inf")), w.now)
+    feed = lambda now: (gw.offer(MotionCommand(source="strategy", speed=0.3), now),
+                        gw.offer(MotionCommand(source="teleop", priority=PRIORITY_TELEOP, speed=0.3), now))
+    run(gw, w, 0.1, feed)  # 20 steps, one command of each a step
+    s = gw.status({"undecodable": 2, "missing_field": 3})
+    assert s.refused == {"undecodable": 2, "missing_field": 3, "invalid": 1, "stale": 0, "lower_priority": 20}
+    assert s.rejected_commands == 6 and gw.in_control == "teleop"
+
+
 def test_velocity_is_refreshed_for_the_watchdog_and_restored_after_a_reset():
     gw, w = rig()
     w.link.probe_period_s = 0.05

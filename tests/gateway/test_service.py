@@ -6,6 +6,7 @@ import sys
 import time
 from pathlib import Path
 
+import msgpack
 import pytest
 
 from schemas import keys
@@ -92,10 +93,14 @@ def test_estop_and_bad_input_are_counted_and_never_reach_the_board(rig):
     raw = node.session.declare_publisher(keys.ROBOT_CMD.key(node.namespace, robot=ROBOT))
     for payload in (b"not msgpack", b"\x81\xa5speed\xcb\x40\x59\x00\x00\x00\x00\x00\x00"):
         raw.put(payload)
+    # issue #11: thirty `{}` made a source called "unknown" take control; partial payloads too
+    for payload in [{}] * 30 + [{"stamp_ns": time.time_ns(), "speed": 0.3}, {"source": "me", "speed": 0.3}]:
+        raw.put(msgpack.packb(payload))
     cmds.put(MotionCommand(source="x", priority=PRIORITY_ESTOP, speed=0.3))  # e-stop with motion
     cmds.put(MotionCommand(source="", speed=0.3))
-    s = fresh_status(status, lambda m: m.rejected_commands >= 4)
-    assert s.link_up and gw.poll() is None
+    s = fresh_status(status, lambda m: m.rejected_commands >= 36)
+    assert s.refused["undecodable"] == 1 and s.refused["missing_field"] == 32 and s.refused["invalid"] == 3
+    assert s.link_up and gw.poll() is None and s.source_in_control == ""
     time.sleep(0.2)
     assert board.motor_events()[before:] == []
     publish_for(cmds, 0.3, MotionCommand(source="panic", priority=PRIORITY_ESTOP, stop=True, lease_ms=2000),

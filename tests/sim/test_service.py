@@ -9,20 +9,19 @@ import sys
 import time
 
 import cv2
+import msgpack
 import numpy as np
 import pytest
 import serial
 
 from schemas import keys
 from schemas.messages import SimControl
+from services.sim.field import Field
 from services.sim.motors import spec_powers
 from venus import bus
 from venus.pitch import PLATE_HEIGHT_M, load_pitch
 
 from tests.conftest import ROOT, wait_for
-
-
-
 
 
 def test_help():
@@ -67,7 +66,24 @@ def test_the_sim_service_end_to_end(router, procs, tmp_path):
         f = wait_for(frames.poll)
         img = cv2.imdecode(np.frombuffer(f.data, np.uint8), cv2.IMREAD_COLOR)
         assert img.shape == (480, 640, 3) and f.encoding == "jpeg"
-        assert wait_for(referee.poll).phase in ("kickoff", "play")
+        ref = wait_for(referee.poll)
+        assert ref.phase in ("kickoff", "play")
+        # what a teammate needs to play: who attacks which goal, the pitch in metres
+        field = Field.from_pitch(pitch)
+        assert (ref.yellow_attacks, ref.blue_attacks) == ("right", "left")  # yellow defends the left goal
+        assert ref.pitch.length_m == pytest.approx(field.length) and ref.pitch.width_m == pytest.approx(field.width)
+        assert ref.pitch.goal_width_m == pytest.approx(field.goal_width) and field.goal_width > 0.3
+
+        # issue #11: a one-byte `{}` on sim/control reset the match; now refused with a reason
+        heartbeat = node.latest(keys.HEARTBEAT, service="sim")
+        raw = node.session.declare_publisher(keys.SIM_CONTROL.key(node.namespace))
+        before = wait_for(referee.poll).match_time_s
+        for payload in ({}, {"stamp_ns": time.time_ns()}, {"stamp_ns": time.time_ns(), "robot": rid, "x": 0.0}):
+            raw.put(msgpack.packb(payload))
+        wait_for(lambda: (h := heartbeat.poll()) and h.counters.get("sim_control.dropped.missing_field") == 3)
+        later = referee.wait(1.0)
+        assert later.phase in ("kickoff", "play") and later.match_time_s > before
+        raw.undeclare()
 
         def me(t):
             return next(r for r in t.robots if r.robot_id == rid)

@@ -9,6 +9,8 @@ from functools import lru_cache
 import msgspec
 from hypothesis import strategies as st
 
+from schemas.messages import REQUIRED_ON_WIRE
+
 I = msgspec.inspect
 
 
@@ -31,8 +33,13 @@ def _floats(t: I.FloatType, finite: bool) -> st.SearchStrategy:
 
 
 def strategy(t: I.Type, finite: bool = False) -> st.SearchStrategy:
+    if isinstance(t, I.Metadata):  # a description or JSON Schema extra around the type
+        return strategy(t.type, finite)
     if isinstance(t, I.StructType):
         fields = {f.name: strategy(f.type, finite) for f in t.fields}
+        for name in REQUIRED_ON_WIRE:  # must be there and true (> 0) on the wire
+            if name in fields:
+                fields[name] = fields[name].filter(bool)
         return st.fixed_dictionaries(fields).map(lambda kw: t.cls(**kw))
     if isinstance(t, I.BoolType):
         return st.booleans()

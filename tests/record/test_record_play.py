@@ -347,7 +347,10 @@ def test_play_into_a_fresh_namespace_gives_the_same_messages_in_order_on_time(ma
         out = play(match, ns, "--rate", f"{rate:g}", "--commands")
         assert out.returncode == 0, out.stderr
         want = expected(match, ns, commands=True)
-        wait_for(lambda: len(receiver.got) >= len(want), timeout_s=10)
+        try:
+            wait_for(lambda: len(receiver.got) >= len(want), timeout_s=10)
+        except TimeoutError:
+            raise AssertionError(f"{len(receiver.got)} of {len(want)} messages arrived; {out.stderr}") from None
     finally:
         receiver.close()
     got = receiver.got

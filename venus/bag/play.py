@@ -19,6 +19,8 @@ import threading
 import time
 from dataclasses import dataclass
 
+import zenoh
+
 from schemas import codec as wire
 from schemas import keys
 from schemas.messages import Referee
@@ -307,7 +309,10 @@ def cmd_play(args: argparse.Namespace) -> int:
     kb = Keys(enabled=line.tty)
     try:
         with bus.Node("venus-play", bus.SessionOptions.from_args(args), heartbeat=False) as node:
-            pubs = {key: node.session.declare_publisher(key) for key in set(targets.values())}
+            # a replay blocks rather than drops when the network is behind (Zenoh's default for a
+            # put is to drop it when the link's queue is full)
+            pubs = {key: node.session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
+                    for key in set(targets.values())}
             _wait_matching(node, list(pubs.values()), args.wait_matching)
             clock = PlayClock(args.rate, paused=args.start_paused)
             while node.running:

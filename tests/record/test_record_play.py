@@ -164,7 +164,12 @@ def recorded_by_main_too(match: Match, got: list[tuple[str, int, bytes]]) -> boo
     first: dict[str, int] = {}
     for k, _, p, _ in main:
         first.setdefault(k, p)
-    missing = [(k, p) for k, p, d in got if p > first.get(k, 0) and (k, p, d) not in content]
+    def own_heartbeat(k: str) -> bool:  # a recorder gets its own heartbeats even as it closes
+        params = keys.HEARTBEAT.match(match.namespace, k)
+        return params is not None and params["service"] == "venus-record"
+
+    missing = [(k, p) for k, p, d in got
+               if p > first.get(k, 0) and (k, p, d) not in content and not own_heartbeat(k)]
     assert not missing, missing[:5]
     return True
 
@@ -267,7 +272,7 @@ def test_info_figures_match_the_recording(match):
     assert f["messages"] == len(msgs) and f["complete"] and f["namespace"] == match.namespace
     assert f["start_ns"] == min(m[1] for m in msgs) and f["end_ns"] == max(m[1] for m in msgs)
     assert f["duration_s"] == pytest.approx((f["end_ns"] - f["start_ns"]) / 1e9)
-    assert abs(f["duration_s"] - RECORD_S) < 1.5
+    assert 2.0 < f["duration_s"] < RECORD_S + 0.5  # the recorder's start-up is part of RECORD_S
     per_key: dict[str, list[int]] = {}
     for k, t, _, _ in msgs:
         per_key.setdefault(k, []).append(t)

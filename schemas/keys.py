@@ -4,6 +4,16 @@ A key is `<namespace>/<relative key>`. The namespace defaults to `venus/<pitch>`
 and is set per deployment or per team with `--namespace` (or `VENUS_NAMESPACE`). Relative keys
 may hold `{placeholders}` (a robot id, a camera id, a service name), filled in by `Topic.key`.
 Services take every key from here; none types a key string.
+
+Two kinds of keys, so that a shared lab's router can keep teams apart by key alone:
+- **shared** keys (the world, the camera frames, vision's feed and settings, the referee, the
+  simulator) sit right under the namespace, `venus/pitch0/world`; everyone may read them;
+- **team** keys sit in one team's subtree, `<namespace>/team/<team>/...`: a robot's commands and
+  status, its strategy's state and field map (team = the robot id's colour, `yellow-green` ->
+  `yellow`, derived by `Topic.key` from the `robot` placeholder), and every service instance's
+  heartbeat and liveliness token (team = the identity it logged in as, `lab` when it did not).
+  The lab router (compose/zenoh/router-lab.json5) lets a team read and write its own subtree
+  only: `venus/*/team/yellow/**`.
 """
 from __future__ import annotations
 
@@ -19,6 +29,15 @@ NAMESPACE_ENV = "VENUS_NAMESPACE"
 
 _SEGMENT = re.compile(r"^[a-z0-9_\-.]+$")
 _PLACEHOLDER = re.compile(r"\{([a-z_]+)\}")
+
+TEAM = "team"  # the placeholder of a team subtree: `team/{team}/...`
+TEAM_PREFIX = "team/{team}/"
+LAB_TEAM = "lab"  # the team of a service that did not log in (one laptop, the lab's own machines)
+
+
+def team_of(robot: str) -> str:
+    """The team a robot id belongs to: its colour, `yellow-green` -> `yellow`."""
+    return check_segment(str(robot), "robot").split("-", 1)[0]
 
 
 def default_namespace() -> str:
@@ -49,22 +68,51 @@ class Topic:
     publisher: str  # who publishes it
     doc: str
     latest_only: bool = True  # state (keep the newest) rather than events (keep every one)
+    # the placeholders a caller fills in (a team that follows from the robot id is not one)
     params: tuple[str, ...] = field(init=False)
+    placeholders: tuple[str, ...] = field(init=False)  # every placeholder of `rel`
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "params", tuple(_PLACEHOLDER.findall(self.rel)))
+        found = tuple(_PLACEHOLDER.findall(self.rel))
+        object.__setattr__(self, "placeholders", found)
+        derived = TEAM in found and "robot" in found
+        object.__setattr__(self, "params", tuple(p for p in found if not (derived and p == TEAM)))
+
+    @property
+    def team_scoped(self) -> bool:
+        """The key sits in a team's subtree (`team/{team}/...`), not in the shared space."""
+        return self.rel.startswith(TEAM_PREFIX)
+
+    @property
+    def short_rel(self) -> str:
+        """The relative key without its team subtree (`robot/{robot}/cmd`): what people type."""
+        return self.rel[len(TEAM_PREFIX):] if self.team_scoped else self.rel
+
+    def _with_team(self, params: dict[str, str]) -> dict[str, str]:
+        """`team` derived from `robot` when the topic has both and only the robot is given; a
+        team that contradicts the robot's colour is refused."""
+        if TEAM in self.placeholders and "robot" in self.placeholders and params.get("robot") not in (None, "*"):
+            team = team_of(params["robot"])
+            if params.get(TEAM, team) not in (team, "*"):
+                raise ValueError(f"robot {params['robot']!r} belongs to team {team!r}, not {params[TEAM]!r}")
+            params = {**params, TEAM: team}
+        return params
 
     def key(self, namespace: str, **params: str) -> str:
-        """The concrete key, e.g. `WORLD.key(ns)` or `ROBOT_CMD.key(ns, robot='blue-pink')`."""
-        missing = set(self.params) - params.keys()
+        """The concrete key, e.g. `WORLD.key(ns)` or `ROBOT_CMD.key(ns, robot='blue-pink')`
+        (-> `<ns>/team/blue/robot/blue-pink/cmd`: a robot's team comes from its id)."""
+        params = self._with_team(params)
+        missing = set(self.placeholders) - params.keys()
         if missing:
             raise KeyError(f"topic {self.name} needs {sorted(missing)}")
         values = {k: check_segment(str(v), k) for k, v in params.items()}
         return f"{check_namespace(namespace)}/{self.rel.format(**values)}"
 
     def pattern(self, namespace: str, **params: str) -> str:
-        """A key expression for every instance: unfilled placeholders become `*`."""
-        values = {p: params.get(p, "*") for p in self.params}
+        """A key expression for every instance: unfilled placeholders become `*`
+        (`ROBOT_CMD.pattern(ns)` -> `<ns>/team/*/robot/*/cmd`)."""
+        params = self._with_team(params)
+        values = {p: params.get(p, "*") for p in self.placeholders}
         return f"{check_namespace(namespace)}/{self.rel.format(**values)}"
 
     def stale_after_s(self, periods: float = 5.0) -> float:
@@ -72,13 +120,27 @@ class Topic:
         return periods / self.rate_hz if self.rate_hz > 0 else float("inf")
 
     def match(self, namespace: str, key: str) -> dict[str, str] | None:
-        """The placeholder values if `key` is an instance of this topic, else None."""
-        parts = []
-        for i, chunk in enumerate(_PLACEHOLDER.split(self.rel)):
-            parts.append(f"(?P<{chunk}>[^/]+)" if i % 2 else re.escape(chunk))
-        regex = "^" + re.escape(check_namespace(namespace) + "/") + "".join(parts) + "$"
-        found = re.match(regex, key)
-        return found.groupdict() if found else None
+        """The placeholder values if `key` is an instance of this topic, else None. A team
+        derived from the robot id is checked (a robot in another team's subtree is no
+        instance) and left out, so the values give the same key back through `key()`."""
+        found = _match(self.rel, namespace, key)
+        if found is None:
+            return None
+        derived = TEAM in found and "robot" in found
+        if derived and found[TEAM] != found["robot"].split("-", 1)[0]:
+            return None
+        if derived:
+            del found[TEAM]
+        return found
+
+
+def _match(rel: str, namespace: str, key: str) -> dict[str, str] | None:
+    parts = []
+    for i, chunk in enumerate(_PLACEHOLDER.split(rel)):
+        parts.append(f"(?P<{chunk}>[^/]+)" if i % 2 else re.escape(chunk))
+    regex = "^" + re.escape(check_namespace(namespace) + "/") + "".join(parts) + "$"
+    found = re.match(regex, key)
+    return found.groupdict() if found else None
 
 
 CAMERA_FRAME = Topic("camera_frame", "camera/{camera}/frame", m.CameraFrame, 30.0, "sim, camera",
@@ -93,16 +155,16 @@ TRUTH = Topic("truth", "sim/truth", m.GroundTruth, 30.0, "sim",
               "the simulator's exact poses, for accuracy checks")
 REFEREE = Topic("referee", "referee", m.Referee, 10.0, "sim, referee",
                 "score, match time and phase")
-ROBOT_CMD = Topic("robot_cmd", "robot/{robot}/cmd", m.MotionCommand, 30.0, "strategy, teleop",
+ROBOT_CMD = Topic("robot_cmd", "team/{team}/robot/{robot}/cmd", m.MotionCommand, 30.0, "strategy, teleop",
                   "motion commands for one robot; the gateway arbitrates by priority and lease",
                   latest_only=False)
-ROBOT_STATUS = Topic("robot_status", "robot/{robot}/status", m.RobotStatus, 10.0, "arduino_gateway",
+ROBOT_STATUS = Topic("robot_status", "team/{team}/robot/{robot}/status", m.RobotStatus, 10.0, "arduino_gateway",
                      "link, counters, motor powers, ball sensor and who is in control")
-STRATEGY_STATUS = Topic("strategy_status", "strategy/{robot}/status", m.StrategyStatus, 10.0,
+STRATEGY_STATUS = Topic("strategy_status", "team/{team}/strategy/{robot}/status", m.StrategyStatus, 10.0,
                         "strategy", "state name, potential and action of one robot's strategy")
-FIELD_MAP = Topic("field_map", "fieldmap/{robot}", m.FieldMap, 2.0, "fieldmap",
+FIELD_MAP = Topic("field_map", "team/{team}/fieldmap/{robot}", m.FieldMap, 2.0, "fieldmap",
                   "potential and force over the pitch for one robot's current state")
-HEARTBEAT = Topic("heartbeat", "heartbeat/{service}/{instance}", m.Heartbeat, 1.0, "every service",
+HEARTBEAT = Topic("heartbeat", "team/{team}/heartbeat/{service}/{instance}", m.Heartbeat, 1.0, "every service",
                   "liveness and counters (received, dropped, errors) of one service instance")
 
 VISION_CALIBRATION = Topic("vision_calibration", "vision/calibration", m.VisionCalibration, 0.0, "vision",
@@ -120,16 +182,29 @@ TOPICS: tuple[Topic, ...] = (
     VISION_CALIBRATION, SIM_BOARD, SIM_CONTROL,
 )
 
-# Liveliness tokens are not messages: one per running service instance.
-ALIVE_REL = "alive/{service}/{instance}"
+# Liveliness tokens are not messages: one per running service instance, in the subtree of the
+# team it logged in as (like its heartbeat).
+ALIVE_REL = TEAM_PREFIX + "alive/{service}/{instance}"
 
 
-def alive_key(namespace: str, service: str, instance: str) -> str:
-    return f"{check_namespace(namespace)}/{ALIVE_REL.format(service=check_segment(service, 'service'), instance=check_segment(instance, 'instance'))}"
+def alive_key(namespace: str, service: str, instance: str, team: str = LAB_TEAM) -> str:
+    return (f"{check_namespace(namespace)}/"
+            + ALIVE_REL.format(team=check_segment(team, "team"), service=check_segment(service, "service"),
+                               instance=check_segment(instance, "instance")))
 
 
-def alive_pattern(namespace: str) -> str:
-    return f"{check_namespace(namespace)}/alive/*/*"
+def alive_pattern(namespace: str, team: str = "*") -> str:
+    return f"{check_namespace(namespace)}/{ALIVE_REL.format(team=team, service='*', instance='*')}"
+
+
+def parse_alive(namespace: str, key: str) -> dict[str, str] | None:
+    """team, service and instance of a liveliness token's key, or None."""
+    return _match(ALIVE_REL, namespace, key)
+
+
+def team_pattern(namespace: str, team: str) -> str:
+    """Every key in one team's subtree: what the lab router lets that team read and write."""
+    return f"{check_namespace(namespace)}/{TEAM_PREFIX.format(team=check_segment(team, 'team'))}**"
 
 
 def by_name(name: str) -> Topic:
@@ -140,7 +215,8 @@ def by_name(name: str) -> Topic:
 
 
 def resolve(namespace: str, key_or_name: str) -> tuple[Topic, str, dict[str, str]] | None:
-    """A registry name (`world`), a relative key (`robot/blue-pink/cmd`) or a full key -> topic.
+    """A registry name (`world`), a relative key (`robot/blue-pink/cmd`, with or without its
+    `team/blue/` subtree) or a full key -> topic.
 
     Returns (topic, key expression, placeholder values), or None when nothing matches.
     A name whose topic has placeholders resolves to the pattern over all its instances.
@@ -148,9 +224,19 @@ def resolve(namespace: str, key_or_name: str) -> tuple[Topic, str, dict[str, str
     for t in TOPICS:
         if key_or_name == t.name:
             return t, t.pattern(namespace), {}
-    for candidate in (key_or_name, f"{check_namespace(namespace)}/{key_or_name.strip('/')}"):
+    ns = check_namespace(namespace)
+    for candidate in (key_or_name, f"{ns}/{key_or_name.strip('/')}"):
         for t in TOPICS:
             params = t.match(namespace, candidate)
             if params is not None:
                 return t, candidate, params
+    for t in TOPICS:  # a team key typed without its subtree: the team follows from the robot id
+        if t.team_scoped and TEAM not in t.params:
+            params = _match(t.short_rel, namespace, f"{ns}/{key_or_name.strip('/')}")
+            if params is not None:
+                wild = any("*" in v or "$" in v for v in params.values())
+                try:
+                    return t, (t.pattern if wild else t.key)(namespace, **params), params
+                except ValueError:
+                    return None
     return None

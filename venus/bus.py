@@ -17,7 +17,12 @@ What it guarantees:
   and dropped: it never reaches the service's code and never raises into it;
 - an exception in a service's callback is logged and counted, and the subscription goes on;
 - "latest only" subscriptions for state (a ring channel of one), freshness from the registry;
-- one liveliness token per running instance, and a heartbeat with the counters;
+- one liveliness token per running instance, and a heartbeat with the counters, both in the
+  subtree of the team the session logged in as (`team/<user>/...`, `team/lab/...` without a
+  login: see schemas/keys.py);
+- every session stamps what it publishes (Zenoh timestamping on), and every put carries the
+  sender's liveliness key as its attachment, so a receiver can judge a sample's age and tell
+  when its sender has gone (`subscribe(..., with_info=True)`);
 - the session is closed on the way out of the `with` block (SIGINT and SIGTERM end the block
   cleanly from the main thread), so no process hangs at exit.
 """
@@ -70,6 +75,12 @@ class SessionOptions:
     # what one service sets for itself on top of the flags, as {"config/path": value} (e.g. the
     # simulator's smaller shared-memory pool); not carried by to_argv()
     overrides: dict[str, object] = field(default_factory=dict)
+
+    @property
+    def team(self) -> str:
+        """The team subtree this session's heartbeats and liveliness token go in: the user it
+        logs in as (the lab router lets a user write only there), else `lab`."""
+        return keys.check_segment(self.user, "user") if self.user else keys.LAB_TEAM
 
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> "SessionOptions":
@@ -125,6 +136,8 @@ class SessionOptions:
         if self.mode != "client":
             conf.insert_json5("connect/retry", json.dumps({"period_init_ms": 200, "period_max_ms": 1000}))
         conf.insert_json5("scouting/multicast/enabled", json.dumps(self.scouting))
+        # every sample carries its publisher's clock (HLC) at put time: receivers judge ages by it
+        conf.insert_json5("timestamping/enabled", "true")
         if self.user:
             if not self.password_file:
                 raise ValueError("--user needs --password-file")
@@ -193,11 +206,12 @@ class Publisher(Generic[M]):
         self.key = key
         self._node = node
         self._pub = node.session.declare_publisher(key)
+        self._attachment = node.alive_key.encode()
 
     def put(self, msg: M) -> None:
         if not isinstance(msg, self.topic.type):
             raise TypeError(f"{self.key} carries {self.topic.type.__name__}, not {type(msg).__name__}")
-        self._pub.put(codec.encode(msg))
+        self._pub.put(codec.encode(msg), attachment=self._attachment)
         self._node.counters.add(f"{self.topic.name}.sent")
 
     @property
@@ -235,13 +249,41 @@ class _Decoding:
             return None
 
 
-class Subscription(_Decoding):
-    """Every sample, decoded, handed to `callback(msg, key)` on Zenoh's thread."""
+@dataclass(frozen=True)
+class SampleInfo:
+    """What Zenoh says about a sample beyond its payload."""
 
-    def __init__(self, node: "Node", topic: Topic, key_expr: str, callback: Callable[[M, str], None]) -> None:
+    key: str
+    timestamp_ns: int | None  # the publisher's clock at put time (UNIX ns), None if unstamped
+    source_id: str  # the Zenoh id of the session that stamped it ("" if unstamped)
+    sender: str  # the sender's liveliness key (its Publisher's attachment), "" if none
+
+    @classmethod
+    def of(cls, sample: zenoh.Sample) -> "SampleInfo":
+        ts = sample.timestamp
+        stamp, source = None, ""
+        if ts is not None:
+            stamp = ts.get_time_as_ntp64().as_nanos()  # NTP64 counted from the UNIX epoch
+            source = str(ts.get_id())
+        sender = ""
+        if sample.attachment is not None:
+            try:
+                sender = sample.attachment.to_bytes().decode("ascii")
+            except UnicodeDecodeError:
+                sender = ""
+        return cls(str(sample.key_expr), stamp, source, sender)
+
+
+class Subscription(_Decoding):
+    """Every sample, decoded, handed to `callback(msg, key)` on Zenoh's thread (or
+    `callback(msg, key, info)` with `with_info`, info a SampleInfo)."""
+
+    def __init__(self, node: "Node", topic: Topic, key_expr: str, callback: Callable[..., None],
+                 with_info: bool = False) -> None:
         super().__init__(node, topic)
         self.key_expr = key_expr
         self._callback = callback
+        self._with_info = with_info
         self._sub = node.session.declare_subscriber(key_expr, self._on_sample)
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
@@ -250,7 +292,10 @@ class Subscription(_Decoding):
             return
         key = str(sample.key_expr)
         try:
-            self._callback(msg, key)
+            if self._with_info:
+                self._callback(msg, key, SampleInfo.of(sample))
+            else:
+                self._callback(msg, key)
         except Exception as exc:  # a service bug on one message must not kill the subscription
             self.node.counters.add(f"{self.topic.name}.errors")
             self.node.ratelog.warning(f"callback:{key}", "callback for %s failed: %r", key, exc)
@@ -322,6 +367,8 @@ class Node:
         self.instance = keys.check_segment(instance or f"{socket.gethostname().lower()}-{os.getpid()}", "instance")
         self.options = options or SessionOptions()
         self.namespace = keys.check_namespace(self.options.namespace)
+        self.team = self.options.team
+        self.alive_key = keys.alive_key(self.namespace, self.service, self.instance, team=self.team)
         self.counters = Counters()
         self.log = logging.getLogger(f"venus.{service}")
         self.ratelog = RateLimitedLog(self.log)
@@ -350,10 +397,10 @@ class Node:
         except (zenoh.ZError, ValueError, OSError) as exc:
             self.close()
             raise SystemExit(f"{self.service}: cannot join the bus: {exc}") from None
-        self._token = self.session.liveliness().declare_token(
-            keys.alive_key(self.namespace, self.service, self.instance))
+        self._token = self.session.liveliness().declare_token(self.alive_key)
         if self._heartbeat_enabled:
-            self._heartbeat_pub = self.publisher(keys.HEARTBEAT, service=self.service, instance=self.instance)
+            self._heartbeat_pub = self.publisher(keys.HEARTBEAT, team=self.team, service=self.service,
+                                                 instance=self.instance)
             self.spawn(self._heartbeat_loop, name="heartbeat")
         return self
 
@@ -414,9 +461,26 @@ class Node:
         self._declared.append(pub)
         return pub
 
-    def subscribe(self, topic: Topic, callback: Callable[[Message, str], None], **params: str) -> Subscription:
-        """Every message of `topic`; placeholders left out match every instance."""
-        sub = Subscription(self, topic, topic.pattern(self.namespace, **params), callback)
+    def subscribe(self, topic: Topic, callback: Callable[..., None], with_info: bool = False,
+                  **params: str) -> Subscription:
+        """Every message of `topic`; placeholders left out match every instance. With
+        `with_info` the callback also gets the sample's SampleInfo (stamp, sender)."""
+        sub = Subscription(self, topic, topic.pattern(self.namespace, **params), callback, with_info)
+        self._declared.append(sub)
+        return sub
+
+    def watch_alive(self, on_change: Callable[[str, bool], None], team: str = "*"):
+        """`on_change(alive_key, alive)` on Zenoh's thread when a service instance's liveliness
+        token appears (True, also for those already there) or vanishes (False: the process ended,
+        was killed, or lost its session)."""
+        def on_sample(sample: zenoh.Sample) -> None:
+            try:
+                on_change(str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT)
+            except Exception as exc:
+                self.counters.add("alive.errors")
+                self.ratelog.warning("alive", "liveliness callback failed: %r", exc)
+        sub = self.session.liveliness().declare_subscriber(keys.alive_pattern(self.namespace, team), on_sample,
+                                                           history=True)
         self._declared.append(sub)
         return sub
 

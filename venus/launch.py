@@ -13,6 +13,10 @@ A compose file is data (YAML)::
           session: true            # append the launcher's bus flags (--connect, --namespace ...)
           restart: true            # restart when it exits (default true), with back-off
 
+A file may also say how its sessions join the bus, e.g. `bus: {mode: client}` (compose/lab.yaml:
+behind the lab router every process is a client, so that the router checks all it carries);
+the command line's `--mode` overrides it, and without either sessions are peers.
+
 The launcher is generic: it starts each process in order, prefixes its output with its name,
 restarts a process that dies (doubling the wait up to 10 s, reset after 30 s of good running),
 and on SIGINT/SIGTERM stops them all in reverse order, by pid (SIGTERM, then SIGKILL).
@@ -47,6 +51,20 @@ class ProcessSpec:
     session: bool = False
     env: dict[str, str] = field(default_factory=dict)
     delay_s: float = 0.0  # wait this long after starting it before the next one
+
+
+BUS_KEYS = ("mode",)  # what a compose file's `bus:` may set
+
+
+def bus_defaults(path: str | Path) -> dict[str, str]:
+    """The compose file's `bus:` settings (its sessions' mode), checked."""
+    doc = yaml.safe_load(Path(path).read_text())
+    found = (doc or {}).get("bus") or {}
+    if not isinstance(found, dict) or set(found) - set(BUS_KEYS):
+        raise ValueError(f"{path}: `bus:` may set only {', '.join(BUS_KEYS)}")
+    if found.get("mode", "peer") not in ("peer", "client"):
+        raise ValueError(f"{path}: bus mode must be peer or client")
+    return {k: str(v) for k, v in found.items()}
 
 
 def load(path: str | Path, role: str | None = None) -> tuple[str, list[ProcessSpec]]:
@@ -142,12 +160,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--role", help="which machine's role to start (default: the only one)")
     p.add_argument("--list", action="store_true", help="print what would run, and exit")
     bus.add_session_arguments(p)
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, mode=None)  # None: the compose file's `bus: mode`, else peer
 
 
 def run(args: argparse.Namespace) -> int:
     try:
         role, specs = load(args.file, args.role)
+        if args.mode is None:
+            args.mode = bus_defaults(args.file).get("mode", "peer")
     except (OSError, ValueError, yaml.YAMLError) as exc:
         print(f"venus launch: {exc}", file=sys.stderr)
         return 2

@@ -19,7 +19,7 @@ from tests.conftest import PY
 from tests.foundation.samples import sample_of
 from venus import bus
 
-PARAMS = {"robot": "blue-pink", "camera": "cam1", "service": "tester", "instance": "i1"}
+PARAMS = {"robot": "blue-pink", "camera": "cam1", "team": "lab", "service": "tester", "instance": "i1"}
 
 
 class LineReader:
@@ -231,3 +231,33 @@ def test_session_options_from_a_config_file_with_flags_on_top(tmp_path):
     assert json.loads(conf.get_json("scouting/multicast/enabled")) is False
     assert opts.namespace == "lab/t1"
     assert bus.SessionOptions.from_args(parser.parse_args(opts.to_argv())) == opts
+
+
+def test_samples_carry_their_publishers_clock_and_liveliness_key(router):
+    """Timestamping is on for every session and a Publisher attaches its node's liveliness key:
+    a receiver (the gateway) judges ages by the first and watches the second."""
+    got = queue.Queue()
+    with bus.Node("sender", router.options(), instance="s1", heartbeat=False) as sender, \
+            bus.Node("receiver", router.options(), instance="r1", heartbeat=False) as receiver:
+        receiver.subscribe(keys.WORLD, lambda msg, key, info: got.put(info), with_info=True)
+        alive = queue.Queue()
+        receiver.watch_alive(lambda key, up: alive.put((key, up)))
+        pub = sender.publisher(keys.WORLD)
+        assert pub.wait_matched(10)
+        before = time.time_ns()
+        pub.put(m.WorldState(stamp_ns=before))
+        info = got.get(timeout=10)
+        after = time.time_ns()
+        assert info.sender == sender.alive_key == keys.alive_key(router.namespace, "sender", "s1")
+        assert before <= info.timestamp_ns <= after and info.source_id
+        deadline = time.monotonic() + 10
+        seen = set()
+        while sender.alive_key not in seen and time.monotonic() < deadline:
+            key, up = alive.get(timeout=10)
+            if up:
+                seen.add(key)
+        sender.close()
+        while True:
+            key, up = alive.get(timeout=10)
+            if key == sender.alive_key and not up:
+                break

@@ -91,3 +91,19 @@ roles:
     assert launcher.returncode == 0
     with pytest.raises(ProcessLookupError):
         os.kill(restarted_pid, 0)
+
+
+def test_the_lab_file_states_its_sessions_mode_and_the_launcher_gives_it():
+    """compose/lab.yaml runs every session as a client of the lab router (issue #12: peers behind
+    the lab config exchanged nothing); `--mode` on the command line still wins."""
+    lab = ROOT / "compose" / "lab.yaml"
+    assert launch.bus_defaults(lab) == {"mode": "client"}
+    listed = subprocess.run([PY, "-m", "venus", "launch", str(lab), "--role", "camera-pc", "--list"],
+                            capture_output=True, text=True, cwd=ROOT, timeout=60)
+    sessions = [line for line in listed.stdout.splitlines() if "--namespace" in line]
+    assert sessions and all("--mode client" in line for line in sessions), listed.stdout
+    assert "router-lab.json5" in listed.stdout
+    forced = subprocess.run([PY, "-m", "venus", "launch", str(lab), "--role", "laptop", "--list", "--mode", "peer"],
+                            capture_output=True, text=True, cwd=ROOT, timeout=60)
+    assert "--mode peer" in forced.stdout
+    assert launch.bus_defaults(ROOT / "compose" / "sim.yaml") == {}

@@ -103,7 +103,7 @@ def test_json_schema_describes_units_and_limits():
     schema = jsonschema.schema_of(m.MotionCommand)
     props = schema["properties"]
     assert props["speed"]["minimum"] == 0.0 and props["priority"]["maximum"] == 255
-    assert "robot/{robot}/cmd" in schema["x-venus-topics"]
+    assert "team/{team}/robot/{robot}/cmd" in schema["x-venus-topics"]
 
 
 # --------------------------------------------------------------------------- registry
@@ -131,12 +131,46 @@ def test_no_two_topics_overlap():
 
 def test_keys_follow_the_namespace():
     assert keys.WORLD.key("venus/pitch1") == "venus/pitch1/world"
-    assert keys.ROBOT_CMD.key("lab/team3", robot="blue-pink") == "lab/team3/robot/blue-pink/cmd"
-    assert keys.ROBOT_CMD.pattern("venus/pitch0") == "venus/pitch0/robot/*/cmd"
-    topic, key, params = keys.resolve("venus/pitch0", "robot/blue-pink/cmd")
-    assert topic is keys.ROBOT_CMD and params == {"robot": "blue-pink"} and key == "venus/pitch0/robot/blue-pink/cmd"
+    assert keys.ROBOT_CMD.key("lab/team3", robot="blue-pink") == "lab/team3/team/blue/robot/blue-pink/cmd"
+    assert keys.ROBOT_CMD.pattern("venus/pitch0") == "venus/pitch0/team/*/robot/*/cmd"
+    assert keys.ROBOT_CMD.pattern("venus/pitch0", robot="blue-pink") == "venus/pitch0/team/blue/robot/blue-pink/cmd"
+    assert keys.ROBOT_CMD.pattern("venus/pitch0", team="blue") == "venus/pitch0/team/blue/robot/*/cmd"
+    for typed in ("robot/blue-pink/cmd", "team/blue/robot/blue-pink/cmd", "venus/pitch0/team/blue/robot/blue-pink/cmd"):
+        topic, key, params = keys.resolve("venus/pitch0", typed)
+        assert topic is keys.ROBOT_CMD and params == {"robot": "blue-pink"}, typed
+        assert key == "venus/pitch0/team/blue/robot/blue-pink/cmd", typed
+    assert keys.resolve("venus/pitch0", "robot/*/cmd")[1] == "venus/pitch0/team/*/robot/*/cmd"
     assert keys.resolve("venus/pitch0", "world")[0] is keys.WORLD
     assert keys.resolve("venus/pitch0", "nothing/here") is None
+    assert keys.resolve("venus/pitch0", "team/yellow/robot/blue-pink/cmd") is None  # not blue's subtree
+
+
+def test_team_keys_sit_in_their_team_subtree_and_shared_keys_outside():
+    """What the lab router's per-team rules rest on: every team key of a robot, and every
+    service's heartbeat and liveliness token, is inside `<ns>/team/<team>/`; no shared key is."""
+    ns = keys.DEFAULT_NAMESPACE
+    team_topics = {keys.ROBOT_CMD, keys.ROBOT_STATUS, keys.STRATEGY_STATUS, keys.FIELD_MAP, keys.HEARTBEAT}
+    shared = {keys.WORLD, keys.FEED, keys.REFEREE, keys.CAMERA_FRAME, keys.VISION_CONTROL,
+              keys.VISION_CALIBRATION, keys.TRUTH, keys.SIM_BOARD, keys.SIM_CONTROL}
+    assert team_topics | shared == set(keys.TOPICS)
+    for t in team_topics:
+        assert t.team_scoped, t.name
+        params = {p: "x1" for p in t.params}
+        if "robot" in t.params:
+            params["robot"] = "yellow-green"
+        else:
+            params["team"] = "yellow"
+        assert t.key(ns, **params).startswith(keys.team_pattern(ns, "yellow")[:-2]), t.name
+    for t in shared:
+        assert not t.team_scoped and not t.key(ns, **{p: "x1" for p in t.params}).startswith(f"{ns}/team/")
+    assert keys.alive_key(ns, "strategy", "a1", team="blue") == f"{ns}/team/blue/alive/strategy/a1"
+    assert keys.alive_key(ns, "strategy", "a1") == f"{ns}/team/lab/alive/strategy/a1"
+    assert keys.parse_alive(ns, f"{ns}/team/blue/alive/strategy/a1") == {"team": "blue", "service": "strategy",
+                                                                          "instance": "a1"}
+    assert keys.alive_pattern(ns) == f"{ns}/team/*/alive/*/*"
+    assert keys.team_of("blue-pink") == "blue"
+    with pytest.raises(ValueError, match="belongs to team"):
+        keys.ROBOT_CMD.key(ns, robot="blue-pink", team="yellow")
 
 
 @pytest.mark.parametrize("bad", ["", "Venus/Pitch0", "venus/*", "venus/$x", "a//b"])
@@ -162,7 +196,8 @@ def test_services_type_no_key_strings():
     import re
     from pathlib import Path
     root = Path(__file__).resolve().parents[2]
-    firsts = {t.rel.split("/")[0] for t in keys.TOPICS} | {"alive", keys.DEFAULT_NAMESPACE.split("/")[0]}
+    firsts = ({t.rel.split("/")[0] for t in keys.TOPICS} | {t.short_rel.split("/")[0] for t in keys.TOPICS}
+              | {"alive", keys.DEFAULT_NAMESPACE.split("/")[0]})
     key_string = re.compile(r"[\"'](" + "|".join(map(re.escape, sorted(firsts))) + r")/[a-z{*]")
     offenders = []
     for path in list((root / "services").rglob("*.py")) + list((root / "venus").rglob("*.py")):

@@ -32,7 +32,7 @@ def test_list_shows_keys_types_and_live_publishers(procs, router):
     assert f"{router.namespace}/world [WorldState]  publisher: vision" in out.stdout
     assert re.search(r"alive: .*demo \(1\)", out.stdout)
     verbose = venus(router, "list", "-t", "-v", "--timeout", "0.5")
-    assert f"{router.namespace}/robot/*/cmd [MotionCommand]" in verbose.stdout
+    assert f"{router.namespace}/team/*/robot/*/cmd [MotionCommand]" in verbose.stdout
 
 
 def test_echo_once_prints_the_decoded_message_as_yaml(procs, router):

@@ -17,6 +17,7 @@ import zenoh
 
 from schemas import codec, keys
 from tests.conftest import ROOT, free_port, wait_port
+from tests.foundation.samples import sample_of
 from venus import bus
 
 CONFIG = ROOT / "compose" / "zenoh" / "router-lab.json5"
@@ -118,7 +119,7 @@ def test_every_user_reads_and_writes_exactly_what_the_config_states(lab_router):
         deadline = time.monotonic() + 20
         while time.monotonic() < deadline:
             for (w, name), pub in pubs.items():
-                pub.put(codec.encode(table[name][1].type()), attachment=w.encode())
+                pub.put(codec.encode(sample_of(table[name][1].type)), attachment=w.encode())
             time.sleep(0.05)
             with lock:
                 if expected <= got.keys():

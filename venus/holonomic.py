@@ -17,11 +17,18 @@ gives (-100, -100, 100, 100), and the robot strafes to its left. The simulator's
 gateway both use this one module, so they cannot disagree.
 
 Rotation adds the same power to all four wheels: +t on every wheel turns the robot anticlockwise.
-Shared by services/arduino_gateway (commands -> powers) and services/sim (headless controllers).
+
+`velocity(drive, direction, speed, turn_rate)` is the one mixer for commands in true units (m/s,
+rad/s): the same directions as the matrix, each wheel's speed from the robot's drive description
+(venus/drive.py), so a speed is a speed whatever the direction. Shared by
+services/arduino_gateway (commands -> powers) and services/sim (headless controllers).
 """
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+
+from venus.drive import DriveSpec
 
 # Rows of the specification's matrix, one per motor 0..3.
 MATRIX = ((1.0, 0.0), (0.0, -1.0), (-1.0, 0.0), (0.0, 1.0))
@@ -43,23 +50,31 @@ def spec_powers(direction_rad: float, scale: float = 100.0) -> list[int]:
     return [int(round(p * scale / 100.0)) for p in direction_powers(-math.degrees(direction_rad))]
 
 
-def mix(direction_rad: float, speed_frac: float, turn_frac: float) -> list[int]:
-    """Powers (-100..100) for motors 0..3.
+@dataclass(frozen=True)
+class Mix:
+    """Drive motor powers for a velocity command, and whether it had to be scaled down."""
 
-    direction_rad: wanted direction relative to the robot's front, anticlockwise [rad];
-    speed_frac: translation as a fraction of full speed, 0..1 (clipped);
-    turn_frac: rotation as a fraction of full turn power, -1..1, anticlockwise positive (clipped).
-    If translation and turn together ask for more than 100 somewhere, all four are scaled down
-    together, so the direction of travel is kept.
+    powers: list[int]  # motors 0..3, -100..100
+    saturated: bool  # the command asked more than the robot can do
+    scale: float  # the factor the command was scaled by (1: as asked)
+
+
+def velocity(drive: DriveSpec, direction_rad: float, speed_mps: float, turn_rate_rps: float) -> Mix:
+    """The one mixer: a velocity in true units -> powers (-100..100) for motors 0..3.
+
+    direction_rad: direction of travel relative to the robot's front, anticlockwise [rad];
+    speed_mps: speed over the pitch [m/s], the same in every direction; turn_rate_rps:
+    anticlockwise [rad/s]. Each wheel's surface speed comes from the drive's geometry (the
+    specification's matrix, normalised by direction: a diagonal takes two wheels, an axis all
+    four), then its power from the motor model (lifted above the dead band). A command beyond
+    what the wheels can do is scaled down as a whole, so it keeps its direction and its
+    turn-to-speed ratio, and says `saturated`.
     """
-    speed_frac = min(max(speed_frac, 0.0), 1.0)
-    turn_frac = min(max(turn_frac, -1.0), 1.0)
-    if speed_frac > 0.0:
-        base = [p * speed_frac for p in direction_powers(-math.degrees(direction_rad))]
-    else:
-        base = [0.0] * 4
-    powers = [p + 100.0 * turn_frac for p in base]
-    peak = max(abs(p) for p in powers)
-    if peak > 100.0:
-        powers = [p * 100.0 / peak for p in powers]
-    return [int(round(p)) for p in powers]
+    speed_mps = max(speed_mps, 0.0)
+    vx, vy = speed_mps * math.cos(direction_rad), speed_mps * math.sin(direction_rad)
+    wheels = drive.wheel_speeds(vx, vy, turn_rate_rps)
+    peak = max(abs(s) for s in wheels)
+    scale = 1.0
+    if peak > drive.max_wheel_speed_mps * (1 + 1e-9):
+        scale = drive.max_wheel_speed_mps / peak
+    return Mix([drive.power_for(s * scale) for s in wheels], scale < 1.0, scale)

@@ -23,6 +23,7 @@ from services.arduino_gateway.link import Link
 from services.arduino_gateway.primitives import Calibration
 from services.arduino_gateway.serial_link import SerialDriver
 from venus import bus
+from venus.drive import DriveSpec
 from venus.logs import setup_logging
 
 log = logging.getLogger("venus.arduino_gateway")
@@ -40,6 +41,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="venus: CRC line check on at the handshake; original: the 2016 wire format; "
                         "auto: find out at the handshake (default)")
     p.add_argument("--calibration", help="calibration YAML (default: robots/<robot>.yaml, else robots/default.yaml)")
+    p.add_argument("--drive", help="the robot's drive description, YAML (default: venus/robots/<robot>.yaml, "
+                                   "else venus/robots/default.yaml): wheel geometry, motor top speed, dead band")
     p.add_argument("--ack-margin-ms", type=float, default=20.0,
                    help="ack timeout = the line's wire time + this (default: 20)")
     p.add_argument("--retries", type=int, default=30, help="copies of a line before it fails (default: 30)")
@@ -79,8 +82,10 @@ def main(argv: list[str] | None = None) -> int:
                 confirm=args.confirm)
     if args.baud:
         link.byte_s = link.spec.bits_per_byte / args.baud  # ack timeouts at the rate in use
-    gateway = Gateway(args.robot, cal, link, deadman_s=args.deadman_ms / 1000.0)
-    log.info("robot %s, port %s, firmware %s, calibration %s", args.robot, args.port, args.firmware, cal_path)
+    drive = DriveSpec.for_robot(args.robot, args.drive)
+    gateway = Gateway(args.robot, cal, link, deadman_s=args.deadman_ms / 1000.0, drive=drive)
+    log.info("robot %s, port %s, firmware %s, calibration %s, top speed %.2f m/s ahead, %.1f rad/s turning",
+             args.robot, args.port, args.firmware, cal_path, drive.top_speed(0.0), drive.top_turn_rate)
 
     with bus.Node("arduino_gateway", bus.SessionOptions.from_args(args), instance=args.robot) as node:
         status_pub = node.publisher(keys.ROBOT_STATUS, robot=args.robot)

@@ -17,6 +17,8 @@ from services.arduino_gateway import primitives as prim
 from services.arduino_gateway.arbiter import Arbiter, is_primitive
 from services.arduino_gateway.link import Link, Request
 from services.arduino_gateway.protocol import ProtocolError
+from venus.drive import DriveSpec
+from venus.holonomic import Mix
 from venus.logs import RateLimitedLog
 
 log = RateLimitedLog(logging.getLogger("venus.arduino_gateway"))
@@ -50,9 +52,12 @@ def check_command(cmd: MotionCommand) -> str | None:
 
 
 class Gateway:
-    def __init__(self, robot: str, cal: prim.Calibration, link: Link, deadman_s: float = 0.25) -> None:
+    def __init__(self, robot: str, cal: prim.Calibration, link: Link, deadman_s: float = 0.25,
+                 drive: DriveSpec | None = None) -> None:
         self.robot = robot
         self.cal = cal
+        self.drive = drive or DriveSpec.for_robot(robot)
+        self.mix: Mix | None = None  # the velocity command in force, as mixed (saturation)
         self.link = link
         self.arbiter = Arbiter(deadman_s)
         self.port = ""
@@ -146,13 +151,16 @@ class Gateway:
 
     def _drive(self, cmd: MotionCommand | None, now: float) -> None:
         if cmd is None or cmd.stop:
+            self.mix = None
             return self._want_stop()
         key = (cmd.source, cmd.seq)
         if is_primitive(cmd) and key not in self._done_keys:
             self._done_keys.add(key)
             return self._run_primitive(cmd, now)
         if cmd.speed > 0 or cmd.turn_rate != 0:
-            return self._want_velocity(prim.velocity(self.cal, cmd.direction, cmd.speed, cmd.turn_rate), now)
+            self.mix = prim.velocity(self.drive, cmd.direction, cmd.speed, cmd.turn_rate)
+            return self._want_velocity(self.mix.powers, now)
+        self.mix = None
         if self._mode == "primitive" and self._prim_owner == cmd.source:
             return self._poll_idle(now)
         self._want_stop()
@@ -288,4 +296,5 @@ class Gateway:
             checksum_errors=s.checksum_errors, reconnects=self.reconnects,
             motor_powers=list(self.powers), ball_sensor=self.ball, ball_sensor_stamp_ns=self.ball_stamp_ns,
             source_in_control=self.in_control, control_reason=self.reason, rejected_commands=rejected,
-            refused=refused, released=dict(self.released))
+            refused=refused, released=dict(self.released), saturated=bool(self.mix and self.mix.saturated),
+            command_scale=self.mix.scale if self.mix else 1.0)

@@ -13,6 +13,7 @@ from pathlib import Path
 import yaml
 
 from venus import holonomic
+from venus.drive import DriveSpec
 from services.arduino_gateway.protocol import load_spec
 
 ROBOTS_DIR = Path(__file__).resolve().parent / "robots"
@@ -24,8 +25,6 @@ Cmd = tuple[str, tuple[int, ...]]
 class Calibration:
     """See robots/default.yaml for what each value means and its unit."""
 
-    max_speed_mps: float = 0.6
-    max_turn_rps: float = 4.0
     refresh_s: float = 0.15
     watchdog_ms: int = 400
     units_per_cm: float = 18.0
@@ -43,7 +42,7 @@ class Calibration:
     ball_poll_hz: float = 5.0
 
     def __post_init__(self) -> None:
-        for name in ("max_speed_mps", "max_turn_rps", "units_per_cm", "units_per_deg", "refresh_s"):
+        for name in ("units_per_cm", "units_per_deg", "refresh_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"calibration: {name} must be > 0, not {getattr(self, name)}")
         for name in ("move_power", "rotate_power", "grabber_open_power", "grabber_close_power", "kick_spin_power"):
@@ -54,6 +53,11 @@ class Calibration:
     def load(cls, path: str | Path) -> "Calibration":
         data = yaml.safe_load(Path(path).read_text()) or {}
         known = {f.name: f.type for f in fields(cls)}
+        moved = set(data) & {"max_speed_mps", "max_turn_rps"}
+        if moved:
+            raise ValueError(f"{path}: {sorted(moved)} are gone: speeds are true m/s and rad/s now, from the "
+                             f"robot's drive description (venus/robots/<robot>.yaml: max_wheel_speed_mps, "
+                             f"dead_band_pct, wheel geometry)")
         unknown = set(data) - set(known)
         if unknown:
             raise ValueError(f"{path}: unknown calibration keys {sorted(unknown)}")
@@ -78,9 +82,9 @@ def _drive(powers: list[int]) -> tuple[int, ...]:
     return tuple(v for m, p in zip(load_spec().drive_motors, powers) for v in (m, p))
 
 
-def velocity(cal: Calibration, direction: float, speed: float, turn_rate: float) -> list[int]:
-    """Motor powers 0..3 for a velocity command (rad, m/s, rad/s)."""
-    return holonomic.mix(direction, speed / cal.max_speed_mps, turn_rate / cal.max_turn_rps)
+def velocity(drive: DriveSpec, direction: float, speed: float, turn_rate: float) -> holonomic.Mix:
+    """Motor powers 0..3 for a velocity command (rad, m/s, rad/s), through the robot's drive."""
+    return holonomic.velocity(drive, direction, speed, turn_rate)
 
 
 def move_cm(cal: Calibration, cm: float) -> list[Cmd]:

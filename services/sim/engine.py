@@ -63,7 +63,8 @@ class Simulation:
         self.config = config or SimConfig()
         self.pitch = pitch  # a venus.pitch.Pitch: only to fill in truth pixels
         self.rng = np.random.default_rng(self.config.seed)
-        robots = [Robot(make_id(t, m), t, m, Drive(self.config.motors, self.rng)) for t, m in IDENTITIES]
+        robots = [Robot(make_id(t, m), t, m, Drive(self.config.motors.for_robot(make_id(t, m)), self.rng))
+                  for t, m in IDENTITIES]
         self.world = World(field=self.config.field, robots=robots, ball=Ball())
         self.referee = Referee(match_s=self.config.match_s, left_team=self.config.left_team)
         self.robot_ids = ROBOT_IDS

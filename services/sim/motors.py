@@ -15,31 +15,37 @@ anticlockwise from the robot's front, and uses x = -direction. Motor 4 is the gr
 Motor model: power -> target wheel surface speed, linear above a dead band, scaled by a per-motor
 gain (spread between motors) and the battery; the wheel follows the target under an acceleration
 limit. Encoders count the wheel's own travel (they slip with the wheel against a wall).
+
+The geometry, the top speed and the dead band are the robot's drive description
+(venus/robots/default.yaml through venus/drive.py), the same the gateway mixes speeds with: the
+default robot model is that file, and a robot with a file of its own (venus/robots/<id>.yaml)
+gets its top speed and dead band from it (`MotorParams.for_robot`).
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from venus.drive import DEFAULT as DRIVE, DriveSpec
 from venus.holonomic import spec_powers  # noqa: F401  (the one copy of the matrix, shared with the gateway)
 
 N_MOTORS = 6
 N_DRIVE = 4
 GRABBER = 4
 
-WHEEL_RADIUS_M = 0.024  # omni wheel, 48 mm [m]
-WHEEL_BASE_M = 0.085  # centre of robot to each wheel's contact point [m]
-WHEEL_ANGLES = tuple(math.radians(a) for a in (-135.0, 135.0, 45.0, -45.0))  # wheel positions
+WHEEL_RADIUS_M = DRIVE.wheel_radius_m  # omni wheel, 48 mm [m]
+WHEEL_BASE_M = DRIVE.wheel_base_m  # centre of robot to each wheel's contact point [m]
+WHEEL_ANGLES = tuple(math.radians(a) for a in DRIVE.wheel_angles_deg)  # wheel positions
 # unit vectors along which each wheel pushes for positive power (anticlockwise tangent)
-WHEEL_DIRS = tuple((-math.sin(a), math.cos(a)) for a in WHEEL_ANGLES)
+WHEEL_DIRS = DRIVE.wheel_dirs
 
-ENCODER_COUNTS_PER_REV = 180  # NXT motor: 360 per motor turn, 2:1 gear up to the wheel
-COUNTS_PER_M = ENCODER_COUNTS_PER_REV / (2 * math.pi * WHEEL_RADIUS_M)  # about 1194 counts/m
+ENCODER_COUNTS_PER_REV = DRIVE.encoder_counts_per_rev  # NXT motor: 360 per motor turn, 2:1 gear up to the wheel
+COUNTS_PER_M = DRIVE.counts_per_m  # about 1194 counts/m
 
-MAX_WHEEL_SPEED = 0.70  # wheel surface speed at power 100, fresh battery [m/s]
-DEAD_BAND_PCT = 5.0  # below this |power| an NXT motor does not turn
+MAX_WHEEL_SPEED = DRIVE.max_wheel_speed_mps  # wheel surface speed at power 100, fresh battery [m/s]
+DEAD_BAND_PCT = DRIVE.dead_band_pct  # below this |power| an NXT motor does not turn
 ACCEL = 5.0  # wheel surface acceleration limit [m/s^2]
 TAU = 0.08  # time constant of a wheel speeding up [s]
 TAU_BRAKE = 0.03  # ... slowing down under power or told to stop (the motor board brakes) [s]
@@ -79,6 +85,18 @@ class MotorParams:
     @classmethod
     def ideal_motors(cls) -> "MotorParams":
         return cls(spread=0.0, dead_band=0.0, ideal=True)
+
+    def for_robot(self, robot: str) -> "MotorParams":
+        """These motors with the top speed and dead band of `robot`'s drive description (the
+        simulator models one wheel geometry, the default's: a robot whose file changes it is refused)."""
+        drive = DriveSpec.for_robot(robot)
+        if (drive.wheel_radius_m, drive.wheel_base_m, drive.wheel_angles_deg) != \
+                (DRIVE.wheel_radius_m, DRIVE.wheel_base_m, DRIVE.wheel_angles_deg):
+            raise ValueError(f"{robot}: the simulator models the default wheel geometry only")
+        if drive == DRIVE:
+            return self
+        return replace(self, max_speed=drive.max_wheel_speed_mps,
+                       dead_band=self.dead_band and drive.dead_band_pct)
 
 
 class Drive:

@@ -9,6 +9,7 @@ from hypothesis import given, strategies as st
 from schemas.messages import PRIORITY_ESTOP, PRIORITY_STRATEGY, PRIORITY_TELEOP, MotionCommand
 from services.arduino_gateway import primitives as prim
 from venus import holonomic as mixing
+from venus.drive import DriveSpec
 from services.arduino_gateway.arbiter import Arbiter
 
 # x (the specification's angle, degrees clockwise) -> powers of motors 0..3 (back-right,
@@ -24,32 +25,70 @@ HAND = {
 }
 
 
+D = DriveSpec()  # the default drive: 0.70 m/s wheels, 5 % dead band, wheels at the corners
+
+
+def top(powers):
+    """Powers scaled so that max |p| = 100 (the matrix's normalisation), to compare directions."""
+    peak = max(abs(p) for p in powers)
+    return [round(100 * p / peak) for p in powers]
+
+
 @pytest.mark.parametrize("angle", sorted(HAND))
 def test_mixing_matrix_against_hand_computed_powers(angle):
     # a Venus direction is anticlockwise, the matrix's x clockwise: direction = -x
-    assert mixing.mix(math.radians(-angle), 1.0, 0.0) == list(HAND[angle])
     assert [round(p) for p in mixing.direction_powers(angle)] == list(HAND[angle])
+    # the mixer gives the same powers for motors without a dead band, at full power
+    fast = mixing.velocity(DriveSpec(dead_band_pct=0.0), math.radians(-angle), 5.0, 0.0)
+    assert fast.saturated and fast.powers == list(HAND[angle])
 
 
 def test_left_is_left():
     """Strafing to the robot's left (+90 degrees, anticlockwise): the front wheels (2, 3) push
     left-forward/left-back and the back ones the mirror, so the lateral components add up to +y."""
-    assert mixing.mix(math.pi / 2, 1.0, 0.0) == [-100, -100, 100, 100]
-    assert mixing.mix(-math.pi / 2, 1.0, 0.0) == [100, 100, -100, -100]
+    assert mixing.velocity(D, math.pi / 2, 5.0, 0.0).powers == [-100, -100, 100, 100]
+    assert mixing.velocity(D, -math.pi / 2, 5.0, 0.0).powers == [100, 100, -100, -100]
     assert mixing.spec_powers(math.pi / 2) == [-100, -100, 100, 100]
 
 
-def test_half_speed_halves_and_turn_adds_the_same_to_every_wheel():
-    assert mixing.mix(0.0, 0.5, 0.0) == [50, -50, -50, 50]
-    assert mixing.mix(0.0, 0.0, 0.4) == [40, 40, 40, 40]
-    assert mixing.mix(0.0, 0.5, 0.2) == [70, -30, -30, 70]
-    assert mixing.mix(0.0, 1.0, 0.5) == [100, -33, -33, 100]  # 150,-50 scaled by 100/150
+def test_speeds_are_metres_per_second_in_every_direction():
+    """Issue #11: 0.30 m/s ahead did 0.44-0.47 m/s (axes 1.57x, diagonals 1.10x): the mixing is
+    now normalised by direction. Wheel speed 0.3 * cos 45 = 0.2121 m/s ahead -> power
+    5 + 95 * 0.2121 / 0.7 = 33.8; on the diagonal only two wheels, at 0.3 m/s -> 45.7."""
+    assert mixing.velocity(D, 0.0, 0.3, 0.0) == mixing.Mix([34, -34, -34, 34], False, 1.0)
+    assert mixing.velocity(D, math.pi / 4, 0.3, 0.0).powers == [0, -46, 0, 46]
+    for direction in (0.0, 0.4, math.pi / 4, 2.0, -2.9):
+        mix = mixing.velocity(D, direction, 0.3, 0.0)
+        vx, vy, w = D.twist([D.speed_of(p) for p in mix.powers])
+        assert math.hypot(vx, vy) == pytest.approx(0.3, rel=0.03) and abs(w) < 0.02
+        assert math.atan2(vy, vx) == pytest.approx(direction, abs=math.radians(2))
+    # 1 rad/s on the spot: 0.085 m/s at each wheel -> 5 + 95 * 0.085 / 0.7 = 16.5
+    assert mixing.velocity(D, 0.0, 0.0, 1.0).powers == [17, 17, 17, 17]
+    assert mixing.velocity(D, 0.0, 0.0, -1.0).powers == [-17, -17, -17, -17]
 
 
-@given(d=st.floats(-10, 10), s=st.floats(0, 2), t=st.floats(-2, 2))
+def test_commands_beyond_the_robot_keep_their_direction_and_say_saturated():
+    assert D.top_speed(0.0) == pytest.approx(0.99, abs=0.005) and D.top_speed(math.pi / 4) == pytest.approx(0.70)
+    ok = mixing.velocity(D, 0.0, 0.98, 0.0)
+    assert not ok.saturated and ok.scale == 1.0
+    over = mixing.velocity(D, 0.5, 2.0, 3.0)
+    assert over.saturated and 0 < over.scale < 1 and max(abs(p) for p in over.powers) == 100
+    vx, vy, w = D.twist([D.speed_of(p) for p in over.powers])
+    assert math.atan2(vy, vx) == pytest.approx(0.5, abs=math.radians(2))  # the direction is kept
+    assert w / math.hypot(vx, vy) == pytest.approx(3.0 / 2.0, rel=0.05)  # and the turn-to-speed ratio
+
+
+def test_small_commands_are_lifted_above_the_dead_band():
+    """A wanted speed never rounds to a still wheel: 1 cm/s and 0.05 rad/s still move."""
+    assert mixing.velocity(D, 0.0, 0.01, 0.0).powers == [6, -6, -6, 6]
+    assert mixing.velocity(D, 0.0, 0.0, 0.05).powers == [6, 6, 6, 6]
+    assert D.power_for(0.0) == 0 and D.speed_of(D.min_power) > 0 and D.speed_of(D.min_power - 1) == 0
+
+
+@given(d=st.floats(-math.pi, math.pi), s=st.floats(0, 5), t=st.floats(-50, 50))
 def test_powers_stay_in_range(d, s, t):
-    p = mixing.mix(d, s, t)
-    assert len(p) == 4 and all(-100 <= x <= 100 for x in p)
+    mix = mixing.velocity(D, d, s, t)
+    assert len(mix.powers) == 4 and all(-100 <= x <= 100 for x in mix.powers) and 0 < mix.scale <= 1
 
 
 def cmd(source, priority=PRIORITY_STRATEGY, lease_ms=300, **kw):

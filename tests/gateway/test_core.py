@@ -45,7 +45,7 @@ def test_motors_stop_within_300ms_of_the_last_source_going_quiet():
 
     stop_at = None
     run(gw, w, 0.5, feed)
-    assert gw.powers[:4] == [50, -50, -50, 50] and gw.in_control == "strategy"
+    assert gw.powers[:4] == [34, -34, -34, 34] and gw.in_control == "strategy"
     while stop_at is None and w.now < 2.0:
         run(gw, w, 0.005)
         if lines(w, "S"):
@@ -58,12 +58,12 @@ def test_priority_hand_over_between_two_sources():
     gw, w = rig()
 
     def both(now):
-        gw.offer(MotionCommand(source="strategy", speed=0.6), now)
+        gw.offer(MotionCommand(source="strategy", speed=1.5), now)
         if now < 0.3:
-            gw.offer(MotionCommand(source="teleop", priority=PRIORITY_TELEOP, speed=0.6, direction=3.14159265), now)
+            gw.offer(MotionCommand(source="teleop", priority=PRIORITY_TELEOP, speed=1.5, direction=3.14159265), now)
 
     run(gw, w, 0.25, both)
-    assert gw.in_control == "teleop" and gw.powers[:4] == [-100, 100, 100, -100]
+    assert gw.in_control == "teleop" and gw.powers[:4] == [-100, 100, 100, -100] and gw.status().saturated
     run(gw, w, 0.4, both)
     assert gw.in_control == "strategy" and gw.powers[:4] == [100, -100, -100, 100]
     gw.offer(MotionCommand(source="panic", priority=PRIORITY_ESTOP, stop=True, lease_ms=1000), w.now)
@@ -145,4 +145,4 @@ def test_velocity_is_refreshed_for_the_watchdog_and_restored_after_a_reset():
     w.board.reset()
     run(gw, w, 0.2, feed)
     assert w.link.stats.resets_detected == 1 and w.board.crc
-    assert lines(w, "V")[-1].endswith(b"3 70")  # 50 + 20 turn
+    assert lines(w, "V")[-1].endswith(b"3 43")  # 0.3 m/s ahead with 0.8 rad/s: 0.28 m/s at wheel 3

@@ -154,11 +154,11 @@ def test_unplug_and_replug_under_a_new_name(boards, tmp_path):
     gw = Gateway("yellow-green", Calibration(ball_poll_hz=0), link)
     driver = SerialDriver(link, str(tmp_path / "ttyACM*"), tick=gw.step, reopen_s=0.05)
     keep = lambda: gw.offer(MotionCommand(source="strategy", speed=0.3), time.monotonic())
-    assert pump(driver, lambda: keep() or gw.powers[:4] == [50, -50, -50, 50])
+    assert pump(driver, lambda: keep() or gw.powers[:4] == [34, -34, -34, 34])
     first.stop()  # unplugged: the pty and its name vanish
     assert pump(driver, lambda: keep() or not link.up, timeout=2.0)
     second = boards("host", link=str(tmp_path / "ttyACM1"))
-    assert pump(driver, lambda: keep() or ("motor", ("3", "50")) in events_after(second, "motor", 0), timeout=5.0)
+    assert pump(driver, lambda: keep() or ("motor", ("3", "34")) in events_after(second, "motor", 0), timeout=5.0)
     assert driver.path.endswith("ttyACM1") and driver.opens == 2 and link.up
     driver.close(time.monotonic())
 
@@ -169,13 +169,13 @@ def test_board_reset_mid_command_is_found_and_the_state_restored(boards):
     gw = Gateway("yellow-green", Calibration(ball_poll_hz=0), link)
     driver = SerialDriver(link, board.pty, tick=gw.step)
     keep = lambda: gw.offer(MotionCommand(source="strategy", speed=0.3, direction=1.5707963), time.monotonic())
-    assert pump(driver, lambda: keep() or gw.powers[:4] == [-50, -50, 50, 50])  # strafing left
+    assert pump(driver, lambda: keep() or gw.powers[:4] == [-34, -34, 34, 34])  # strafing left
     resets = len(board.events("reset"))
     board.order("reset")
     assert board.wait_for("reset", count=resets + 1)
     n = len(board.events())
     assert pump(driver, lambda: keep() or link.stats.resets_detected == 1, timeout=2.0)
-    assert pump(driver, lambda: keep() or ("motor", ("3", "50")) in events_after(board, "motor", n), timeout=2.0)
+    assert pump(driver, lambda: keep() or ("motor", ("3", "34")) in events_after(board, "motor", n), timeout=2.0)
     assert ("i2c", ()) not in events_after(board, "motor", n)
     driver.close(time.monotonic())
 

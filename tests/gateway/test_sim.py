@@ -65,6 +65,30 @@ def test_port_sim_drives_the_simulated_robot_and_follows_a_restarted_simulator(r
 
         assert drive_and_measure(str(tmp_path / "a" / ROBOT)) > 0.1
 
+        def rates(cmd: MotionCommand) -> tuple[float, float, float]:
+            """Send `cmd` at 30 Hz for 1.1 s; speed [m/s], direction of travel relative to the
+            heading [rad] and turn rate [rad/s] of the simulated robot over its last 0.6 s."""
+            track = []
+            end = time.monotonic() + 1.1
+            while time.monotonic() < end:
+                cmds.put(cmd)
+                t = truth.wait(1 / 30)
+                if t is not None and time.monotonic() > end - 0.6:
+                    r = next(r for r in t.robots if r.robot_id == ROBOT)
+                    track.append((t.sim_time_s, r.x, r.y, r.heading))
+            (t0, x0, y0, h0), (t1, x1, y1, h1) = track[0], track[-1]
+            turned = sum(math.remainder(b[3] - a[3], math.tau) for a, b in zip(track, track[1:]))
+            moved = math.atan2(y1 - y0, x1 - x0) - (h0 + turned / 2)
+            return math.hypot(x1 - x0, y1 - y0) / (t1 - t0), math.remainder(moved, math.tau), turned / (t1 - t0)
+
+        # issue #11: 0.30 m/s straight ahead did 0.44-0.47 m/s, 1.0 rad/s did 1.74-1.9 rad/s
+        for direction in (0.0, math.pi / 4, -math.pi / 2):
+            speed, moved, _ = rates(MotionCommand(source="strategy", speed=0.3, direction=direction))
+            assert speed == pytest.approx(0.3, rel=0.10) and abs(moved - direction) < math.radians(5)
+        _, _, turn = rates(MotionCommand(source="strategy", turn_rate=1.0))
+        assert turn == pytest.approx(1.0, rel=0.10)
+        cmds.put(MotionCommand(source="strategy", release=True))
+
         # the simulator restarts elsewhere: the gateway follows the newly published path
         sim.send_signal(signal.SIGTERM)
         sim.wait(10)

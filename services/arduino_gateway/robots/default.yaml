@@ -3,9 +3,8 @@
 # file, or the file given with --calibration. Every key is optional; missing keys keep the
 # defaults shown here (the gateway's Calibration class holds the same values).
 
-# Velocity commands (MotionCommand.speed, .turn_rate)
-max_speed_mps: 0.6        # translation speed at 100 % power [m/s]
-max_turn_rps: 4.0         # turn rate with 100 % power on all four wheels [rad/s]
+# Velocity commands (MotionCommand.speed in m/s, .turn_rate in rad/s) are mixed through the
+# robot's drive description (venus/robots/<robot>.yaml: wheel geometry, top speed, dead band).
 refresh_s: 0.15           # a running V is sent again this often (the firmware's watchdog)
 watchdog_ms: 400          # V watchdog set at each handshake (W); 0 keeps the firmware default
 

@@ -277,5 +277,5 @@ def test_the_registry_listing_names_the_liveliness_tokens(capsys):
     from schemas.__main__ import main
     assert main(["keys", "--namespace", "lab/team3"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert any(line.startswith("lab/team3/alive/*/*") and "liveliness" in line for line in lines)
+    assert any(line.startswith("lab/team3/team/*/alive/*/*") and "liveliness" in line for line in lines)
     assert len(lines) == len(keys.TOPICS) + 1

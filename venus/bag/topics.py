@@ -24,7 +24,7 @@ def unknown(name: str) -> TopicError:
     close = difflib.get_close_matches(name, names, n=3)
     hint = f" (did you mean {', '.join(close)}?)" if close else ""
     return TopicError(f"unknown topic {name!r}{hint}; the registry's topics: {', '.join(names)} "
-                      f"(or a key such as {keys.ROBOT_CMD.rel.format(robot='blue-pink')})")
+                      f"(or a key such as {keys.ROBOT_CMD.short_rel.format(robot='blue-pink')})")
 
 
 def resolve_subscriptions(namespace: str, names: list[str], all_topics: bool,

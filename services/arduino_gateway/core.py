@@ -55,8 +55,8 @@ class Gateway:
     def __init__(self, robot: str, cal: prim.Calibration, link: Link, deadman_s: float = 0.25,
                  drive: DriveSpec | None = None) -> None:
         self.robot = robot
-        self.cal = cal
         self.drive = drive or DriveSpec.for_robot(robot)
+        self.cal = cal.for_drive(self.drive)
         self.mix: Mix | None = None  # the velocity command in force, as mixed (saturation)
         self.link = link
         self.arbiter = Arbiter(deadman_s)

@@ -7,7 +7,7 @@ original prompt's `c DEG` turned clockwise: send a negative angle for that).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
 import yaml
@@ -27,10 +27,10 @@ class Calibration:
 
     refresh_s: float = 0.15
     watchdog_ms: int = 400
-    units_per_cm: float = 18.0
-    units_offset_cm: float = 0.0
-    units_per_deg: float = 2.2
-    units_offset_deg: float = 0.0
+    units_per_cm: float | None = None  # None: from the drive description (for_drive)
+    units_offset_cm: float = -38.0
+    units_per_deg: float | None = None
+    units_offset_deg: float = -23.5
     move_power: int = 80
     rotate_power: int = 60
     grabber_open_power: int = 100
@@ -43,11 +43,19 @@ class Calibration:
 
     def __post_init__(self) -> None:
         for name in ("units_per_cm", "units_per_deg", "refresh_s"):
-            if not getattr(self, name) > 0:
+            if getattr(self, name) is not None and not getattr(self, name) > 0:
                 raise ValueError(f"calibration: {name} must be > 0, not {getattr(self, name)}")
         for name in ("move_power", "rotate_power", "grabber_open_power", "grabber_close_power", "kick_spin_power"):
             if not -100 <= getattr(self, name) <= 100:
                 raise ValueError(f"calibration: {name} must be in -100..100")
+
+    def for_drive(self, drive: DriveSpec) -> "Calibration":
+        """The encoder units per cm and per degree that the file leaves out, from the robot's
+        geometry: a wheel travels cos 45 of a forward move (all four alike), and wheel_base_m x
+        the angle of a rotation on the spot."""
+        per_cm = 0.01 * sum(abs(ux) for ux, _ in drive.wheel_dirs) / len(drive.wheel_dirs) * drive.counts_per_m
+        per_deg = math.radians(1.0) * drive.wheel_base_m * drive.counts_per_m
+        return replace(self, units_per_cm=self.units_per_cm or per_cm, units_per_deg=self.units_per_deg or per_deg)
 
     @classmethod
     def load(cls, path: str | Path) -> "Calibration":
@@ -73,7 +81,9 @@ class Calibration:
         return cls(), Path("<defaults>")
 
 
-def _units(amount: float, per: float, offset: float) -> int:
+def _units(amount: float, per: float | None, offset: float) -> int:
+    if per is None:
+        raise ValueError("calibration: units per cm/degree not known (Calibration.for_drive fills them in)")
     limit = load_spec().values["units"][1]
     return int(min(max(round(per * abs(amount) + offset), 0), limit))
 

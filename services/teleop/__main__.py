@@ -5,8 +5,8 @@
 Keys: u i o / j k l / m , . move and turn; shift strafes (or tab toggles holonomic mode);
 q/z scale speeds by 10%; space or k stops; r hands control back; `:` takes an operator command
 (f CM, c DEG, o, g, ee, query_ball, s); Ctrl-C or Ctrl-D exits. Any other key stops. Exiting,
-Ctrl-C and a lost terminal send stop. The screen shows the robot's link, who is in control and
-the speed scale.
+Ctrl-C and a lost terminal send stop. The screen shows the robot's link, who is in control, the
+speeds asked (true m/s and rad/s) and what vision sees the robot do.
 """
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ import sys
 import time
 
 from schemas import keys
-from schemas.messages import MotionCommand, RobotStatus
+from schemas.messages import MotionCommand, RobotStatus, WorldState
 from services.teleop.core import HELP, OPERATOR_HELP, Teleop, TeleopConfig
 from venus import bus
 from venus.logs import setup_logging
@@ -30,6 +30,8 @@ EXIT_KEYS = {4}  # Ctrl-D
 def describe(cmd: MotionCommand | None) -> str:
     if cmd is None:
         return "nothing sent yet"
+    if cmd.release or cmd.lease_ms == 0:
+        return f"release: control handed back (seq {cmd.seq})"
     if cmd.stop:
         return f"stop (lease {cmd.lease_ms} ms, seq {cmd.seq})"
     parts = []
@@ -52,16 +54,26 @@ def status_lines(robot: str, status: RobotStatus | None, fresh: bool) -> list[st
         return [f"link: no status from the gateway of {robot} yet"]
     link = "up" if status.link_up else "DOWN"
     stale = "" if fresh else "  (status is STALE)"
+    saturated = f"  SATURATED: beyond the robot, scaled x{status.command_scale:.2f}" if status.saturated else ""
     return [f"link: {link} {status.port} {status.firmware} rtt {status.rtt_s * 1000:.1f} ms  "
             f"acks {status.acks} retries {status.retries} reconnects {status.reconnects}{stale}",
             f"in control: {status.source_in_control or 'nobody'} ({status.control_reason})  "
-            f"ball sensor: {'ball' if status.ball_sensor else 'no ball'}  motors {status.motor_powers}"]
+            f"ball sensor: {'ball' if status.ball_sensor else 'no ball'}  motors {status.motor_powers}{saturated}"]
+
+
+def seen_line(robot: str, world: WorldState | None, fresh: bool) -> str:
+    """What the robot really does, as vision sees it (speeds are true units end to end)."""
+    me = next((r for r in world.robots if r.robot_id == robot), None) if world is not None and fresh else None
+    if me is None or not me.visible:
+        return "seen: no fresh sight of the robot from vision"
+    return (f"seen: {math.hypot(me.vx, me.vy):.2f} m/s, turning {me.omega:+.2f} rad/s "
+            f"at ({me.x:+.2f}, {me.y:+.2f}) m, heading {math.degrees(me.heading):+.0f} deg")
 
 
 def draw(scr, robot: str, ns: str, core: Teleop, status: RobotStatus | None, fresh: bool,
-         last: MotionCommand | None, prompt: str | None) -> None:
+         last: MotionCommand | None, prompt: str | None, seen: str = "") -> None:
     scr.erase()
-    lines = [f"Venus teleop: robot {robot}  (namespace {ns})", *status_lines(robot, status, fresh),
+    lines = [f"Venus teleop: robot {robot}  (namespace {ns})", *status_lines(robot, status, fresh), seen,
              f"speed {core.speed:.2f} m/s  turn {core.turn:.2f} rad/s  mode: "
              f"{'holonomic' if core.holonomic else 'turning'}  teleop holds control: "
              f"{'yes' if core.in_control else 'no'}",
@@ -82,6 +94,7 @@ def run(scr, node: bus.Node, robot: str, core: Teleop) -> None:
     scr.nodelay(True)
     pub = node.publisher(keys.ROBOT_CMD, robot=robot)
     status = node.latest(keys.ROBOT_STATUS, robot=robot)
+    world = node.latest(keys.WORLD)
     last: MotionCommand | None = None
     prompt: str | None = None
     redraw_at = 0.0
@@ -121,8 +134,10 @@ def run(scr, node: bus.Node, robot: str, core: Teleop) -> None:
                 ch = scr.getch()
             send(core.tick(now))
             status.poll()
+            world.poll()
             if now >= redraw_at:
-                draw(scr, robot, node.namespace, core, status.msg, status.fresh, last, prompt)
+                draw(scr, robot, node.namespace, core, status.msg, status.fresh, last, prompt,
+                     seen_line(robot, world.msg, world.fresh))
                 redraw_at = now + 0.1
             time.sleep(LOOP_S)
     finally:

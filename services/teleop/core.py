@@ -15,8 +15,13 @@ Terminals report no key release, so a moving command carries a lease: long enoug
 press to reach the terminal's auto-repeat (`first_lease_s`), then `repeat_lease_s` (about 200 ms)
 refreshed by every repeat. When the keys stop, the lease lapses at the gateway, and the core
 also sends an explicit stop. While it holds control it refreshes a stop at `hold_period_s`, so
-a lower-priority source (the strategy) cannot move the robot until the operator releases it.
-Units: speeds in m/s, turn rates in rad/s, times in seconds of a monotonic clock.
+a lower-priority source (the strategy) cannot move the robot until the operator releases it
+(`r` sends an explicit release, acknowledged in RobotStatus.released).
+An operator primitive (`:f 30`, `:c 90`, a kick, the grabber) runs to its end: its lease covers
+the longest it can take (`primitive_lease_s`), and no holding stop is sent meanwhile; any key
+pressed in between (a move, a stop, another command) replaces it at once.
+Units: speeds in m/s and turn rates in rad/s, true ones (the gateway mixes through the robot's
+drive description), times in seconds of a monotonic clock.
 """
 from __future__ import annotations
 
@@ -65,7 +70,14 @@ class TeleopConfig:
     repeat_lease_s: float = 0.2  # the deadman once keys repeat
     hold_period_s: float = 0.2  # refresh of the holding stop
     hold_lease_s: float = 0.4
-    primitive_lease_s: float = 1.0
+    primitive_lease_s: float = 1.0  # a primitive's lease: this, plus the time its amount can take
+    primitive_slowest_mps: float = 0.1  # at the very least (the default robot does 0.78 m/s)
+    primitive_slowest_dps: float = 45.0  # degrees a second, at the very least (it does 270)
+
+    def primitive_lease(self, move_cm: float = 0.0, rotate_deg: float = 0.0) -> float:
+        """How long a primitive may take at the very slowest, so its lease outlasts it [s]."""
+        return (self.primitive_lease_s + abs(move_cm) / 100.0 / self.primitive_slowest_mps
+                + abs(rotate_deg) / self.primitive_slowest_dps)
 
 
 @dataclass
@@ -81,6 +93,7 @@ class Teleop:
     last_sent_s: float = -math.inf
     seq: int = 0
     message: str = ""
+    primitive_until_s: float = -math.inf  # a primitive runs until then (no holding stop before)
 
     def __post_init__(self) -> None:
         self.speed = self.config.speed
@@ -90,6 +103,7 @@ class Teleop:
     def _cmd(self, now_s: float, lease_s: float, **fields) -> MotionCommand:
         self.seq += 1
         self.last_sent_s = now_s
+        self.primitive_until_s = -math.inf  # whatever is sent replaces a running primitive
         return MotionCommand(stamp_ns=now_ns(), source=self.config.source, priority=self.config.priority,
                              lease_ms=int(round(lease_s * 1000)), seq=self.seq, **fields)
 
@@ -138,17 +152,29 @@ class Teleop:
         return [self.stop(now_s)]
 
     def release(self, now_s: float) -> list[MotionCommand]:
-        """Stop, with a lease short enough that control passes back at once."""
+        """Hand control back at once (MotionCommand.release): the next live source takes over,
+        or, with none, the robot stops."""
         if not self.in_control:
             return []
         self.in_control = False
+        self.motion = (0, 0, 0)
+        self.lease_until_s = -math.inf
         self.message = "control released"
-        return [self.stop(now_s, lease_s=0.05)]
+        return [self._cmd(now_s, 0.0, release=True)]
+
+    def _primitive(self, now_s: float, spin_deg: float = 0.0, **fields) -> MotionCommand:
+        """A primitive with a lease that outlasts it (spin_deg: the turn it makes besides rotate_deg)."""
+        lease = self.config.primitive_lease(fields.get("move_cm", 0.0), fields.get("rotate_deg", 0.0) + spin_deg)
+        cmd = self._cmd(now_s, lease, **fields)
+        self.primitive_until_s = now_s + lease
+        return cmd
 
     def tick(self, now_s: float) -> list[MotionCommand]:
         """Call often (every 20 ms or so): the deadman and the holding refresh."""
         if self.motion != (0, 0, 0) and now_s > self.lease_until_s:
             return [self.stop(now_s)]  # keys stopped repeating: the deadman
+        if now_s < self.primitive_until_s:
+            return []  # a primitive runs to its end under its own lease
         if self.in_control and self.motion == (0, 0, 0) and now_s - self.last_sent_s >= self.config.hold_period_s:
             return [self._cmd(now_s, self.config.hold_lease_s, stop=True)]
         return []
@@ -164,33 +190,32 @@ class Teleop:
         verb, args = words[0].lower(), words[1:]
         self.in_control = True
         self.motion = (0, 0, 0)
-        lease = self.config.primitive_lease_s
         try:
             if verb == "f" and len(args) == 1:
                 cm = float(args[0])
                 if not -500 <= cm <= 500:
                     raise ValueError("between -500 and 500 cm")
                 self.message = f"forward {cm:g} cm"
-                return [self._cmd(now_s, lease, move_cm=cm)]
+                return [self._primitive(now_s, move_cm=cm)]
             if verb == "c" and len(args) == 1:
                 deg = float(args[0])
                 if not -3600 <= deg <= 3600:
                     raise ValueError("between -3600 and 3600 degrees")
                 self.message = f"rotate {deg:g} degrees clockwise"
-                return [self._cmd(now_s, lease, rotate_deg=-deg)]  # the message's angles are anticlockwise
+                return [self._primitive(now_s, rotate_deg=-deg)]  # the message's angles are anticlockwise
             if verb in ("o", "open") and not args:
                 self.message = "open the grabber"
-                return [self._cmd(now_s, lease, grabber="open")]
+                return [self._primitive(now_s, grabber="open")]
             if verb in ("g", "grab") and not args:
                 self.message = "grab"
-                return [self._cmd(now_s, lease, grabber="close")]
+                return [self._primitive(now_s, grabber="close")]
             if verb in ("ee", "kick") and len(args) <= 1:
                 way = "anticlockwise" if args and args[0] in ("ccw", "acw", "anticlockwise", "left") else "clockwise"
                 self.message = f"spin kick {way}"
-                return [self._cmd(now_s, lease, kick=way)]
+                return [self._primitive(now_s, spin_deg=180.0, kick=way)]  # ~200 encoder units of spin
             if verb == "query_ball" and not args:
                 self.message = "asking the ball sensor"
-                return [self._cmd(now_s, lease, stop=True, query_ball=True)]
+                return [self._cmd(now_s, self.config.hold_lease_s, stop=True, query_ball=True)]
             if verb in ("s", "stop") and not args:
                 self.message = "stop"
                 return [self.stop(now_s)]

@@ -126,11 +126,19 @@ def test_calibration_files_and_primitive_lines(tmp_path):
     cal = prim.Calibration.load(f)
     assert prim.move_cm(cal, 30) == [("R", (305, 0, 50, 1, -50, 2, -50, 3, 50))]
     assert prim.move_cm(cal, -30) == [("R", (305, 0, -50, 1, 50, 2, 50, 3, -50))]
-    assert prim.rotate_deg(cal, 90) == [("R", (180, 0, 60, 1, 60, 2, 60, 3, 60))]
-    assert prim.rotate_deg(cal, -45) == [("R", (90, 0, -60, 1, -60, 2, -60, 3, -60))]
+    # 2 * 90 - 23.5 (the default offset: the simulated robot's run-on after the stop)
+    assert prim.rotate_deg(cal, 90) == [("R", (156, 0, 60, 1, 60, 2, 60, 3, 60))]
+    assert prim.rotate_deg(cal, -45) == [("R", (66, 0, -60, 1, -60, 2, -60, 3, -60))]
     assert prim.grabber(cal, "open") == [("M", (600, 4, 100))]
     assert prim.grabber(cal, "close") == [("M", (600, 4, -100))]
     assert prim.kick(cal, "clockwise") == [("M", (600, 4, 100)), ("R", (200, 0, -100, 1, -100, 2, -100, 3, -100))]
+    # left out, the units per cm and per degree come from the drive's geometry
+    derived = prim.Calibration().for_drive(DriveSpec())
+    assert derived.units_per_cm == pytest.approx(8.44, abs=0.01) and derived.units_per_deg == pytest.approx(1.771, abs=0.001)
+    assert cal.for_drive(DriveSpec()).units_per_cm == 10
+    f.write_text("max_speed_mps: 0.6\n")
+    with pytest.raises(ValueError, match="drive description"):
+        prim.Calibration.load(f)
     f.write_text("units_per_inch: 3\n")
     with pytest.raises(ValueError):
         prim.Calibration.load(f)

@@ -98,7 +98,7 @@ def test_holding_control_refreshes_a_stop_until_released():
     gaps = [b - a for a, b in zip(holds, holds[1:])]
     assert max(gaps) <= core.config.hold_lease_s
     release = [c for t, c in sent if t == 1.0]
-    assert release and release[0].stop and release[0].lease_ms <= 50
+    assert release and release[0].release and not release[0].stop and not release[0].speed
     assert not [t for t, c in sent if t > 1.0]  # then silent: the strategy gets the robot back
 
 
@@ -112,6 +112,25 @@ def test_operator_commands_of_the_original_prompt(line, field, value):
     (cmd,) = core.operator(line, 0.0)
     assert getattr(cmd, field) == value
     assert cmd.priority == PRIORITY_TELEOP and cmd.lease_ms >= 200
+
+
+@pytest.mark.parametrize("line, seconds", [("f 30", 4.0), ("c 90", 3.0), ("f -200", 21.0), ("ee", 5.0), ("o", 1.0)])
+def test_a_primitive_runs_to_its_end_without_a_holding_stop(line, seconds):
+    """Issue #11: `:f 30` moved 9 cm and `:c 90` turned 55 degrees: teleop's own holding stop,
+    sent 200 ms later, cancelled the move. Its lease now outlasts it, and nothing is sent meanwhile."""
+    core = Teleop()
+    (cmd,) = core.operator(line, 0.0)
+    assert cmd.lease_ms == pytest.approx(seconds * 1000, abs=1) and not cmd.stop
+    sent = run_keys(core, {}, until_s=seconds + 0.5)
+    assert sent and all(t >= seconds for t, _ in sent) and all(c.stop for _, c in sent)  # then it holds
+
+
+def test_a_key_during_a_primitive_replaces_it():
+    core = Teleop()
+    core.operator("f 100", 0.0)
+    sent = run_keys(core, {0.5: "k"}, until_s=1.5)
+    assert sent[0][0] == 0.5 and sent[0][1].stop
+    assert len(sent) >= 4  # the holding refresh is back
 
 
 def test_each_primitive_has_its_own_seq():

@@ -8,7 +8,8 @@ import time
 import pytest
 
 from schemas import keys
-from tests.conftest import PY, ROOT
+from schemas.messages import SimControl
+from tests.conftest import PY, ROOT, wait_for
 from tests.teleop.tmux import Tmux
 from venus import bus
 
@@ -86,6 +87,35 @@ def test_drive_a_simulated_robot_by_hand(router, stack):
         assert math.hypot(after.x - before.x, after.y - before.y) > 0.05
         assert abs(math.atan2(math.sin(way - math.pi / 2), math.cos(way - math.pi / 2))) < math.radians(20)
         time.sleep(0.8)
+
+        # issue #11: `:f 30` moved 9 cm and `:c 90` turned 55 degrees (teleop's holding stop cut them)
+        control = node.publisher(keys.SIM_CONTROL)
+        for line, check in (("f 30", "forward"), ("c 90", "clockwise")):
+            control.put(SimControl(action="place_robot", robot=ROBOT, x=-0.7, y=-0.45, heading=0.3))
+            wait_for(lambda: (t := truth.poll()) and abs(robot_of(t).x + 0.7) < 1e-3 and speed_of(t) < 1e-3)
+            time.sleep(0.2)
+            before = robot_of(truth.wait(1.0))
+            track = [before]
+            term.keys(":")
+            term.keys(line, literal=True)
+            term.keys("Enter")
+            # run to its end: moving, then still for half a second
+            deadline = time.monotonic() + 8.0
+            while not (len(track) > 20 and max(abs(r.omega) + math.hypot(r.vx, r.vy) for r in track[-15:]) < 1e-3
+                       and (track[-1].x, track[-1].heading) != (before.x, before.heading)):
+                assert time.monotonic() < deadline, f"{line}: the robot did not stop"
+                if (m := truth.wait(0.2)) is not None:
+                    track.append(robot_of(m))
+            after = track[-1]
+            turned = sum(math.remainder(b.heading - a.heading, math.tau) for a, b in zip(track, track[1:]))
+            if check == "forward":
+                moved = math.hypot(after.x - before.x, after.y - before.y)
+                way = math.atan2(after.y - before.y, after.x - before.x) - before.heading
+                assert moved == pytest.approx(0.30, abs=0.02), f"{line}: moved {moved * 100:.1f} cm"
+                assert abs(math.remainder(way, math.tau)) < math.radians(5)
+            else:
+                assert math.degrees(turned) == pytest.approx(-90, abs=5), f"{line}: turned {math.degrees(turned):.1f} deg"
+            term.wait_for("in control: teleop")
 
         # exit while moving: teleop sends stop on its way out
         hold(term, "i", 0.6)

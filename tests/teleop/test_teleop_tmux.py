@@ -66,6 +66,10 @@ def test_keys_become_commands_and_exit_sends_stop(router, teleop):
         teleop.keys(":", "ee", "Enter")
         rec.wait(lambda c: c.kick == "clockwise")
         teleop.wait_for("spin kick")
+        teleop.keys("r")  # hand control back: an explicit release
+        assert rec.wait(lambda c: c.release).source == "teleop"
+        screen = teleop.wait_for("control released")
+        assert "release: control handed back" in screen and "seen: no fresh sight" in screen  # no vision here
         teleop.keys("i")
         rec.wait(lambda c: c.speed > 0)
         t_exit = time.monotonic()

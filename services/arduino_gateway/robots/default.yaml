@@ -9,11 +9,15 @@ refresh_s: 0.15           # a running V is sent again this often (the firmware's
 watchdog_ms: 400          # V watchdog set at each handshake (W); 0 keeps the firmware default
 
 # Primitive moves (the Milestone Venus calibration): encoder units = per * amount + offset,
-# fitted from measured points (forward/back N cm, rotate N degrees)
-units_per_cm: 18.0
-units_offset_cm: 0.0
-units_per_deg: 2.2
-units_offset_deg: 0.0
+# fitted from measured points (forward/back N cm, rotate N degrees). Left out, the units per cm
+# and per degree come from the drive description's geometry (venus/robots/<robot>.yaml: 8.44
+# and 1.77 for the default robot). The offsets take off the run-on after the stop (the firmware
+# polls the encoders every 5 ms, then the motors brake): measured on the simulated default robot
+# at these powers, 4.5 cm of a forward move and 13 degrees of a rotation; measure your robot's.
+# units_per_cm: 8.44
+units_offset_cm: -38.0
+# units_per_deg: 1.77
+units_offset_deg: -23.5
 move_power: 80            # power of the four wheels for forward/back moves
 rotate_power: 60          # power of the four wheels for rotations
 

@@ -27,6 +27,8 @@ from tests.bridge.proto import message_class
 from tests.conftest import free_port, wait_port
 from venus import bus
 from venus.bag import codec
+from venus.bag.play import choose_channels
+from venus.bag.reader import open_bag
 
 SUBPROTOCOL = "foxglove.sdk.v1"
 MESSAGE_DATA = 0x01
@@ -200,3 +202,8 @@ def test_the_bridge_serves_the_bus_to_a_foxglove_client_and_outlives_its_publish
         assert topics[views["world_scene"]].message_encoding == "protobuf"
         n = sum(1 for _ in reader.iter_messages(topics=[world_key]))
         assert n >= len(worlds)
+    # and venus play can replay its JSON channels (the views are for the viewers only)
+    bag = open_bag(mcap_path)
+    assert bag.namespace == ns
+    playable = {c.channel.topic for c in choose_channels(bag, [], [], commands=False).values()}
+    assert world_key in playable and views["world_scene"] not in playable

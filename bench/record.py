@@ -240,7 +240,10 @@ def play_phase(path: Path, router_endpoint: str, namespace: str) -> dict:
     old_ns = namespace
     want: dict[str, list[int]] = {}
     for k, v in rec.items():
-        topic, _, params = keys.resolve(old_ns, k)
+        found = keys.resolve(old_ns, k)
+        if found is None:
+            continue  # a key the registry no longer has: not replayed
+        topic, _, params = found
         if topic in (keys.ROBOT_CMD, keys.SIM_CONTROL, keys.VISION_CONTROL):
             continue  # commands are not replayed by default
         want[topic.key(ns, **params)] = [t for t, _ in v]
@@ -299,7 +302,22 @@ def main() -> int:
     p.add_argument("--firmware", choices=("simavr", "host"), default="simavr",
                    help="the simulated boards (default simavr, as make run)")
     p.add_argument("--quick", action="store_true", help="10 s recordings")
+    p.add_argument("--play-only", metavar="FILE", help="only measure venus play on this recording (no JSON line)")
     args = p.parse_args()
+    if args.play_only:
+        from venus.bag.reader import open_bag
+        port = free_port()
+        endpoint = f"tcp/127.0.0.1:{port}"
+        ns = open_bag(args.play_only).namespace
+        procs = Procs()
+        procs.start("-m", "services.router", "--listen", endpoint, "--namespace", ns)
+        wait_port(port)
+        try:
+            print(f"load: {os.getloadavg()[0]:.2f}")
+            play_phase(Path(args.play_only), endpoint, ns)
+        finally:
+            procs.stop()
+        return 0
     if args.quick:
         args.seconds = 10.0
     print(f"load before: {os.getloadavg()[0]:.2f} (2 cores, shared: figures are noisy)", flush=True)

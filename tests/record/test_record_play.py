@@ -121,6 +121,10 @@ def match(tmp_path_factory):
         killed = record(m, "killed", "--all", "--chunk-s", "0.5")
         full = m.procs.python("-m", "venus", "record", "-o", str(m.files["full"]), "--all", "--chunk-size", "200000",
                               *m.argv(), text=True)
+        # each recorder is recording once its file has its header (a loaded machine takes seconds
+        # to start four Pythons); the timeline starts then
+        for path in (m.files["main"], m.files["termed"], m.files["killed"], m.files["full"]):
+            wait_for(lambda: path.exists() and path.stat().st_size > 0, timeout_s=60)
         t0 = time.monotonic()
         time.sleep(KILL_AT_S)  # the recording's length is the point here, not a wait for an event
         m.killed_at_ns = time.time_ns()

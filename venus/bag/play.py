@@ -1,8 +1,8 @@
 """`venus play FILE.mcap`: publish a recording again with its timing, as `ros2 bag play` does.
 
 Messages go out in log-time order, each when its recorded gap (scaled by 1 / --rate) has passed
-since the one before; a reader thread decodes ahead (JSON back to the bus's MessagePack) so the
-timing loop only sleeps and puts. On a terminal: space pauses and resumes, the right arrow
+since the one before; the loop decodes ahead (JSON back to the bus's MessagePack) in the gaps
+between messages, so a burst goes out from what is ready. On a terminal: space pauses and resumes, the right arrow
 publishes the next message while paused, up and down change the rate by 10 %.
 
 Commands (robot_cmd, sim_control, vision_control) are not replayed unless asked for
@@ -11,6 +11,7 @@ Commands (robot_cmd, sim_control, vision_control) are not replayed unless asked 
 from __future__ import annotations
 
 import argparse
+import collections
 import os
 import queue
 import select
@@ -29,9 +30,9 @@ from venus.bag import codec, progress
 from venus.bag.reader import Bag, BagError, ChannelStats, open_bag
 from venus.bag.topics import COMMANDS, TopicError, unknown
 
-PREFETCH = 2000  # messages decoded ahead of the timing loop
+AHEAD = 2000  # messages decoded ahead of the timing loop at most
 PRIMED = 200  # ... of which this many before the clock starts
-PRIME_S = 2.0  # (or for at most this long)
+SLACK_S = 0.004  # no decoding when the next message is due sooner than this
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -164,57 +165,49 @@ def choose_channels(bag: Bag, topics: list[str], exclude: list[str], commands: b
     return chosen
 
 
-class Prefetch:
-    """A thread that reads and re-encodes messages ahead of the timing loop (one pass)."""
+class Ahead:
+    """Messages read and re-encoded ahead of the timing loop, in the loop's own spare time.
+
+    Decoding runs on the timing loop's thread, only while the next message is more than
+    SLACK_S away (a decoding thread would hold the GIL through a large message's decode just
+    when a message is due): the buffer fills in the gaps and bursts go out from it.
+    """
 
     def __init__(self, bag: Bag, channels: dict[int, ChannelStats], targets: dict[int, str], start_ns: int | None) -> None:
-        self.queue: queue.Queue[Outgoing | None] = queue.Queue(PREFETCH)
-        self.bad = 0
-        self.primed = threading.Event()
-        self._stop = threading.Event()
-        self._args = (bag, channels, targets, start_ns)
-        self.thread = threading.Thread(target=self._run, name="play-prefetch", daemon=True)
-        self.thread.start()
-
-    def _run(self) -> None:
-        bag, channels, targets, start_ns = self._args
         wanted = {c.channel.topic for c in channels.values()}
-        try:
-            for ch, message in bag.messages(wanted, start_ns=start_ns):
-                if self._stop.is_set():
-                    return
-                if ch.channel.id not in channels:
-                    continue
-                try:
-                    msg = codec.from_json(message.data, ch.topic.type)
-                except wire.DecodeError:
-                    self.bad += 1
-                    continue
-                out = Outgoing(message.log_time, targets[ch.channel.id], wire.encode(msg), ch,
-                               msg if ch.topic is keys.REFEREE else None)
-                while not self._stop.is_set():
-                    try:
-                        self.queue.put(out, timeout=0.1)
-                        break
-                    except queue.Full:
-                        continue
-                if self.queue.qsize() >= PRIMED:
-                    self.primed.set()
-        finally:
-            self.primed.set()
-            self._put_end()
+        self._source = bag.messages(wanted, start_ns=start_ns)
+        self._channels = channels
+        self._targets = targets
+        self.buffer: collections.deque[Outgoing] = collections.deque()
+        self.bad = 0
+        self.exhausted = False
 
-    def _put_end(self) -> None:
-        while not self._stop.is_set():
-            try:
-                self.queue.put(None, timeout=0.1)
-                return
-            except queue.Full:
+    def _read_one(self) -> bool:
+        for ch, message in self._source:
+            if ch.channel.id not in self._channels:
                 continue
+            try:
+                msg = codec.from_json(message.data, ch.topic.type)
+            except wire.DecodeError:
+                self.bad += 1
+                continue
+            self.buffer.append(Outgoing(message.log_time, self._targets[ch.channel.id], wire.encode(msg), ch,
+                                        msg if ch.topic is keys.REFEREE else None))
+            return True
+        self.exhausted = True
+        return False
 
-    def stop(self) -> None:
-        self._stop.set()
-        self.thread.join(timeout=2.0)
+    def fill(self, until: float | None = None, up_to: int = AHEAD) -> None:
+        """Read ahead while there is time before `until` (monotonic; None: no limit) and room."""
+        while not self.exhausted and len(self.buffer) < up_to:
+            if until is not None and time.monotonic() >= until:
+                return
+            self._read_one()
+
+    def next(self) -> Outgoing | None:
+        if not self.buffer:
+            self._read_one()
+        return self.buffer.popleft() if self.buffer else None
 
 
 # --------------------------------------------------------------------------- the keyboard
@@ -350,23 +343,19 @@ def _wait_matching(node: bus.Node, pubs: list, timeout_s: float) -> None:
 def _one_pass(node, bag, channels, targets, start_ns, pubs, clock: PlayClock, kb: Keys, line: progress.Line,
               stats: PlayStats) -> bool:
     """Play the recording once; True if it reached its end."""
-    prefetch = Prefetch(bag, channels, targets, start_ns)
+    ahead = Ahead(bag, channels, targets, start_ns)
+    ahead.fill(up_to=PRIMED)  # a head start before the clock runs
     t0 = bag.start_ns or 0
     first = start_ns if start_ns is not None else t0
     total = max(1e-9, (bag.end_ns or t0) - t0)
     referee: Referee | None = None
-    started = False
     next_draw = 0.0
+    clock.start(first, time.monotonic())
     try:
         while node.running:
-            if not started:
-                prefetch.primed.wait(PRIME_S)  # a head start for the decoder before the clock runs
-            item = prefetch.queue.get()
+            item = ahead.next()
             if item is None:
                 return True
-            if not started:
-                clock.start(first, time.monotonic())
-                started = True
             step = False
             while node.running:
                 while True:  # keys first
@@ -389,7 +378,9 @@ def _one_pass(node, bag, channels, targets, start_ns, pubs, clock: PlayClock, kb
                     line.update(_bar(clock, now, t0, total, referee, stats))
                 if step:
                     break
-                wait = clock.due(item.log_time) - time.monotonic()
+                due = clock.due(item.log_time)
+                ahead.fill(until=min(due, now + 0.05) - SLACK_S)
+                wait = due - time.monotonic()
                 if wait <= 0:
                     break
                 time.sleep(min(wait, 0.05))
@@ -405,7 +396,6 @@ def _one_pass(node, bag, channels, targets, start_ns, pubs, clock: PlayClock, kb
                 referee = item.referee
         return False
     finally:
-        prefetch.stop()
         line.done(_bar(clock, time.monotonic(), t0, total, referee, stats))
 
 

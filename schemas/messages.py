@@ -240,6 +240,9 @@ class RobotStatus(Message, kw_only=True):
                        ge=0.0, le=1.0) = 1.0
     released: doc(dict[str, NonNeg], "sources that released control -> the seq of the release, as "
                                      "acknowledgement") = field(default_factory=dict)
+    clock_warning: doc(str, "the lab's clocks disagree with this gateway's by more than the freshness bound "
+                            "(measured from the samples' Zenoh timestamps), or a source's every command "
+                            "arrives older than it: who, by how much and what to do; empty when all is well") = ""
 
 
 class StrategyStatus(Message, kw_only=True):

@@ -18,7 +18,7 @@ import time
 
 from schemas import keys
 from schemas.messages import MotionCommand, SimBoard
-from services.arduino_gateway.core import Gateway
+from services.arduino_gateway.core import Arrival, Gateway
 from services.arduino_gateway.link import Link
 from services.arduino_gateway.primitives import Calibration
 from services.arduino_gateway.serial_link import SerialDriver
@@ -50,6 +50,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="confirm acks by a duplicate copy: on a noisy link (default), always or never")
     p.add_argument("--deadman-ms", type=float, default=250.0,
                    help="a velocity command counts for at most this long (default: 250)")
+    p.add_argument("--max-age-ms", type=float, default=100.0,
+                   help="commands older than this by their stamp_ns (on the lab's NTP-kept wall clocks) are "
+                        "refused, as are those marked valid: false (default: 100)")
     p.add_argument("--status-hz", type=float, default=keys.ROBOT_STATUS.rate_hz,
                    help=f"status rate (default: {keys.ROBOT_STATUS.rate_hz:g})")
     p.add_argument("--log-level", default=None, help="DEBUG, INFO (default), WARNING")
@@ -83,21 +86,31 @@ def main(argv: list[str] | None = None) -> int:
     if args.baud:
         link.byte_s = link.spec.bits_per_byte / args.baud  # ack timeouts at the rate in use
     drive = DriveSpec.for_robot(args.robot, args.drive)
-    gateway = Gateway(args.robot, cal, link, deadman_s=args.deadman_ms / 1000.0, drive=drive)
+    gateway = Gateway(args.robot, cal, link, deadman_s=args.deadman_ms / 1000.0, drive=drive,
+                      max_age_s=args.max_age_ms / 1000.0)
     log.info("robot %s, port %s, firmware %s, calibration %s, top speed %.2f m/s ahead, %.1f rad/s turning",
              args.robot, args.port, args.firmware, cal_path, drive.top_speed(0.0), drive.top_turn_rate)
 
     with bus.Node("arduino_gateway", bus.SessionOptions.from_args(args), instance=args.robot) as node:
         status_pub = node.publisher(keys.ROBOT_STATUS, robot=args.robot)
 
-        def on_command(cmd: MotionCommand, key: str) -> None:
-            why = gateway.offer(cmd, time.monotonic())
+        def on_command(cmd: MotionCommand, key: str, info: bus.SampleInfo) -> None:
+            arrival = Arrival(time.time_ns(), info.timestamp_ns, info.sender)
+            why = gateway.offer(cmd, time.monotonic(), arrival)
             if why is not None:
                 node.counters.add("robot_cmd.rejected")
                 node.ratelog.warning(f"reject:{cmd.source}", "refused a command from %r on %s: %s",
                                      cmd.source, key, why)
 
-        node.subscribe(keys.ROBOT_CMD, on_command, robot=args.robot)
+        def on_alive(alive_key: str, alive: bool) -> None:
+            """A command source's process vanishing ends its control at once (not at its lease)."""
+            if alive:
+                gateway.sender_back(alive_key)
+            else:
+                gateway.sender_gone(alive_key, time.monotonic())
+
+        node.watch_alive(on_alive)
+        node.subscribe(keys.ROBOT_CMD, on_command, with_info=True, robot=args.robot)
         period = 1.0 / args.status_hz
         next_status = [0.0]
         sim_board = node.latest(keys.SIM_BOARD, robot=args.robot) if args.port == SIM_PORT else None

@@ -8,6 +8,10 @@ motors). Like twist_mux, the arbiter itself never invents motion.
 A source hands control back with a release (`MotionCommand.release`, or `lease_ms` 0): its lease
 ends at once and the decision is taken again as if it had lapsed.
 
+A lease counts from the command's stamp (the shell hands in the time the command was issued,
+not when it arrived), and a source whose process is gone (its liveliness token vanished) loses
+control at once: `gone(sender, now)`.
+
 Velocity commands are a deadman: their lease counts for at most `deadman_s`, so motors stop
 within that time (plus one gateway tick and one line on the wire) of the last source going quiet,
 whatever lease a source asked for. Primitive moves (R on the board, which stops itself) keep the
@@ -28,6 +32,8 @@ class Source:
     received: float
     cmd: MotionCommand
     released: bool = False
+    sender: str = ""  # the publishing process's liveliness key ("" when unknown)
+    ended: str = ""  # why its lease was ended before its time ("its process is gone", ...)
 
 
 @dataclass(frozen=True)
@@ -47,24 +53,40 @@ class Arbiter:
         self._last: str | None = None  # the source in control at the last decision
         self._note = ""
 
-    def offer(self, cmd: MotionCommand, now: float) -> Source:
-        """Record a command from its source (a source's newest command replaces its last)."""
+    def offer(self, cmd: MotionCommand, now: float, sender: str = "") -> Source:
+        """Record a command from its source (a source's newest command replaces its last);
+        `now` is when it was issued (its stamp, on this clock): the lease counts from there."""
         lease = cmd.lease_ms / 1000.0
         if not is_primitive(cmd) and not cmd.stop:
             lease = min(lease, self.deadman_s)
-        src = Source(cmd.source, cmd.priority, now + lease, now, cmd)
+        src = Source(cmd.source, cmd.priority, now + lease, now, cmd, sender=sender)
         self.sources[cmd.source] = src
         return src
 
     def release(self, source: str, now: float) -> None:
         """`source` hands control back: its lease ends now."""
         src = self.sources.get(source)
-        if src is not None and src.expires > now:
-            src.expires = now
+        if src is not None and self.end(source, now, f"{source} released control"):
             src.released = True
 
-    def _ended(self, src: Source) -> str:
-        return f"{src.name} released control" if src.released else f"{src.name}'s lease lapsed"
+    def end(self, name: str, now: float, why: str) -> bool:
+        """End a source's lease now (`why` goes into the reasons); True if it was live."""
+        src = self.sources.get(name)
+        if src is None or src.expires <= now:
+            return False
+        src.expires = now
+        src.ended = why
+        return True
+
+    def gone(self, sender: str, now: float) -> list[str]:
+        """The process behind `sender` went away: every source it spoke for loses control now.
+        Returns their names."""
+        names = [s.name for s in self.sources.values() if sender and s.sender == sender]
+        return [n for n in names if self.end(n, now, f"{n}'s process is gone")]
+
+    @staticmethod
+    def _ended(src: Source) -> str:
+        return src.ended or f"{src.name}'s lease lapsed"
 
     def decide(self, now: float) -> Decision:
         live = [s for s in self.sources.values() if s.expires > now]

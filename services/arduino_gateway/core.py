@@ -2,7 +2,14 @@
 
 Plain class, no I/O: `offer` takes a decoded MotionCommand, `step(now)` arbitrates and submits
 protocol requests to the Link, `status(now)` builds the RobotStatus. The shell (__main__) calls
-them from one thread; `offer` is also safe from Zenoh's threads (it only queues).
+them from one thread; `offer` and `sender_gone` are also safe from Zenoh's threads (they only
+queue).
+
+Freshness (freshness.py): the shell hands `offer` an Arrival (its wall clock, the sample's Zenoh
+timestamp, the sender's liveliness key). A command older than the bound, stamped ahead of it, or
+marked `valid: false` is refused and counted (`refused["stale"]`); the rest take part with their
+lease counted from their stamp. When a sender's liveliness token vanishes (`sender_gone`), the
+sources it spoke for lose control at the next step, and what it sends later is refused.
 """
 from __future__ import annotations
 
@@ -10,11 +17,13 @@ import logging
 import math
 import threading
 from collections import deque
+from dataclasses import dataclass
 
 from schemas.messages import (PRIORITY_ESTOP, REFUSAL_REASONS, REFUSED_INVALID, REFUSED_LOWER_PRIORITY,
-                              MotionCommand, RobotStatus, now_ns)
+                              REFUSED_STALE, MotionCommand, RobotStatus, now_ns)
 from services.arduino_gateway import primitives as prim
 from services.arduino_gateway.arbiter import Arbiter, is_primitive
+from services.arduino_gateway.freshness import DEFAULT_MAX_AGE_S, Freshness
 from services.arduino_gateway.link import Link, Request
 from services.arduino_gateway.protocol import ProtocolError
 from venus.drive import DriveSpec
@@ -23,6 +32,16 @@ from venus.logs import RateLimitedLog
 
 log = RateLimitedLog(logging.getLogger("venus.arduino_gateway"))
 IDLE_POLL_S = 0.05  # how often a running primitive is asked whether it has finished (I)
+GONE_MEMORY_S = 60.0  # a vanished sender's later commands are refused for this long
+
+
+@dataclass(frozen=True)
+class Arrival:
+    """What the shell knows of a command beyond its payload."""
+
+    wall_ns: int  # the gateway's wall clock when it arrived (time.time_ns())
+    sent_ns: int | None = None  # the sample's Zenoh timestamp: its publisher's clock at put time
+    sender: str = ""  # the publisher's liveliness key (the bus's attachment), "" if unknown
 
 
 def is_release(cmd: MotionCommand) -> bool:
@@ -53,13 +72,16 @@ def check_command(cmd: MotionCommand) -> str | None:
 
 class Gateway:
     def __init__(self, robot: str, cal: prim.Calibration, link: Link, deadman_s: float = 0.25,
-                 drive: DriveSpec | None = None) -> None:
+                 drive: DriveSpec | None = None, max_age_s: float = DEFAULT_MAX_AGE_S) -> None:
         self.robot = robot
         self.cal = cal
         self.drive = drive or DriveSpec.for_robot(robot)
         self.mix: Mix | None = None  # the velocity command in force, as mixed (saturation)
         self.link = link
         self.arbiter = Arbiter(deadman_s)
+        self.freshness = Freshness(max_age_s)
+        self._gone: dict[str, float] = {}  # vanished sender -> monotonic time it vanished
+        self._ends: deque[tuple[str, str, float]] = deque(maxlen=1000)  # ("sender"|"source", name, t)
         self.port = ""
         self.reconnects = 0
         self.refused = dict.fromkeys(REFUSAL_REASONS, 0)  # RobotStatus.refused, this core's part
@@ -72,7 +94,7 @@ class Gateway:
         self.ball_fresh = False  # a reading arrived since the last status
         self.reason = "no source yet"
         self.in_control = ""
-        self._inbox: deque[tuple[MotionCommand, float]] = deque(maxlen=1000)
+        self._inbox: deque[tuple[MotionCommand, float, str]] = deque(maxlen=1000)  # (cmd, issued, sender)
         self._lock = threading.Lock()
         self._mode = "stopped"  # stopped, velocity, primitive
         self._prim_owner = ""
@@ -87,14 +109,41 @@ class Gateway:
         self._now = 0.0
 
     # -- input
-    def offer(self, cmd: MotionCommand, now: float) -> str | None:
-        """Queue a command for the next step; returns why it is refused, or None."""
+    def offer(self, cmd: MotionCommand, now: float, arrival: Arrival | None = None) -> str | None:
+        """Queue a command for the next step; returns why it is refused, or None. `now` is the
+        monotonic clock on arrival; `arrival` its wall clock and sender (the shell always gives
+        it; without it the command is taken as issued `now`, for tests of arbitration alone)."""
         why = check_command(cmd)
         if why is not None:
             return self.refuse(REFUSED_INVALID, why)
+        issued, sender = now, ""
+        if arrival is not None:
+            sender = arrival.sender
+            with self._lock:
+                verdict = self.freshness.judge(cmd, arrival.wall_ns, arrival.sent_ns, sender)
+                gone = sender in self._gone
+            if verdict.refused:
+                if not cmd.valid:
+                    with self._lock:  # its newest word says not to trust it: its lease ends too
+                        self._ends.append(("source", cmd.source, now))
+                return self.refuse(REFUSED_STALE, f"stale: {verdict.why}")
+            if gone:
+                return self.refuse(REFUSED_STALE, f"its sender {sender} has gone (liveliness token vanished)")
+            issued = now - max(verdict.age_s, 0.0)  # the lease counts from the stamp
         with self._lock:
-            self._inbox.append((cmd, now))
+            self._inbox.append((cmd, issued, sender))
         return None
+
+    def sender_gone(self, sender: str, now: float) -> None:
+        """A liveliness token vanished: its process is gone (killed, crashed, cut off)."""
+        with self._lock:
+            self._gone[sender] = now
+            self._ends.append(("sender", sender, now))
+
+    def sender_back(self, sender: str) -> None:
+        """A liveliness token (re)appeared: that process is there (again)."""
+        with self._lock:
+            self._gone.pop(sender, None)
 
     def refuse(self, reason: str, why: str) -> str:
         """Count a refused command under `reason` (a key of RobotStatus.refused); returns `why`."""
@@ -113,16 +162,26 @@ class Gateway:
         with self._lock:
             inbox = list(self._inbox)
             self._inbox.clear()
-        for cmd, t in inbox:
+            ends = list(self._ends)
+            self._ends.clear()
+            for sender, t in list(self._gone.items()):
+                if now - t > GONE_MEMORY_S:
+                    del self._gone[sender]
+        for cmd, t, sender in inbox:
             if is_release(cmd):
                 self.arbiter.release(cmd.source, t)
                 self.released[cmd.source] = cmd.seq
                 continue
             self.released.pop(cmd.source, None)  # it takes part again
-            self.arbiter.offer(cmd, t)
+            self.arbiter.offer(cmd, t, sender)
             if cmd.query_ball and (cmd.source, cmd.seq, "ball") not in self._done_keys:
                 self._done_keys.add((cmd.source, cmd.seq, "ball"))
                 self._next_ball = 0.0
+        for kind, name, t in ends:
+            if kind == "sender":
+                self.arbiter.gone(name, t)
+            else:
+                self.arbiter.end(name, t, f"{name} said valid: false")
         for m, until in enumerate(self._timed_until):
             if until and now >= until:
                 self.powers[m], self._timed_until[m] = 0, 0.0
@@ -137,7 +196,7 @@ class Gateway:
         self.reason = decision.reason
         src = decision.source
         self.in_control = src.name if src else ""
-        outranked = sum(1 for cmd, _ in inbox if not is_release(cmd) and cmd.source != self.in_control)
+        outranked = sum(1 for cmd, _, _ in inbox if not is_release(cmd) and cmd.source != self.in_control)
         if outranked:
             with self._lock:
                 self.refused[REFUSED_LOWER_PRIORITY] += outranked
@@ -297,4 +356,8 @@ class Gateway:
             motor_powers=list(self.powers), ball_sensor=self.ball, ball_sensor_stamp_ns=self.ball_stamp_ns,
             source_in_control=self.in_control, control_reason=self.reason, rejected_commands=rejected,
             refused=refused, released=dict(self.released), saturated=bool(self.mix and self.mix.saturated),
-            command_scale=self.mix.scale if self.mix else 1.0)
+            command_scale=self.mix.scale if self.mix else 1.0, clock_warning=self._clock_warning())
+
+    def _clock_warning(self) -> str:
+        with self._lock:
+            return self.freshness.warning(now_ns())

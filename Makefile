@@ -1,5 +1,6 @@
 # The two commands of README.md:
-#   make run    set everything up and run the main job
+#   make run    set everything up and run the main job (make run ARGS="--namespace venus/pitch1"
+#               runs a second one beside it)
 #   make test   set everything up and run every test
 .PHONY: setup run test test-python firmware bench clean
 
@@ -10,8 +11,8 @@ firmware: setup
 	$(MAKE) -C firmware all
 
 run: setup
-	$(MAKE) -s -C firmware avr simavr host
-	@bash scripts/run.sh
+	@$(MAKE) -s -C firmware avr simavr host
+	@bash scripts/run.sh $(ARGS)
 
 test: setup
 	$(MAKE) -C firmware all

@@ -9,7 +9,7 @@ roles:
   laptop:
     - name: router
       module: services.router
-      args: [--listen, "tcp/127.0.0.1:7447"]
+      args: [--listen, "tcp/127.0.0.1:${VENUS_ROUTER_PORT:-7447}"]   # scripts/run.sh: one router per deployment
       delay_s: 0.5
     - name: sim
       module: services.sim

@@ -13,19 +13,23 @@ A compose file is data (YAML)::
           session: true            # append the launcher's bus flags (--connect, --namespace ...)
           restart: true            # restart when it exits (default true), with back-off
 
+An argument may name an environment variable, `${NAME}` or `${NAME:-default}` (as in a shell or
+docker compose), e.g. the router's port: scripts/run.sh sets VENUS_ROUTER_PORT per deployment.
+
 A file may also say how its sessions join the bus, e.g. `bus: {mode: client}` (compose/lab.yaml:
 behind the lab router every process is a client, so that the router checks all it carries);
 the command line's `--mode` overrides it, and without either sessions are peers.
 
 The launcher is generic: it starts each process in order, prefixes its output with its name,
 restarts a process that dies (doubling the wait up to 10 s, reset after 30 s of good running),
-and on SIGINT/SIGTERM stops them all in reverse order, by pid (SIGTERM, then SIGKILL).
+and on SIGINT/SIGTERM/SIGHUP stops them all in reverse order, by pid (SIGTERM, then SIGKILL).
 """
 from __future__ import annotations
 
 import argparse
 import logging
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -67,6 +71,25 @@ def bus_defaults(path: str | Path) -> dict[str, str]:
     return {k: str(v) for k, v in found.items()}
 
 
+_VAR = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_]*)(?::-([^}]*))?\}")
+
+
+def expand(text: str, env: dict[str, str] | None = None) -> str:
+    """`${NAME}` and `${NAME:-default}` replaced from the environment; ValueError if NAME is unset
+    and has no default."""
+    env = os.environ if env is None else env
+
+    def value(m: re.Match) -> str:
+        name, default = m.group(1), m.group(2)
+        if env.get(name):
+            return env[name]
+        if default is None:
+            raise ValueError(f"${{{name}}} is not set (give it a default: ${{{name}:-...}})")
+        return default
+
+    return _VAR.sub(value, text)
+
+
 def load(path: str | Path, role: str | None = None) -> tuple[str, list[ProcessSpec]]:
     """The processes of one role in a compose file (the only role if there is just one)."""
     doc = yaml.safe_load(Path(path).read_text())
@@ -89,7 +112,7 @@ def load(path: str | Path, role: str | None = None) -> tuple[str, list[ProcessSp
             argv = [str(a) for a in entry["command"]]
         else:
             raise ValueError(f"{path}: {entry['name']} needs `module` or `command`")
-        argv += [str(a) for a in entry.get("args", [])]
+        argv += [expand(str(a)) for a in entry.get("args", [])]
         specs.append(ProcessSpec(name=str(entry["name"]), argv=argv, restart=bool(entry.get("restart", True)),
                                  session=bool(entry.get("session", False)),
                                  env={k: str(v) for k, v in (entry.get("env") or {}).items()},
@@ -177,7 +200,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"{s.name}: {' '.join(s.argv + (extra if s.session else []))}")
         return 0
     stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # SIGHUP: its terminal went away
         signal.signal(sig, lambda *_: stop.set())
     children = [Supervised(s, extra) for s in specs]
     log.info("role %s: %s", role, ", ".join(s.name for s in specs))

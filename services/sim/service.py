@@ -25,6 +25,7 @@ from services.sim.field import Field
 from services.sim.motors import MotorParams
 from services.sim.render import RenderOptions, Renderer
 from services.sim.runner import Runner
+from venus.owner import Owned, claim_folder
 from venus.pitch import load_pitch
 
 log = logging.getLogger("venus.sim")
@@ -72,6 +73,10 @@ class SimService:
             if not spec.available():
                 raise SystemExit(f"sim: the {opts.firmware} firmware is not built (make -C firmware all)")
             link_dir = opts.link_dir or f"/tmp/venus-sim/{node.namespace.replace('/', '-')}"
+            try:  # the ports of one deployment: never shared with (or cleaned up by) another simulator
+                self._link_claim = claim_folder(link_dir, "simulator")
+            except Owned as exc:
+                raise SystemExit(f"sim: {exc}: run this one in another --namespace (or --link-dir)") from None
             self.boards = Boards(self.sim, spec, link_dir=link_dir, ratelog=node.ratelog)
         self.runner = Runner(self.sim, self.boards, speed=opts.speed)
         self.controls: queue.SimpleQueue[SimControl] = queue.SimpleQueue()

@@ -24,7 +24,7 @@ from venus import bus
 from venus.logs import setup_logging
 
 LOOP_S = 0.02
-EXIT_KEYS = {4}  # Ctrl-D
+EXIT_KEYS = {3, 4}  # Ctrl-C, Ctrl-D: the terminal is in raw mode, so Ctrl-C is a key, not SIGINT
 
 
 def describe(cmd: MotionCommand | None) -> str:
@@ -91,6 +91,7 @@ def draw(scr, robot: str, ns: str, core: Teleop, status: RobotStatus | None, fre
 
 def run(scr, node: bus.Node, robot: str, core: Teleop) -> None:
     curses.curs_set(0)
+    curses.raw()  # Ctrl-C arrives as a key: teleop leaves cleanly, and `make run` around it sees no interrupt
     scr.nodelay(True)
     pub = node.publisher(keys.ROBOT_CMD, robot=robot)
     status = node.latest(keys.ROBOT_STATUS, robot=robot)

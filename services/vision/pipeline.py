@@ -13,19 +13,29 @@ import math
 import time
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
 from schemas.messages import Ball, Robot, WorldState, now_ns
-from services.vision.plates import IDENTITIES, PlateLayout, PlateSpot, group_spots, identify
-from services.vision.spots import COLOURS, SpotFinder, Spots, Thresholds
-from services.vision.track import Track
+from services.vision.plates import IDENTITIES, OTHER, PlateFit, PlateLayout, PlateSpot, fit_identity, group_spots, identify
+from services.vision.spots import COLOURS, Region, SpotFinder, Spots, Thresholds, find_in
+from services.vision.track import BallTrack, RobotTrack, SpotLook
 from venus.pitch import BALL_CENTRE_HEIGHT_M, PLATE_HEIGHT_M, Pitch
 
 BALL_CANDIDATES = 10  # red spots tried, in descending area
-BALL_NEAR_ROBOT_M = 0.08  # a red spot this close to a robot's centre is a pink, not the ball
+PLATE_FOOTPRINT_M = 0.08  # half a plate's side and a margin: a red spot on it is a pink corner, not the ball
+BALL_REST_KEEP_S = 5.0  # a ball at rest and not seen is kept where it lay this long
 BALL_IN_RANGE_M = 0.25  # a robot this close to the ball may hide it (arms reach 0.17, the ball 0.025 more)
 BALL_AHEAD_M = 0.13  # the imaginary ball: this far along the heading of the robot hiding it
-GHOST_AFTER_S = 1.0  # a robot unseen this long is taken as lifted off the pitch
+GHOST_AFTER_S = 1.0  # a robot unseen this long (and not standing still) is taken as lifted off the pitch
+TRACK_LOST_S = 1.0  # a robot unseen longer is looked for afresh, not from its track
+LOOK_EVERY = 3  # frames between samples of a well-seen robot's spot colours
+LOOK_RATE = 0.3  # their running average's weight for the new sample
+LOOK_FRACTION = 0.5  # a robot looked for by its own colours: S and V at least this of theirs
+LOOK_HUE = 10.0  # and hue within this (OpenCV units)
+LOOK_S_FLOOR, LOOK_V_FLOOR = 12, 35
+PLATE_MARGIN_M = 0.0  # plates' spots are looked for up to the pitch outline (a spot is >= 4 cm from a wall)
+BALL_MARGIN_M = 0.12  # the ball's: the goals are 0.10 deep
 LIFTED_SPACING = 1.25  # a plate this much bigger than its layout is closer to the camera
 
 
@@ -62,15 +72,15 @@ class Vision:
         self.undistort = True  # the VisionControl flag; see `set_undistort`
         self.seq = 0
         self.robots: dict[tuple[str, str], Robot] = {ident: Robot(team=ident[0], marker=ident[1]) for ident in IDENTITIES}
-        self.seen_ns: dict[tuple[str, str], int] = {}
-        self.tracks = {ident: Track(with_heading=True) for ident in IDENTITIES}
+        self.tracks = {ident: RobotTrack() for ident in IDENTITIES}
         self.ball = Ball()
-        self.ball_track = Track()
+        self.ball_track = BallTrack()
         self.holder: tuple[str, str] | None = None
         self.ball_sensor = False  # our robot's light sensor: it holds the ball
         self.last: FrameResult | None = None
         self._pitch_for: tuple[int, int] = tuple(config.pitch.camera.size)
         self._pitch = config.pitch
+        self._region: tuple | None = None
 
     # -- settings
     def set_thresholds(self, thresholds: Thresholds) -> None:
@@ -87,8 +97,8 @@ class Vision:
         tracking filters start afresh, so the jump in metres is no velocity."""
         self.config.pitch = pitch
         self._pitch, self._pitch_for = pitch, tuple(pitch.camera.size)
-        self.tracks = {ident: Track(with_heading=True) for ident in IDENTITIES}
-        self.ball_track = Track()
+        self.tracks = {ident: RobotTrack() for ident in IDENTITIES}
+        self.ball_track = BallTrack()
 
     def pitch_for(self, frame: np.ndarray) -> Pitch:
         h, w = frame.shape[:2]
@@ -97,16 +107,34 @@ class Vision:
             self._pitch_for = (w, h)
         return self._pitch
 
+    def _region_for(self, pitch: Pitch) -> Region:
+        """Where spots can be: plates over the pitch (at plate height, PLATE_MARGIN_M beyond the
+        outline), the ball over the pitch and in the goals (at its height, BALL_MARGIN_M)."""
+        key = (id(pitch), tuple(pitch.camera.size))
+        if self._region is None or self._region[0] != key:
+            w, h = pitch.camera.size
+            masks = []
+            for height, grow in ((self.config.plate_height_m, PLATE_MARGIN_M), (BALL_CENTRE_HEIGHT_M, BALL_MARGIN_M)):
+                half = np.array([pitch.length_m / 2 + grow, pitch.width_m / 2 + grow])
+                corners = np.array([[-1, 1], [1, 1], [1, -1], [-1, -1]]) * half
+                edge = np.concatenate([corners[k] + np.linspace(0, 1, 16)[:, None] * (corners[(k + 1) % 4] - corners[k])
+                                       for k in range(4)])
+                m = np.zeros((h, w), np.uint8)
+                cv2.fillPoly(m, [np.round(pitch.pitch_to_pixel(edge, height)).astype(np.int32)], 255)
+                masks.append(m)
+            self._region = (key, Region(*masks))
+        return self._region[1]
+
     # -- the pipeline
     def process(self, frame: np.ndarray, stamp_ns: int | None = None) -> WorldState:
         stamp_ns = now_ns() if stamp_ns is None else stamp_ns
         pitch = self.pitch_for(frame)
-        spots = self.finder.find(frame)
+        spots = self.finder.find(frame, self._region_for(pitch))
         # every spot undistorted at once, each cut with its own plane (plates, or the ball's centre)
         red = spots.colour == COLOURS.index("red")
         metres = pitch.pixel_to_pitch(spots.xy(), np.where(red, BALL_CENTRE_HEIGHT_M, self.config.plate_height_m)) \
             if len(spots) else np.empty((0, 2))
-        fits = self._robots(spots, metres, pitch, stamp_ns)
+        fits, spots, metres = self._robots(frame, spots, metres, pitch, stamp_ns)
         self._ball(spots, metres, pitch, fits, stamp_ns)
         self.seq += 1
         world = WorldState(stamp_ns=stamp_ns, frame_seq=self.seq, camera_id=self.config.camera_id,
@@ -116,58 +144,257 @@ class Vision:
         self.last = FrameResult(spots, fits, world)
         return world
 
-    def _robots(self, spots: Spots, metres: np.ndarray, pitch: Pitch, stamp_ns: int) -> list:
+    def _robots(self, frame: np.ndarray, spots: Spots, metres: np.ndarray, pitch: Pitch, stamp_ns: int):
+        """Robots from the frame's spots: first each recently seen robot from the spots around
+        where its track says it is (its identity carried, its heading kept unless the spots
+        tell another), then the spots left over through grouping and the specification's
+        filters (robots not tracked, or lost; a far-off fix of a tracked robot only when its
+        spots alone tell who it is); last, a robot still missing is looked for where its track
+        says it is with the colours its own spots had (a dim corner, a washed-out plate).
+        Returns (fits, spots, metres): the spots with those found by that last search."""
         cfg = self.config
         red = COLOURS.index("red")
         colour, area = spots.colour.tolist(), spots.area.tolist()
+        a_full = self._spot_area(pitch, spots)
         plate_spots = [PlateSpot(COLOURS[c], x, y, a, i)
                        for i, (c, (x, y), a) in enumerate(zip(colour, metres.tolist(), area)) if c != red]
-        last = {ident: (r.x, r.y) for ident, r in self.robots.items() if ident in self.seen_ns}
-        fits = identify(group_spots(plate_spots, cfg.layout), cfg.layout, last)
-        found = set()
+        fits: dict[tuple[str, str], PlateFit] = {}
+        used: set[int] = set()
+        self._from_tracks(plate_spots, a_full, stamp_ns, fits, used)
+        rest = [p for p in plate_spots if p.index not in used]
+        todo = [ident for ident in IDENTITIES if ident not in fits]
+        if rest and todo:
+            last = {ident: (t.x, t.y) for ident, t in self.tracks.items() if t.known}
+            for f in identify(group_spots(rest, cfg.layout), cfg.layout, last):
+                ident = (f.team, f.marker)
+                if ident in fits or any(math.hypot(f.x - g.x, f.y - g.y) < cfg.layout.block_m for g in fits.values()):
+                    continue
+                tr = self.tracks[ident]
+                prior = tr.predict(stamp_ns) if tr.known else None
+                near = prior is not None and math.hypot(f.x - prior[0], f.y - prior[1]) <= tr.gate_m(stamp_ns)
+                refit = fit_identity(f.spots, *ident, cfg.layout, prior if near else None,
+                                     [min(1.0, p.area / a_full) for p in f.spots]) or f
+                recent = tr.since_s(stamp_ns) < TRACK_LOST_S
+                if recent and not near and not (refit.strong and f.filter <= 2):
+                    continue  # a far-off plate named after a robot seen here a moment ago: not without proof
+                refit.filter = f.filter
+                fits[ident] = refit
+        present: set[tuple[str, str]] = set()
+        for ident, tr in self.tracks.items():
+            weak = ident in fits and len(fits[ident].spots) < 3
+            if (ident in fits and not weak) or not tr.known or self.robots[ident].ghost:
+                continue
+            others = {k: g for k, g in fits.items() if k != ident}
+            mine = fits[ident].spots if weak else []
+            f, spots, metres, seen_any = self._look_for(frame, pitch, ident, tr, stamp_ns, others, spots, metres,
+                                                        a_full, mine)
+            if f is not None and (not weak or len(f.spots) > len(fits[ident].spots)):
+                fits[ident] = f
+            elif seen_any:
+                present.add(ident)
         if fits:
-            pix = pitch.pitch_to_pixel([[f.x, f.y] for f in fits], cfg.plate_height_m)
+            order = list(fits)
+            pix = pitch.pitch_to_pixel([[fits[k].x, fits[k].y] for k in order], cfg.plate_height_m)
+            pix_of = {k: pix[j] for j, k in enumerate(order)}
         half_l, half_w = pitch.length_m / 2 + 0.15, pitch.width_m / 2 + 0.15
-        for k, f in enumerate(fits):
-            ident = (f.team, f.marker)
-            found.add(ident)
+        sample = self.seq % LOOK_EVERY == 0
+        for ident, f in fits.items():
             r = self.robots[ident]
             tr = self.tracks[ident]
-            tr.update(stamp_ns, f.x, f.y, f.heading)
+            if not f.told and len(f.spots) < 2:  # one spot: the heading it had
+                f.heading = tr.heading if tr.known else f.heading
+                tr.seen(stamp_ns, f.x, f.y, None)
+            else:
+                tr.seen(stamp_ns, f.x, f.y, f.heading)
+            tr.absent_ns = None
             lifted = f.spacing > LIFTED_SPACING and len(f.spots) >= 3
             lifted = lifted or not (abs(f.x) <= half_l and abs(f.y) <= half_w)  # off the pitch
             r.x, r.y, r.heading = f.x, f.y, f.heading
-            r.vx, r.vy, r.omega = tr.vx, tr.vy, tr.omega
-            r.px, r.py = float(pix[k, 0]), float(pix[k, 1])
+            r.vx, r.vy, r.omega = tr.filt.vx, tr.filt.vy, tr.filt.omega
+            r.px, r.py = float(pix_of[ident][0]), float(pix_of[ident][1])
             r.visible, r.ghost = True, lifted
-            self.seen_ns[ident] = stamp_ns
+            if sample and len(f.spots) >= 3 and f.cost < 4.0 * len(f.spots) and 0.8 < f.spacing < 1.25:
+                self._remember_looks(frame, spots, f, tr)
         for ident, r in self.robots.items():
-            if ident in found:
+            if ident in fits:
                 continue
-            self.tracks[ident].coast()
+            tr = self.tracks[ident]
+            tr.filt.coast()
             r.visible = False
             r.vx = r.vy = r.omega = 0.0
-            seen = self.seen_ns.get(ident)
-            r.ghost = seen is None or (stamp_ns - seen) * 1e-9 > GHOST_AFTER_S
-        return fits
+            if ident in present:  # something of it is there: not gone, only not seen well enough
+                tr.absent_ns = None
+            elif tr.absent_ns is None:
+                tr.absent_ns = stamp_ns
+            gone = tr.absent_ns is not None and (stamp_ns - tr.absent_ns) * 1e-9 > GHOST_AFTER_S
+            r.ghost = not tr.known or gone
+        return list(fits.values()), spots, metres
 
+    def _look_for(self, frame, pitch: Pitch, ident, tr: RobotTrack, stamp_ns: int, fits: dict, spots: Spots,
+                  metres: np.ndarray, a_full: float, mine: list[PlateSpot]):
+        """A robot not found among the frame's spots, looked for where its track puts it, with
+        boxes around the colours its spots had when last seen well (or the calibration's,
+        loosened). Returns (fit or None, spots, metres, whether any spot of its colours is
+        there)."""
+        cfg = self.config
+        prior = tr.predict(stamp_ns)
+        gate = tr.gate_m(stamp_ns) if tr.since_s(stamp_ns) < TRACK_LOST_S else 0.05
+        reach = cfg.layout.corner_m * 1.3 + gate
+        mpp = pitch.camera.metres_per_pixel(cfg.plate_height_m)
+        (cx, cy), = pitch.pitch_to_pixel([[prior[0], prior[1]]], cfg.plate_height_m)
+        r_px = reach / mpp + 3
+        rect = (int(cx - r_px), int(cy - r_px), int(cx + r_px) + 1, int(cy + r_px) + 1)
+        team, marker = ident
+        boxes = {c: self._look_boxes(tr, c) for c in (team, marker, OTHER[marker])}
+        boxes = {c: b for c, b in boxes.items() if b}
+        if not boxes:
+            return None, spots, metres, False
+        local = find_in(frame, rect, boxes, {c: 0.35 * a_full for c in boxes})
+        if not len(local):
+            return None, spots, metres, bool(mine)
+        m = pitch.pixel_to_pitch(local.xy(), cfg.plate_height_m)
+        others = [(g.x, g.y) for g in fits.values()]
+        keep = [k for k in range(len(local)) if math.hypot(m[k, 0] - prior[0], m[k, 1] - prior[1]) < reach
+                and all(math.hypot(m[k, 0] - ox, m[k, 1] - oy) > cfg.layout.block_m * 0.6 for ox, oy in others)
+                and not np.any((spots.colour == local.colour[k]) & (np.abs(spots.x - local.x[k]) < 2.0)
+                               & (np.abs(spots.y - local.y[k]) < 2.0))]  # found by the frame's pass already
+        if not keep:
+            return None, spots, metres, bool(mine)
+        base = len(spots)
+        pts = list(mine) + [PlateSpot(COLOURS[int(local.colour[k])], float(m[k, 0]), float(m[k, 1]),
+                                      float(local.area[k]), base + j) for j, k in enumerate(keep)]
+        f = fit_identity(pts, team, marker, cfg.layout, prior, [min(1.0, p.area / a_full) for p in pts])
+        ok = f is not None and math.hypot(f.x - prior[0], f.y - prior[1]) <= gate and (
+            len(f.spots) >= 2 or (f.spots[0].colour == team and math.hypot(f.x - prior[0], f.y - prior[1]) < 0.015))
+        if not ok:
+            return None, spots, metres, True
+        k = np.array(keep)
+        spots = Spots(np.concatenate([spots.colour, local.colour[k]]), np.concatenate([spots.x, local.x[k]]),
+                      np.concatenate([spots.y, local.y[k]]), np.concatenate([spots.area, local.area[k]]))
+        metres = np.concatenate([metres.reshape(-1, 2), m[k]])
+        f.filter = 3
+        return f, spots, metres, True
+
+    def _look_boxes(self, tr: RobotTrack, colour: str) -> list:
+        """HSV boxes for one of a robot's spot colours: around how its spots looked when last
+        seen well, or the calibration's boxes with their S and V minima halved."""
+        look = tr.looks.get(colour)
+        if look is None:
+            boxes = self.config.thresholds.get(colour, [])
+            return [((lo[0], max(LOOK_S_FLOOR, lo[1] // 2), max(LOOK_V_FLOOR, lo[2] // 2)), tuple(hi)) for lo, hi in boxes]
+        s_lo = int(max(LOOK_S_FLOOR, LOOK_FRACTION * look.s))
+        v_lo = int(max(LOOK_V_FLOOR, LOOK_FRACTION * look.v))
+        lo, hi = look.h - LOOK_HUE, look.h + LOOK_HUE
+        if lo < 0:
+            return [((0, s_lo, v_lo), (int(hi), 255, 255)), (((int(lo) + 180), s_lo, v_lo), (180, 255, 255))]
+        if hi > 180:
+            return [((int(lo), s_lo, v_lo), (180, 255, 255)), ((0, s_lo, v_lo), (int(hi) - 180, 255, 255))]
+        return [((int(lo), s_lo, v_lo), (int(hi), 255, 255))]
+
+    def _remember_looks(self, frame: np.ndarray, spots: Spots, f: PlateFit, tr: RobotTrack) -> None:
+        """Each fitted spot's core (3x3 pixels): circular-mean hue, median S and V, into the
+        robot's looks (a running average)."""
+        h, w = frame.shape[:2]
+        for p in f.spots:
+            x, y = int(round(spots.x[p.index])), int(round(spots.y[p.index]))
+            if not (1 <= x < w - 1 and 1 <= y < h - 1):
+                continue
+            hsv = cv2.cvtColor(frame[y - 1:y + 2, x - 1:x + 2], cv2.COLOR_BGR2HSV).reshape(-1, 3)
+            ang = hsv[:, 0].astype(np.float64) * (math.pi / 90.0)
+            hue = (math.degrees(math.atan2(float(np.sin(ang).sum()), float(np.cos(ang).sum()))) / 2.0) % 180.0
+            sat, val = float(np.median(hsv[:, 1])), float(np.median(hsv[:, 2]))
+            old = tr.looks.get(p.colour)
+            if old is None:
+                tr.looks[p.colour] = SpotLook(hue, sat, val)
+            else:
+                dh = ((hue - old.h + 90.0) % 180.0) - 90.0
+                old.h = (old.h + LOOK_RATE * dh) % 180.0
+                old.s += LOOK_RATE * (sat - old.s)
+                old.v += LOOK_RATE * (val - old.v)
+
+    def _spot_area(self, pitch: Pitch, spots: Spots) -> float:
+        """A whole spot's area in pixels, for the weights: the median of this frame's, or the
+        pitch model's when there are few."""
+        if len(spots) >= 6:
+            return max(4.0, 0.8 * float(np.median(spots.area)))
+        r = 0.017 / pitch.camera.metres_per_pixel(self.config.plate_height_m)
+        return math.pi * r * r
+
+    def _from_tracks(self, plate_spots: list[PlateSpot], a_full: float, stamp_ns: int,
+                     fits: dict, used: set[int]) -> None:
+        """Each robot seen in the last TRACK_LOST_S, fitted to the spots around its prediction;
+        where two want the same spots, the better fit keeps them and the other tries again."""
+        cfg = self.config
+        reach = cfg.layout.corner_m * 1.3
+        cands = {}
+        for ident, tr in self.tracks.items():
+            if not tr.known or tr.since_s(stamp_ns) > TRACK_LOST_S:
+                continue
+            px, py, ph = tr.predict(stamp_ns)
+            gate = tr.gate_m(stamp_ns)
+            near = [p for p in plate_spots if abs(p.x - px) < reach + gate and abs(p.y - py) < reach + gate
+                    and math.hypot(p.x - px, p.y - py) < reach + gate]
+            cands[ident] = ((px, py, ph), gate, near)
+        for _ in range(3):
+            changed = False
+            trial = {}
+            for ident, (prior, gate, near) in cands.items():
+                if ident in fits:
+                    continue
+                pts = [p for p in near if p.index not in used]
+                f = fit_identity(pts, *ident, cfg.layout, prior, [min(1.0, p.area / a_full) for p in pts]) if pts else None
+                if f is None or math.hypot(f.x - prior[0], f.y - prior[1]) > gate:
+                    continue
+                if len(f.spots) < 2 and not (f.spots[0].colour == ident[0]
+                                             and math.hypot(f.x - prior[0], f.y - prior[1]) < 0.015):
+                    continue  # one spot: only the robot's own centre, where it stood
+                if len(f.spots) >= 3 and not 0.7 < f.spacing < 1.4:
+                    continue
+                trial[ident] = f
+            # conflicts: a spot wanted by two robots goes to the better-seen one
+            for ident, f in sorted(trial.items(), key=lambda kv: (-len(kv[1].spots), kv[1].cost)):
+                idx = {p.index for p in f.spots}
+                if idx & used or any(math.hypot(f.x - g.x, f.y - g.y) < cfg.layout.block_m for g in fits.values()):
+                    changed = True
+                    continue
+                f.filter = 1 if f.strong and len(f.spots) >= 4 else (2 if f.strong else 3)
+                fits[ident] = f
+                used.update(idx)
+            if not changed:
+                return
     def _ball(self, spots: Spots, metres: np.ndarray, pitch: Pitch, fits: list, stamp_ns: int) -> None:
+        """The ball: the red spot off every plate's footprint (tested at plate height, where a
+        plate's pink corners are, so parallax cannot move a corner off its plate) nearest where
+        the ball track expects it, or the largest; a far jump waits for a second frame; a ball
+        at rest and not seen stays where it was; hidden by a robot, it is imaginary."""
         red = spots.of("red")[:BALL_CANDIDATES]
         b = self.ball
+        bt = self.ball_track
+        cands = []
         if len(red):
-            m = metres[red]
+            plates = [(f.x, f.y, f.heading) for f in fits]
+            plates += [(r.x, r.y, r.heading) for ident, r in self.robots.items()
+                       if not r.visible and not r.ghost and self.tracks[ident].known]
+            at_plate = pitch.pixel_to_pitch(spots.xy()[red], self.config.plate_height_m) if plates else None
             for k, i in enumerate(red):
-                x, y = float(m[k, 0]), float(m[k, 1])
-                if any(math.hypot(x - f.x, y - f.y) < BALL_NEAR_ROBOT_M for f in fits):
-                    continue
-                self.ball_track.update(stamp_ns, x, y)
-                b.x, b.y, b.vx, b.vy = x, y, self.ball_track.vx, self.ball_track.vy
+                if plates and any(_on_plate(float(at_plate[k, 0]), float(at_plate[k, 1]), p) for p in plates):
+                    continue  # a pink corner, or something else on a plate
+                cands.append((int(i), float(metres[i, 0]), float(metres[i, 1])))
+        if cands and bt.seen_ns is not None and bt.since_s(stamp_ns) < 1.0:
+            px, py = bt.predict(stamp_ns)
+            cands.sort(key=lambda c: math.hypot(c[1] - px, c[2] - py))
+        for i, x, y in cands[:1]:
+            if bt.offer(stamp_ns, x, y):
+                b.x, b.y, b.vx, b.vy = x, y, bt.filt.vx, bt.filt.vy
                 b.px, b.py = float(spots.x[i]), float(spots.y[i])
                 b.visible, b.imaginary = True, False
                 self.holder = self._nearest_robot(x, y)
                 return
-        self.ball_track.coast()
+        bt.missed()
         b.visible, b.vx, b.vy = False, 0.0, 0.0
+        if bt.at_rest and bt.since_s(stamp_ns) < BALL_REST_KEEP_S:
+            b.x, b.y, b.imaginary = bt.x, bt.y, False  # it stays where it lay
+            return
         holder = self.holder
         if holder is not None and "-".join(holder) == self.config.our_robot and not self.ball_sensor:
             holder = None  # our own robot: the light sensor decides
@@ -191,6 +418,13 @@ class Vision:
                 if d < best_d:
                     best, best_d = ident, d
         return best
+
+
+def _on_plate(x: float, y: float, plate: tuple[float, float, float]) -> bool:
+    """Whether (x, y) (metres at plate height) lies on the plate at pose `plate`."""
+    c, s = math.cos(plate[2]), math.sin(plate[2])
+    dx, dy = x - plate[0], y - plate[1]
+    return abs(c * dx + s * dy) <= PLATE_FOOTPRINT_M and abs(-s * dx + c * dy) <= PLATE_FOOTPRINT_M
 
 
 def process_timed(vision: Vision, frame: np.ndarray) -> tuple[WorldState, float]:

@@ -78,6 +78,9 @@ class PlateFit:
     spacing: float  # observed / expected centre-corner distance (1: plate at its height)
     filter: int
     spots: list[PlateSpot]
+    cost: float = 0.0  # fit_identity's: weighted squared residuals in noise units, plus penalties
+    told: bool = True  # the spots alone tell the heading (else it came from the prior)
+    strong: bool = False  # the spots alone tell identity and heading: centre, lone and a marker
 
 
 def group_spots(spots: list[PlateSpot], layout: PlateLayout) -> list[Group]:
@@ -312,3 +315,146 @@ def _best_rotation(g: Group, slots, layout: PlateLayout) -> float | None:
             if r < best_r:
                 best, best_r = th, r
     return best
+
+
+# --------------------------------------------------------------------------- the weighted fit
+
+SPOT_SIGMA_M = 0.004  # a spot centre's noise, metres (a pixel is ~4 mm; JPEG, combing, blur)
+HEADING_SIGMA = 0.35  # how far the heading may turn from its prediction without cost, rad
+FLIP_COST = 60.0  # a heading more than FLIP_RAD from the prediction, unless the spots tell it
+FLIP_RAD = math.radians(50)
+
+
+def _weighted_rigid(pairs: list[tuple[float, float, float, float, float]], theta: float):
+    """Weighted least-squares rotation and translation of layout points (qx, qy) onto observed
+    (px, py), pairs of (px, py, qx, qy, w); theta is kept when one pair cannot tell it."""
+    sw = sum(p[4] for p in pairs)
+    px = sum(p[0] * p[4] for p in pairs) / sw
+    py = sum(p[1] * p[4] for p in pairs) / sw
+    qx = sum(p[2] * p[4] for p in pairs) / sw
+    qy = sum(p[3] * p[4] for p in pairs) / sw
+    sxx = sxy = rq = rp = 0.0
+    for ox, oy, lx, ly, w, *_ in pairs:
+        ax, ay, bx, by = lx - qx, ly - qy, ox - px, oy - py
+        sxx += w * (ax * bx + ay * by)
+        sxy += w * (ax * by - ay * bx)
+        rq += w * (ax * ax + ay * ay)
+        rp += w * (bx * bx + by * by)
+    if len(pairs) >= 2 and rq > 1e-10:
+        theta = math.atan2(sxy, sxx)
+    c, s = math.cos(theta), math.sin(theta)
+    spread = math.sqrt(rp / rq) if rq > 1e-10 else 1.0
+    return px - (c * qx - s * qy), py - (s * qx + c * qy), theta, spread
+
+
+def fit_identity(spots: list[PlateSpot], team: str, marker: str, layout: PlateLayout,
+                 prior: tuple[float, float, float] | None = None, weights: list[float] | None = None
+                 ) -> PlateFit | None:
+    """The pose of plate (team, marker) from every spot it shows, each weighted by how well it
+    is seen (`weights`, 0..1: its area against a full spot's, say).
+
+    Heading hypotheses are the right-angle turns of the `prior` heading (the track's prediction)
+    and those the spots themselves suggest; for each, every spot goes to the nearest free slot
+    of its colour and a weighted rigid fit (2D Kabsch) follows, twice. The cost is the weighted
+    squared residuals in units of SPOT_SIGMA_M (a spot no slot takes costs as if at the gate),
+    plus continuity: turning from the prior costs (dtheta / HEADING_SIGMA)^2, and more than
+    FLIP_RAD costs FLIP_COST more unless the spots tell the heading alone (centre or a corner
+    with the lone corner, and at least three spots). So a plate whose spots are symmetric (the
+    lone corner unseen) keeps the heading it had, and a flip needs the spots to say so.
+    None when no spot is of this plate's colours."""
+    slots = _slots(team, marker, layout)
+    colours = {team, marker, OTHER[marker]}
+    pts = [(p, (weights[i] if weights is not None else 1.0)) for i, p in enumerate(spots) if p.colour in colours]
+    if not pts:
+        return None
+    gate = 0.4 * layout.corner_m
+    gate2 = (gate / SPOT_SIGMA_M) ** 2
+    centre = next((p for p, _ in pts if p.colour == team), None)
+    # heading hypotheses: the prior's right-angle turns, and what pairs of spots suggest
+    hyps: list[float] = []
+    if prior is not None:
+        hyps.extend(prior[2] + k * math.pi / 2 for k in range(4))
+    for i, (a, _) in enumerate(pts):
+        for b, _ in pts[i + 1:]:
+            for sa in slots:
+                if sa[0] != a.colour:
+                    continue
+                for sb in slots:
+                    if sb[0] != b.colour or sb is sa:
+                        continue
+                    obs = math.atan2(b.y - a.y, b.x - a.x)
+                    lay = math.atan2(sb[2] - sa[2], sb[1] - sa[1])
+                    hyps.append(obs - lay)
+    if not hyps:  # one spot and no prior: no heading to tell
+        return None
+    uniq: list[float] = []
+    for h in hyps:
+        h = _wrap(h)
+        if all(abs(_wrap(h - u)) > 0.17 for u in uniq):
+            uniq.append(h)
+    best = None
+    for theta in uniq:
+        fit = _fit_hypothesis(pts, slots, theta, centre, prior, gate, gate2)
+        if fit is None:
+            continue
+        cost, *_ = fit
+        if prior is not None:
+            d = abs(_wrap(fit[3] - prior[2]))
+            cost += (d / HEADING_SIGMA) ** 2
+            if d > FLIP_RAD and not fit[6]:
+                cost += FLIP_COST
+        if best is None or cost < best[0]:
+            best = (cost, *fit[1:])
+    if best is None:
+        return None
+    cost, x, y, theta, spread, used, strong, told = best
+    return PlateFit(team, marker, x, y, _wrap(theta), spread, 0, used, cost=cost, told=told, strong=strong)
+
+
+def _fit_hypothesis(pts, slots, theta: float, centre, prior, gate: float, gate2: float):
+    """(cost, x, y, heading, spread, spots used, strong, told) of one heading hypothesis."""
+    if centre is not None:
+        ox, oy = centre.x, centre.y
+    elif prior is not None:
+        ox, oy = prior[0], prior[1]
+    else:
+        ox = sum(p.x for p, _ in pts) / len(pts)
+        oy = sum(p.y for p, _ in pts) / len(pts)
+    x = y = spread = 0.0
+    pairs: list = []
+    for _ in range(3):
+        c, s = math.cos(theta), math.sin(theta)
+        taken: set[int] = set()
+        pairs = []
+        for p, w in sorted(pts, key=lambda t: -t[1]):
+            best, best_d = None, gate * gate
+            for k, (col, lx, ly) in enumerate(slots):
+                if col != p.colour or k in taken:
+                    continue
+                d = (ox + c * lx - s * ly - p.x) ** 2 + (oy + s * lx + c * ly - p.y) ** 2
+                if d < best_d:
+                    best, best_d = k, d
+            if best is not None:
+                taken.add(best)
+                pairs.append((p.x, p.y, slots[best][1], slots[best][2], w, p, best))
+        if not pairs:
+            return None
+        x, y, theta, spread = _weighted_rigid(pairs, theta)
+        ox, oy = x, y
+    c, s = math.cos(theta), math.sin(theta)
+    cost = 0.0
+    used = {id(q[5]) for q in pairs}
+    for ox_, oy_, lx, ly, w, p, _ in pairs:
+        r2 = ((x + c * lx - s * ly - ox_) ** 2 + (y + s * lx + c * ly - oy_) ** 2) / SPOT_SIGMA_M ** 2
+        cost += w * min(r2, gate2)
+    cost += sum(w * gate2 for p, w in pts if id(p) not in used)
+    roles = {k for *_, k in pairs}
+    # the heading is told by the spots when no right-angle turn maps them onto slots of their
+    # colours: the lone corner is among them, or all three marker corners are
+    told = len(pairs) >= 2 and (1 in roles or len(roles & {2, 3, 4}) == 3)
+    strong = told and len(pairs) >= 3
+    return cost, x, y, theta, spread, [q[5] for q in pairs], strong, told
+
+
+def _wrap(a: float) -> float:
+    return math.atan2(math.sin(a), math.cos(a))

@@ -27,6 +27,13 @@ COLOUR_INDEX = {c: i for i, c in enumerate(COLOURS)}
 HsvBox = tuple[tuple[int, int, int], tuple[int, int, int]]
 Thresholds = dict[str, list[HsvBox]]
 
+PLATE_COLOURS = ("yellow", "blue", "green", "pink")
+# A plate's spots are bright discs on a dark plate: a pixel CONTRAST_V grey levels brighter than
+# every point of the ring CONTRAST_RING_PX around it (two spot radii at 640x480) counts for its
+# colour with looser boxes: S minimum times RELAX_S (not under RELAX_S_FLOOR), V minimum RELAX_V_FLOOR.
+CONTRAST_V = 30
+CONTRAST_RING_PX = 9
+RELAX_S, RELAX_S_FLOOR, RELAX_V_FLOOR = 0.35, 14, 40
 # Smallest spot area per colour at 640x480, pixels (some colours are harder to see).
 DEFAULT_MIN_AREA = {"red": 14, "yellow": 12, "blue": 12, "green": 12, "pink": 12}
 MAX_AREA_FACTOR = 12.0  # a blob this many times the minimum is a line or a wall, not spots
@@ -103,10 +110,11 @@ class SpotFinder:
     """
 
     def __init__(self, thresholds: Thresholds, min_area: dict[str, int] | None = None,
-                 scale: int = 0, max_per_colour: int = 12) -> None:
+                 scale: int = 0, max_per_colour: int = 12, contrast: bool = True) -> None:
         self.min_area = dict(DEFAULT_MIN_AREA, **(min_area or {}))
         self.scale = scale
         self.max_per_colour = max_per_colour
+        self.contrast = contrast
         self.set_thresholds(thresholds)
 
     def set_thresholds(self, thresholds: Thresholds) -> None:
@@ -114,15 +122,28 @@ class SpotFinder:
         self.lut = BoxLut(self.thresholds)
         self._np_boxes = {k: [(np.array(lo, np.uint8), np.array(hi, np.uint8)) for lo, hi in v]
                           for k, v in self.thresholds.items()}
+        # the plates' colours loosened, for pixels brighter than what is around them
+        self.relaxed = {k: [((lo[0], max(RELAX_S_FLOOR, int(lo[1] * RELAX_S)), min(lo[2], RELAX_V_FLOOR)), hi)
+                            for lo, hi in v] for k, v in self.thresholds.items() if k in PLATE_COLOURS}
+        self.lut_relaxed = BoxLut(self.relaxed) if self.contrast else None
+        self._np_relaxed = {k: [(np.array(lo, np.uint8), np.array(hi, np.uint8)) for lo, hi in v]
+                            for k, v in self.relaxed.items()}
 
-    def find(self, frame_bgr: np.ndarray) -> Spots:
+    def find(self, frame_bgr: np.ndarray, region: "Region | None" = None) -> Spots:
+        """The frame's spots; with a `region`, plate colours only where plates can be and the
+        ball's only where the ball can be."""
         h, w = frame_bgr.shape[:2]
         s = self.scale or (3 if w <= 800 else 4)
         area_k = (w * h) / (640.0 * 480.0)
         # every s-th row only (a strided view: half or a third of the frame is read), then every
         # s-th pixel of those: the blobs are found on this, their spots measured at full resolution
         small = cv2.resize(frame_bgr[::s], (w // s, h // s), interpolation=cv2.INTER_NEAREST)
-        bits = self.lut.classify(cv2.cvtColor(small, cv2.COLOR_BGR2HSV))
+        hsv_small = cv2.cvtColor(small, cv2.COLOR_BGR2HSV)
+        bits = self.lut.classify(hsv_small)
+        loose = None
+        if self.lut_relaxed is not None and self.lut_relaxed.bits:
+            loose = cv2.bitwise_and(self.lut_relaxed.classify(hsv_small),
+                                    _brighter(hsv_small[..., 2], CONTRAST_RING_PX * np.sqrt(area_k) / s))
         rois: list[list[int]] = []
         present: list[set[str]] = []
         pad = int(3 * np.sqrt(area_k)) + s
@@ -132,7 +153,12 @@ class SpotFinder:
                 continue
             lo_a = self.min_area[name] * area_k / (s * s)
             hi_a = lo_a * MAX_AREA_FACTOR * 4
-            contours, _ = cv2.findContours(cv2.bitwise_and(bits, b), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+            mask = cv2.bitwise_and(bits, b)
+            if loose is not None and name in self.lut_relaxed.bits:
+                cv2.bitwise_or(mask, cv2.bitwise_and(loose, self.lut_relaxed.bits[name]), dst=mask)
+            if region is not None:
+                cv2.bitwise_and(mask, region.small(name, s, mask.shape), dst=mask)
+            contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
             for c in contours:
                 if len(c) < 3 and lo_a > 2:
                     continue
@@ -149,33 +175,111 @@ class SpotFinder:
             if x1 - x0 < 3 or y1 - y0 < 3:
                 continue
             hsv = cv2.cvtColor(cv2.GaussianBlur(frame_bgr[y0:y1, x0:x1], (3, 3), 0), cv2.COLOR_BGR2HSV)
+            bright = (_brighter(hsv[..., 2], CONTRAST_RING_PX * np.sqrt(area_k))
+                      if loose is not None and names & self.relaxed.keys() else None)
             for name in names:
-                self._measure(hsv, name, x0, y0, area_k, cols, xs, ys, areas)
+                self._measure(hsv, name, x0, y0, area_k, cols, xs, ys, areas, bright)
         if not cols:
             return Spots.empty()
         return _dedupe(Spots(np.array(cols), np.array(xs), np.array(ys), np.array(areas)), self.max_per_colour)
 
     def _measure(self, hsv: np.ndarray, name: str, x0: int, y0: int, area_k: float,
-                 cols: list, xs: list, ys: list, areas: list) -> None:
-        boxes = self._np_boxes[name]
-        mask = cv2.inRange(hsv, *boxes[0])
-        for lo, hi in boxes[1:]:
-            cv2.bitwise_or(mask, cv2.inRange(hsv, lo, hi), dst=mask)
-        contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+                 cols: list, xs: list, ys: list, areas: list, bright: np.ndarray | None = None) -> None:
         lo_a = self.min_area[name] * area_k
-        hi_a = lo_a * MAX_AREA_FACTOR
-        ci = COLOUR_INDEX[name]
-        for c in contours:
-            if len(c) < 4:
-                continue
-            m = cv2.moments(c)
-            a = m["m00"] + 0.5 * len(c) + 1.0  # polygon through boundary centres -> pixel count
-            if a < lo_a or a > hi_a or m["m00"] <= 0:
-                continue
-            cols.append(ci)
-            xs.append(x0 + m["m10"] / m["m00"])
-            ys.append(y0 + m["m01"] / m["m00"])
-            areas.append(a)
+        loose = (self._np_relaxed.get(name), bright) if bright is not None and name in self._np_relaxed else None
+        _blobs(hsv, self._np_boxes[name], lo_a, lo_a * MAX_AREA_FACTOR, COLOUR_INDEX[name], x0, y0, cols, xs, ys, areas,
+               loose)
+
+
+class Region:
+    """Where spots can be, as full-resolution masks (255 inside): `plates` for the plate colours,
+    `ball` for red; decimated copies made once per detection scale."""
+
+    def __init__(self, plates: np.ndarray, ball: np.ndarray) -> None:
+        self.plates, self.ball = plates, ball
+        self._small: dict[tuple[str, int], np.ndarray] = {}
+
+    def small(self, colour: str, s: int, shape: tuple[int, int]) -> np.ndarray:
+        which = "ball" if colour == "red" else "plates"
+        m = self._small.get((which, s))
+        if m is None or m.shape != shape:
+            full = self.ball if which == "ball" else self.plates
+            m = self._small[(which, s)] = np.ascontiguousarray(full[::s, ::s][:shape[0], :shape[1]])
+        return m
+
+
+def _brighter(v: np.ndarray, ring: float) -> np.ndarray:
+    """255 where a pixel is CONTRAST_V brighter than every point of the ring of radius `ring`
+    around it (a disc on a darker ground: a spot on its plate, however washed out or dim; not
+    a line or an edge, which stay bright along themselves), else 0."""
+    kernel = _ring(max(2, int(round(ring))))
+    around = cv2.dilate(v, kernel, borderType=cv2.BORDER_REPLICATE)
+    return cv2.threshold(cv2.subtract(v, around), CONTRAST_V, 255, cv2.THRESH_BINARY)[1]
+
+
+_RINGS: dict[int, np.ndarray] = {}
+
+
+def _ring(r: int) -> np.ndarray:
+    k = _RINGS.get(r)
+    if k is None:
+        k = np.zeros((2 * r + 1, 2 * r + 1), np.uint8)
+        for a in np.linspace(0, 2 * np.pi, 16, endpoint=False):
+            k[int(round(r + r * np.sin(a))), int(round(r + r * np.cos(a)))] = 1
+        _RINGS[r] = k
+    return k
+
+
+def _mask(hsv: np.ndarray, boxes: list) -> np.ndarray:
+    mask = cv2.inRange(hsv, *boxes[0])
+    for lo, hi in boxes[1:]:
+        cv2.bitwise_or(mask, cv2.inRange(hsv, lo, hi), dst=mask)
+    return mask
+
+
+def _blobs(hsv: np.ndarray, boxes: list, lo_a: float, hi_a: float, ci: int, x0: int, y0: int,
+           cols: list, xs: list, ys: list, areas: list, loose: tuple | None = None) -> None:
+    """The blobs of one colour's boxes in an HSV patch whose top-left is (x0, y0): centres from
+    the moments of each outer contour, areas as pixel counts, kept within [lo_a, hi_a].
+    `loose`: (looser boxes, a mask): pixels inside those and the mask count too."""
+    mask = _mask(hsv, boxes)
+    if loose is not None:
+        cv2.bitwise_or(mask, cv2.bitwise_and(_mask(hsv, loose[0]), loose[1]), dst=mask)
+    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    for c in contours:
+        if len(c) < 4:
+            continue
+        m = cv2.moments(c)
+        a = m["m00"] + 0.5 * len(c) + 1.0  # polygon through boundary centres -> pixel count
+        if a < lo_a or a > hi_a or m["m00"] <= 0:
+            continue
+        cols.append(ci)
+        xs.append(x0 + m["m10"] / m["m00"])
+        ys.append(y0 + m["m01"] / m["m00"])
+        areas.append(a)
+
+
+def find_in(frame_bgr: np.ndarray, rect: tuple[int, int, int, int], boxes: dict[str, list[HsvBox]],
+            min_area: dict[str, float]) -> Spots:
+    """Spots inside one rectangle (x0, y0, x1, y1) with boxes of its own (a robot looked for
+    where its track says it is, with the colours its spots had): blur, HSV, blobs, as the
+    finder's measurement pass. `min_area` per colour in this frame's pixels."""
+    h, w = frame_bgr.shape[:2]
+    x0, y0, x1, y1 = max(0, rect[0]), max(0, rect[1]), min(w, rect[2]), min(h, rect[3])
+    if x1 - x0 < 3 or y1 - y0 < 3:
+        return Spots.empty()
+    hsv = cv2.cvtColor(cv2.GaussianBlur(frame_bgr[y0:y1, x0:x1], (3, 3), 0), cv2.COLOR_BGR2HSV)
+    cols: list = []
+    xs: list = []
+    ys: list = []
+    areas: list = []
+    for name, bx in boxes.items():
+        np_boxes = [(np.array(lo, np.uint8), np.array(hi, np.uint8)) for lo, hi in bx]
+        lo_a = min_area[name]
+        _blobs(hsv, np_boxes, lo_a, lo_a * MAX_AREA_FACTOR * 2, COLOUR_INDEX[name], x0, y0, cols, xs, ys, areas)
+    if not cols:
+        return Spots.empty()
+    return Spots(np.array(cols), np.array(xs), np.array(ys), np.array(areas))
 
 
 def _merge(rois: list[list[int]], present: list[set[str]]) -> tuple[list[list[int]], list[set[str]]]:

@@ -1,61 +1,231 @@
-"""A small tracking filter: position and velocity of one object from noisy fixes.
+"""Tracking filters: position, velocity (and heading) of the ball and of each robot across frames.
 
-An alpha-beta filter (a steady-state constant-velocity Kalman filter) on x, y and, for
-robots, the unwrapped heading. Times in seconds, positions in metres, angles in radians.
+`Kalman1` is a constant-velocity Kalman filter on one coordinate, stepped by the frames' own
+capture times (so velocities are per second whatever the frame rate, or when frames are
+dropped), its velocity bounded by what the pitch allows. `Track` is one object's x, y (and,
+for robots, unwrapped heading). `RobotTrack` adds what the pipeline needs to carry a robot's
+identity across frames: the prediction (where it should be now), how long it has been unseen,
+whether it is standing still, and the colours its spots had when last seen well (so it can be
+looked for in a dim or washed-out part of the pitch). `BallTrack` adds gating: a ball found
+far from where it can have got to is held as pending until a second frame confirms it, and a
+ball at rest stays where it is while it is not seen.
+Times in nanoseconds in, seconds inside; metres, radians.
 """
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
+
+ROBOT_MAX_SPEED = 2.0  # m/s: faster than any robot on the pitch drives (wheels 0.7 m/s, diagonal ~1)
+ROBOT_MAX_OMEGA = 15.0  # rad/s: a spin kick
+BALL_MAX_SPEED = 6.0  # m/s: the hardest kick
+LONG_GAP_S = 0.5  # a gap this long restarts a filter's velocity
 
 
-class AlphaBeta:
-    """One coordinate. `alpha` weighs the position innovation, `beta` the velocity one."""
+def _wrap(a: float) -> float:
+    return math.atan2(math.sin(a), math.cos(a))
 
-    def __init__(self, alpha: float = 0.6, beta: float = 0.25, wrap: bool = False) -> None:
-        self.alpha, self.beta, self.wrap = alpha, beta, wrap
+
+class Kalman1:
+    """One coordinate: state (x, v), white-acceleration process noise `q` (units^2/s^3), position
+    measurement noise `r` (units^2), |v| bounded by `v_max`."""
+
+    def __init__(self, q: float, r: float, v_max: float) -> None:
+        self.q, self.r, self.v_max = q, r, v_max
         self.x: float | None = None
         self.v = 0.0
+        self.p = (1.0, 0.0, 1e2)  # covariance (xx, xv, vv)
 
-    def update(self, z: float, dt: float) -> tuple[float, float]:
-        if self.x is None or dt <= 0 or dt > 0.5:
-            if self.x is None or dt > 0.5:
-                self.v = 0.0
-            self.x = z
-            return z, self.v
-        pred = self.x + self.v * dt
-        r = z - pred
-        if self.wrap:
-            r = math.atan2(math.sin(r), math.cos(r))
-        self.x = pred + self.alpha * r
-        self.v += self.beta * r / dt
-        if self.wrap:
-            self.x = math.atan2(math.sin(self.x), math.cos(self.x))
-        return self.x, self.v
+    def reset(self, z: float) -> None:
+        self.x, self.v = z, 0.0
+        self.p = (self.r, 0.0, (0.5 * self.v_max) ** 2)
 
-    def coast(self) -> None:
-        """No fix this frame: the velocity decays so a lost object does not fly away."""
-        self.v *= 0.5
+    def predict(self, dt: float) -> float:
+        return self.x + self.v * dt if self.x is not None else 0.0
+
+    def update(self, z: float, dt: float) -> None:
+        if self.x is None or dt > LONG_GAP_S or dt < 0:
+            self.reset(z)
+            return
+        if dt == 0:
+            return
+        pxx, pxv, pvv = self.p
+        q = self.q
+        # predict
+        x = self.x + self.v * dt
+        pxx = pxx + 2 * dt * pxv + dt * dt * pvv + q * dt ** 3 / 3
+        pxv = pxv + dt * pvv + q * dt * dt / 2
+        pvv = pvv + q * dt
+        # update
+        s = pxx + self.r
+        kx, kv = pxx / s, pxv / s
+        inn = z - x
+        self.x = x + kx * inn
+        self.v = max(-self.v_max, min(self.v_max, self.v + kv * inn))
+        self.p = ((1 - kx) * pxx, (1 - kx) * pxv, pvv - kv * pxv)
+
+    def damp(self, k: float) -> None:
+        self.v *= k
 
 
 class Track:
-    """x, y (and heading) of one object, with velocities, stamped by capture time (ns)."""
+    """x, y (and unwrapped heading) of one object with velocities, stamped by capture time (ns)."""
 
-    def __init__(self, with_heading: bool = False) -> None:
-        self.fx, self.fy = AlphaBeta(), AlphaBeta()
-        self.fh = AlphaBeta(0.7, 0.3, wrap=True) if with_heading else None
+    def __init__(self, with_heading: bool = False, q: float = 4.0, r: float = 2.5e-5,
+                 v_max: float = ROBOT_MAX_SPEED) -> None:
+        self.fx, self.fy = Kalman1(q, r, v_max), Kalman1(q, r, v_max)
+        self.fh = Kalman1(400.0, 4e-3, ROBOT_MAX_OMEGA) if with_heading else None
+        self.v_max = v_max
         self.stamp_ns: int | None = None
         self.vx = self.vy = self.omega = 0.0
+        self._h_unwrapped: float | None = None
 
     def update(self, stamp_ns: int, x: float, y: float, heading: float | None = None) -> None:
         dt = 0.0 if self.stamp_ns is None else (stamp_ns - self.stamp_ns) * 1e-9
         self.stamp_ns = stamp_ns
-        _, self.vx = self.fx.update(x, dt)
-        _, self.vy = self.fy.update(y, dt)
+        self.fx.update(x, dt)
+        self.fy.update(y, dt)
+        # the speed, not each axis, is what the pitch bounds
+        sp = math.hypot(self.fx.v, self.fy.v)
+        if sp > self.v_max:
+            self.fx.v *= self.v_max / sp
+            self.fy.v *= self.v_max / sp
+        self.vx, self.vy = self.fx.v, self.fy.v
         if self.fh is not None and heading is not None:
-            _, self.omega = self.fh.update(heading, dt)
+            if self._h_unwrapped is None or self.fh.x is None:
+                self._h_unwrapped = heading
+            else:  # unwrapped against the filter, so a turn through +-pi is no jump
+                self._h_unwrapped = self.fh.x + _wrap(heading - self.fh.x)
+            self.fh.update(self._h_unwrapped, dt)
+            self.omega = self.fh.v
 
     def coast(self) -> None:
+        """No fix this frame: the velocities decay, so a lost object does not fly away."""
         for f in (self.fx, self.fy, self.fh):
             if f is not None:
-                f.coast()
+                f.damp(0.5)
         self.vx, self.vy, self.omega = self.fx.v, self.fy.v, (self.fh.v if self.fh else 0.0)
+
+    def predict(self, stamp_ns: int) -> tuple[float, float] | None:
+        if self.stamp_ns is None or self.fx.x is None:
+            return None
+        dt = min(LONG_GAP_S, max(0.0, (stamp_ns - self.stamp_ns) * 1e-9))
+        return self.fx.predict(dt), self.fy.predict(dt)
+
+    def since_s(self, stamp_ns: int) -> float:
+        return math.inf if self.stamp_ns is None else (stamp_ns - self.stamp_ns) * 1e-9
+
+
+@dataclass
+class SpotLook:
+    """How one of a robot's spots looked when last seen well: circular-mean hue, S and V."""
+
+    h: float
+    s: float
+    v: float
+
+
+@dataclass
+class RobotTrack:
+    """One robot across frames (its identity is the key it is kept under)."""
+
+    filt: Track = field(default_factory=lambda: Track(with_heading=True))
+    x: float = 0.0  # last reported pose
+    y: float = 0.0
+    heading: float = 0.0
+    seen_ns: int | None = None  # last frame whose spots placed it
+    frames_seen: int = 0
+    looks: dict[str, SpotLook] = field(default_factory=dict)  # by spot colour
+    absent_ns: int | None = None  # since when nothing of it has been where it was
+
+    @property
+    def known(self) -> bool:
+        return self.seen_ns is not None
+
+    def since_s(self, stamp_ns: int) -> float:
+        return math.inf if self.seen_ns is None else (stamp_ns - self.seen_ns) * 1e-9
+
+    def predict(self, stamp_ns: int) -> tuple[float, float, float]:
+        """Pose expected at stamp_ns (the last pose moved on by the velocities, at most 0.5 s)."""
+        dt = min(LONG_GAP_S, max(0.0, self.since_s(stamp_ns)))
+        return (self.x + self.filt.vx * dt, self.y + self.filt.vy * dt, _wrap(self.heading + self.filt.omega * dt))
+
+    def still(self) -> bool:
+        """Standing still (as far as the filter knows)."""
+        return math.hypot(self.filt.vx, self.filt.vy) < 0.05 and abs(self.filt.omega) < 0.3
+
+    def gate_m(self, stamp_ns: int) -> float:
+        """How far from the prediction a fix of this robot may be, metres."""
+        dt = min(1.0, self.since_s(stamp_ns))
+        return 0.05 + ROBOT_MAX_SPEED * 0.5 * dt + 1.5 * dt * dt
+
+    def seen(self, stamp_ns: int, x: float, y: float, heading: float | None) -> None:
+        """A fix; heading None when the spots did not tell it (it is then kept, not turned on)."""
+        self.filt.update(stamp_ns, x, y, heading)
+        if heading is None and self.filt.fh is not None:
+            self.filt.fh.damp(0.5)
+            self.filt.omega = self.filt.fh.v
+        self.x, self.y = x, y
+        if heading is not None:
+            self.heading = heading
+        self.seen_ns = stamp_ns
+        self.frames_seen += 1
+
+
+@dataclass
+class BallTrack:
+    """The ball across frames: a filter, gating against jumps, and rest."""
+
+    filt: Track = field(default_factory=lambda: Track(q=60.0, r=4e-5, v_max=BALL_MAX_SPEED))
+    x: float = 0.0
+    y: float = 0.0
+    seen_ns: int | None = None
+    still_frames: int = 0  # frames in a row it has been seen at rest
+    pending: tuple[int, float, float] | None = None  # a far fix waiting for a second frame
+
+    REST_SPEED = 0.05  # m/s
+    REST_FRAMES = 5
+
+    def since_s(self, stamp_ns: int) -> float:
+        return math.inf if self.seen_ns is None else (stamp_ns - self.seen_ns) * 1e-9
+
+    @property
+    def at_rest(self) -> bool:
+        return self.seen_ns is not None and self.still_frames >= self.REST_FRAMES
+
+    def gate_m(self, stamp_ns: int) -> float:
+        dt = min(1.0, self.since_s(stamp_ns))
+        speed = math.hypot(self.filt.vx, self.filt.vy)
+        return 0.05 + (speed + 1.0) * dt + 0.5 * 8.0 * dt * dt
+
+    def predict(self, stamp_ns: int) -> tuple[float, float]:
+        dt = min(LONG_GAP_S, max(0.0, self.since_s(stamp_ns)))
+        return self.x + self.filt.vx * dt, self.y + self.filt.vy * dt
+
+    def offer(self, stamp_ns: int, x: float, y: float) -> bool:
+        """A fix of the ball: True if taken (within the gate, confirmed by a second frame, or
+        after the ball was lost a while), False if it is held back as pending."""
+        lost = self.since_s(stamp_ns) > LONG_GAP_S
+        if not lost:
+            px, py = self.predict(stamp_ns)
+            if math.hypot(x - px, y - py) > self.gate_m(stamp_ns):
+                p = self.pending
+                reach = 0.05 + BALL_MAX_SPEED * (stamp_ns - p[0]) * 1e-9 if p is not None else 0.0
+                if p is None or math.hypot(x - p[1], y - p[2]) > reach:
+                    self.pending = (stamp_ns, x, y)
+                    return False
+                # a second frame agrees: a kick, or the ball was put elsewhere; the velocity
+                # starts from the two fixes, bounded
+                self.filt = Track(q=self.filt.fx.q, r=self.filt.fx.r, v_max=BALL_MAX_SPEED)
+                self.filt.update(p[0], p[1], p[2])
+        self.pending = None
+        self.filt.update(stamp_ns, x, y)
+        self.x, self.y, self.seen_ns = x, y, stamp_ns
+        moving = math.hypot(self.filt.vx, self.filt.vy) >= self.REST_SPEED
+        self.still_frames = 0 if moving else self.still_frames + 1
+        return True
+
+    def missed(self) -> None:
+        self.filt.coast()
+        if not self.at_rest:
+            self.still_frames = 0

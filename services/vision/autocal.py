@@ -294,9 +294,8 @@ class Adapter:
         for f in good:
             for sp in f.spots:
                 where.setdefault(sp.colour, []).append((float(spots.x[sp.index]), float(spots.y[sp.index])))
-        b = result.world.ball
-        if b.visible and not b.imaginary:
-            where.setdefault("red", []).append((b.px, b.py))
+        if result.ball_px is not None:  # (the world's px are the camera's; this is the frame's)
+            where.setdefault("red", []).append(result.ball_px)
         out = {}
         for name, pts in where.items():
             xy = (np.round(np.array(pts))[:, None, :] + offs[None, :, :]).reshape(-1, 2).astype(int)
@@ -317,7 +316,7 @@ class Adapter:
         seen = set()
         for name, px in samples.items():
             st = self.stats.get(name)
-            if st is None or len(px) < 9:
+            if st is None or len(px) < 5:  # (one ball at half size: 5 pixels)
                 continue
             s_now, v_now = float(np.median(px[:, 1])), float(np.median(px[:, 2]))
             h_now = _circ_mean(px[:, 0], px[:, 1].astype(float) + 1)

@@ -63,6 +63,7 @@ class FrameResult:
     spots: Spots
     fits: list
     world: WorldState
+    ball_px: tuple[float, float] | None = None  # the ball's spot in this frame's pixels, if seen
 
 
 class Vision:
@@ -126,7 +127,9 @@ class Vision:
         return self._region[1]
 
     # -- the pipeline
-    def process(self, frame: np.ndarray, stamp_ns: int | None = None) -> WorldState:
+    def process(self, frame: np.ndarray, stamp_ns: int | None = None, pixel_scale: float = 1.0) -> WorldState:
+        """One frame's world state. `pixel_scale`: the frame is the camera's image shrunk by this
+        (a JPEG decoded at half size: 2), so `px`/`py` are given in the camera's own pixels."""
         stamp_ns = now_ns() if stamp_ns is None else stamp_ns
         pitch = self.pitch_for(frame)
         spots = self.finder.find(frame, self._region_for(pitch))
@@ -140,8 +143,12 @@ class Vision:
         world = WorldState(stamp_ns=stamp_ns, frame_seq=self.seq, camera_id=self.config.camera_id,
                            undistorted=True, ball=Ball(**{f: getattr(self.ball, f) for f in Ball.__struct_fields__}),
                            robots=[Robot(**{f: getattr(r, f) for f in Robot.__struct_fields__}) for r in self.robots.values()])
+        if pixel_scale != 1.0:
+            for o in (world.ball, *world.robots):
+                o.px, o.py = o.px * pixel_scale, o.py * pixel_scale
         world.latency_ns = max(0, now_ns() - stamp_ns)
-        self.last = FrameResult(spots, fits, world)
+        b = self.ball
+        self.last = FrameResult(spots, fits, world, (b.px, b.py) if b.visible and not b.imaginary else None)
         return world
 
     def _robots(self, frame: np.ndarray, spots: Spots, metres: np.ndarray, pitch: Pitch, stamp_ns: int):
@@ -295,17 +302,19 @@ class Vision:
         """Each fitted spot's core (3x3 pixels): circular-mean hue, median S and V, into the
         robot's looks (a running average)."""
         h, w = frame.shape[:2]
-        for p in f.spots:
-            x, y = int(round(spots.x[p.index])), int(round(spots.y[p.index]))
-            if not (1 <= x < w - 1 and 1 <= y < h - 1):
-                continue
-            hsv = cv2.cvtColor(frame[y - 1:y + 2, x - 1:x + 2], cv2.COLOR_BGR2HSV).reshape(-1, 3)
-            ang = hsv[:, 0].astype(np.float64) * (math.pi / 90.0)
-            hue = (math.degrees(math.atan2(float(np.sin(ang).sum()), float(np.cos(ang).sum()))) / 2.0) % 180.0
-            sat, val = float(np.median(hsv[:, 1])), float(np.median(hsv[:, 2]))
-            old = tr.looks.get(p.colour)
+        got = [(p.colour, int(round(spots.x[p.index])), int(round(spots.y[p.index]))) for p in f.spots]
+        got = [(c, x, y) for c, x, y in got if 1 <= x < w - 1 and 1 <= y < h - 1]
+        if not got:
+            return
+        patches = np.concatenate([frame[y - 1:y + 2, x - 1:x + 2] for _, x, y in got], axis=0)
+        hsv = cv2.cvtColor(patches, cv2.COLOR_BGR2HSV).reshape(len(got), 9, 3)
+        ang = hsv[..., 0].astype(np.float64) * (math.pi / 90.0)
+        hues = (np.degrees(np.arctan2(np.sin(ang).sum(axis=1), np.cos(ang).sum(axis=1))) / 2.0) % 180.0
+        sv = np.sort(hsv[..., 1:], axis=1)[:, 4].astype(float)  # the medians of 9
+        for (colour, _, _), hue, (sat, val) in zip(got, hues.tolist(), sv.tolist()):
+            old = tr.looks.get(colour)
             if old is None:
-                tr.looks[p.colour] = SpotLook(hue, sat, val)
+                tr.looks[colour] = SpotLook(hue, sat, val)
             else:
                 dh = ((hue - old.h + 90.0) % 180.0) - 90.0
                 old.h = (old.h + LOOK_RATE * dh) % 180.0

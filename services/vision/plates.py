@@ -325,17 +325,22 @@ FLIP_COST = 60.0  # a heading more than FLIP_RAD from the prediction, unless the
 FLIP_RAD = math.radians(50)
 
 
-def _weighted_rigid(pairs: list[tuple[float, float, float, float, float]], theta: float):
+def _weighted_rigid(pairs: list, theta: float):
     """Weighted least-squares rotation and translation of layout points (qx, qy) onto observed
-    (px, py), pairs of (px, py, qx, qy, w); theta is kept when one pair cannot tell it."""
-    sw = sum(p[4] for p in pairs)
-    px = sum(p[0] * p[4] for p in pairs) / sw
-    py = sum(p[1] * p[4] for p in pairs) / sw
-    qx = sum(p[2] * p[4] for p in pairs) / sw
-    qy = sum(p[3] * p[4] for p in pairs) / sw
+    (px, py), pairs of (px, py, qx, qy, w, ...); theta is kept when one pair cannot tell it."""
+    sw = px = py = qx = qy = 0.0
+    for p in pairs:
+        w = p[4]
+        sw += w
+        px += p[0] * w
+        py += p[1] * w
+        qx += p[2] * w
+        qy += p[3] * w
+    px, py, qx, qy = px / sw, py / sw, qx / sw, qy / sw
     sxx = sxy = rq = rp = 0.0
-    for ox, oy, lx, ly, w, *_ in pairs:
-        ax, ay, bx, by = lx - qx, ly - qy, ox - px, oy - py
+    for p in pairs:
+        w = p[4]
+        ax, ay, bx, by = p[2] - qx, p[3] - qy, p[0] - px, p[1] - py
         sxx += w * (ax * bx + ay * by)
         sxy += w * (ax * by - ay * bx)
         rq += w * (ax * ax + ay * ay)
@@ -367,10 +372,19 @@ def fit_identity(spots: list[PlateSpot], team: str, marker: str, layout: PlateLa
     pts = [(p, (weights[i] if weights is not None else 1.0)) for i, p in enumerate(spots) if p.colour in colours]
     if not pts:
         return None
+    pts.sort(key=lambda t: -t[1])
     gate = 0.4 * layout.corner_m
     gate2 = (gate / SPOT_SIGMA_M) ** 2
     centre = next((p for p, _ in pts if p.colour == team), None)
-    # heading hypotheses: the prior's right-angle turns, and what pairs of spots suggest
+    # the fast path: the prior's heading, from the centre spot (or where the prior puts it),
+    # every spot taken close to its slot
+    if prior is not None:
+        origin = (centre.x, centre.y) if centre is not None else (prior[0], prior[1])
+        fit = _fit_hypothesis(pts, slots, prior[2], origin, gate, gate2)
+        if fit is not None and len(fit[5]) == len(pts) and fit[0] < 2.0 * len(pts):
+            return _as_fit(team, marker, fit, prior)
+    # heading hypotheses: the prior's right-angle turns, and what pairs of spots suggest; each
+    # from the centre spot and from the prior's place (the "centre" may be a stray)
     hyps: list[float] = []
     if prior is not None:
         hyps.extend(prior[2] + k * math.pi / 2 for k in range(4))
@@ -392,63 +406,78 @@ def fit_identity(spots: list[PlateSpot], team: str, marker: str, layout: PlateLa
         h = _wrap(h)
         if all(abs(_wrap(h - u)) > 0.17 for u in uniq):
             uniq.append(h)
+    origins = []
+    if centre is not None:
+        origins.append((centre.x, centre.y))
+    if prior is not None:
+        origins.append((prior[0], prior[1]))
+    if not origins:
+        origins.append((sum(p.x for p, _ in pts) / len(pts), sum(p.y for p, _ in pts) / len(pts)))
     best = None
     for theta in uniq:
-        fit = _fit_hypothesis(pts, slots, theta, centre, prior, gate, gate2)
-        if fit is None:
-            continue
-        cost, *_ = fit
-        if prior is not None:
-            d = abs(_wrap(fit[3] - prior[2]))
-            cost += (d / HEADING_SIGMA) ** 2
-            if d > FLIP_RAD and not fit[6]:
-                cost += FLIP_COST
-        if best is None or cost < best[0]:
-            best = (cost, *fit[1:])
+        for origin in origins:
+            fit = _fit_hypothesis(pts, slots, theta, origin, gate, gate2)
+            if fit is None:
+                continue
+            cost = fit[0]
+            if prior is not None:
+                d = abs(_wrap(fit[3] - prior[2]))
+                cost += (d / HEADING_SIGMA) ** 2
+                if d > FLIP_RAD and not fit[7]:
+                    cost += FLIP_COST
+            if best is None or cost < best[0]:
+                best = (cost, fit)
     if best is None:
         return None
-    cost, x, y, theta, spread, used, strong, told = best
-    return PlateFit(team, marker, x, y, _wrap(theta), spread, 0, used, cost=cost, told=told, strong=strong)
+    return _as_fit(team, marker, best[1], None, best[0])
 
 
-def _fit_hypothesis(pts, slots, theta: float, centre, prior, gate: float, gate2: float):
-    """(cost, x, y, heading, spread, spots used, strong, told) of one heading hypothesis."""
-    if centre is not None:
-        ox, oy = centre.x, centre.y
-    elif prior is not None:
-        ox, oy = prior[0], prior[1]
-    else:
-        ox = sum(p.x for p, _ in pts) / len(pts)
-        oy = sum(p.y for p, _ in pts) / len(pts)
-    x = y = spread = 0.0
+def _as_fit(team: str, marker: str, fit, prior, cost: float | None = None) -> PlateFit:
+    c, x, y, theta, spread, used, strong, told = fit
+    if prior is not None:
+        c += (abs(_wrap(theta - prior[2])) / HEADING_SIGMA) ** 2
+    return PlateFit(team, marker, x, y, _wrap(theta), spread, 0, used, cost=c if cost is None else cost,
+                    told=told, strong=strong)
+
+
+def _fit_hypothesis(pts, slots, theta: float, origin: tuple[float, float], gate: float, gate2: float):
+    """(cost, x, y, heading, spread, spots used, strong, told) of one hypothesis: the heading
+    theta and the plate's centre at `origin`, refined by assignment and fit, twice.
+    `pts` are (spot, weight), best-seen first."""
+    x, y = origin
+    g2 = gate * gate
     pairs: list = []
-    for _ in range(3):
+    spread = 1.0
+    for _ in range(2):
         c, s = math.cos(theta), math.sin(theta)
-        taken: set[int] = set()
+        taken = 0
         pairs = []
-        for p, w in sorted(pts, key=lambda t: -t[1]):
-            best, best_d = None, gate * gate
+        for p, w in pts:
+            best, best_d = -1, g2
             for k, (col, lx, ly) in enumerate(slots):
-                if col != p.colour or k in taken:
+                if col != p.colour or taken >> k & 1:
                     continue
-                d = (ox + c * lx - s * ly - p.x) ** 2 + (oy + s * lx + c * ly - p.y) ** 2
+                dx = x + c * lx - s * ly - p.x
+                dy = y + s * lx + c * ly - p.y
+                d = dx * dx + dy * dy
                 if d < best_d:
                     best, best_d = k, d
-            if best is not None:
-                taken.add(best)
+            if best >= 0:
+                taken |= 1 << best
                 pairs.append((p.x, p.y, slots[best][1], slots[best][2], w, p, best))
         if not pairs:
             return None
         x, y, theta, spread = _weighted_rigid(pairs, theta)
-        ox, oy = x, y
     c, s = math.cos(theta), math.sin(theta)
+    k2 = 1.0 / (SPOT_SIGMA_M * SPOT_SIGMA_M)
     cost = 0.0
-    used = {id(q[5]) for q in pairs}
+    wsum = 0.0
     for ox_, oy_, lx, ly, w, p, _ in pairs:
-        r2 = ((x + c * lx - s * ly - ox_) ** 2 + (y + s * lx + c * ly - oy_) ** 2) / SPOT_SIGMA_M ** 2
+        r2 = ((x + c * lx - s * ly - ox_) ** 2 + (y + s * lx + c * ly - oy_) ** 2) * k2
         cost += w * min(r2, gate2)
-    cost += sum(w * gate2 for p, w in pts if id(p) not in used)
-    roles = {k for *_, k in pairs}
+        wsum += w
+    cost += (sum(w for _, w in pts) - wsum) * gate2  # the spots no slot took
+    roles = {q[6] for q in pairs}
     # the heading is told by the spots when no right-angle turn maps them onto slots of their
     # colours: the lone corner is among them, or all three marker corners are
     told = len(pairs) >= 2 and (1 in roles or len(roles & {2, 3, 4}) == 3)

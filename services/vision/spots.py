@@ -133,8 +133,10 @@ class SpotFinder:
         """The frame's spots; with a `region`, plate colours only where plates can be and the
         ball's only where the ball can be."""
         h, w = frame_bgr.shape[:2]
-        s = self.scale or (3 if w <= 800 else 4)
+        s = self.scale or (1 if w <= 400 else 3 if w <= 800 else 4)
         area_k = (w * h) / (640.0 * 480.0)
+        if s == 1:
+            return self._find_whole(frame_bgr, region, area_k)
         # every s-th row only (a strided view: half or a third of the frame is read), then every
         # s-th pixel of those: the blobs are found on this, their spots measured at full resolution
         small = cv2.resize(frame_bgr[::s], (w // s, h // s), interpolation=cv2.INTER_NEAREST)
@@ -179,6 +181,33 @@ class SpotFinder:
                       if loose is not None and names & self.relaxed.keys() else None)
             for name in names:
                 self._measure(hsv, name, x0, y0, area_k, cols, xs, ys, areas, bright)
+        if not cols:
+            return Spots.empty()
+        return _dedupe(Spots(np.array(cols), np.array(xs), np.array(ys), np.array(areas)), self.max_per_colour)
+
+    def _find_whole(self, frame_bgr: np.ndarray, region: "Region | None", area_k: float) -> Spots:
+        """Small frames (a JPEG decoded at half size, say): one pass at full resolution, the
+        blobs measured where they are found."""
+        hsv = cv2.cvtColor(cv2.GaussianBlur(frame_bgr, (3, 3), 0), cv2.COLOR_BGR2HSV)
+        bits = self.lut.classify(hsv)
+        loose = None
+        if self.lut_relaxed is not None and self.lut_relaxed.bits:
+            loose = cv2.bitwise_and(self.lut_relaxed.classify(hsv), _brighter(hsv[..., 2], CONTRAST_RING_PX * np.sqrt(area_k)))
+        cols: list = []
+        xs: list = []
+        ys: list = []
+        areas: list = []
+        for name in COLOURS:
+            b = self.lut.bits.get(name)
+            if not b:
+                continue
+            mask = cv2.bitwise_and(bits, b)
+            if loose is not None and name in self.lut_relaxed.bits:
+                cv2.bitwise_or(mask, cv2.bitwise_and(loose, self.lut_relaxed.bits[name]), dst=mask)
+            if region is not None:
+                cv2.bitwise_and(mask, region.small(name, 1, mask.shape), dst=mask)
+            lo_a = self.min_area[name] * area_k
+            _contour_blobs(mask, lo_a, lo_a * MAX_AREA_FACTOR, COLOUR_INDEX[name], 0, 0, cols, xs, ys, areas)
         if not cols:
             return Spots.empty()
         return _dedupe(Spots(np.array(cols), np.array(xs), np.array(ys), np.array(areas)), self.max_per_colour)
@@ -245,6 +274,11 @@ def _blobs(hsv: np.ndarray, boxes: list, lo_a: float, hi_a: float, ci: int, x0: 
     mask = _mask(hsv, boxes)
     if loose is not None:
         cv2.bitwise_or(mask, cv2.bitwise_and(_mask(hsv, loose[0]), loose[1]), dst=mask)
+    _contour_blobs(mask, lo_a, hi_a, ci, x0, y0, cols, xs, ys, areas)
+
+
+def _contour_blobs(mask: np.ndarray, lo_a: float, hi_a: float, ci: int, x0: int, y0: int,
+                   cols: list, xs: list, ys: list, areas: list) -> None:
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     for c in contours:
         if len(c) < 4:

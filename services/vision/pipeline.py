@@ -17,7 +17,8 @@ import cv2
 import numpy as np
 
 from schemas.messages import Ball, Robot, WorldState, now_ns
-from services.vision.plates import IDENTITIES, OTHER, PlateFit, PlateLayout, PlateSpot, fit_identity, group_spots, identify
+from services.vision.plates import (IDENTITIES, OTHER, PlateFit, PlateLayout, PlateSpot, contradicted, fit_identity,
+                                    group_spots, identify)
 from services.vision.spots import COLOURS, Region, SpotFinder, Spots, Thresholds, find_in
 from services.vision.track import BallTrack, RobotTrack, SpotLook
 from venus.pitch import BALL_CENTRE_HEIGHT_M, PLATE_HEIGHT_M, Pitch
@@ -271,7 +272,7 @@ class Vision:
         pts = list(mine) + [PlateSpot(COLOURS[int(local.colour[k])], float(m[k, 0]), float(m[k, 1]),
                                       float(local.area[k]), base + j) for j, k in enumerate(keep)]
         f = fit_identity(pts, team, marker, cfg.layout, prior, [min(1.0, p.area / a_full) for p in pts])
-        ok = f is not None and math.hypot(f.x - prior[0], f.y - prior[1]) <= gate and (
+        ok = f is not None and math.hypot(f.x - prior[0], f.y - prior[1]) <= gate and not contradicted(f, pts, cfg.layout) and (
             len(f.spots) >= 2 or (f.spots[0].colour == team and math.hypot(f.x - prior[0], f.y - prior[1]) < 0.015))
         if not ok:
             return None, spots, metres, True
@@ -352,7 +353,7 @@ class Vision:
                     continue
                 pts = [p for p in near if p.index not in used]
                 f = fit_identity(pts, *ident, cfg.layout, prior, [min(1.0, p.area / a_full) for p in pts]) if pts else None
-                if f is None or math.hypot(f.x - prior[0], f.y - prior[1]) > gate:
+                if f is None or math.hypot(f.x - prior[0], f.y - prior[1]) > gate or contradicted(f, pts, cfg.layout):
                     continue
                 if len(f.spots) < 2 and not (f.spots[0].colour == ident[0]
                                              and math.hypot(f.x - prior[0], f.y - prior[1]) < 0.015):

@@ -440,6 +440,28 @@ def _as_fit(team: str, marker: str, fit, prior, cost: float | None = None) -> Pl
                     told=told, strong=strong)
 
 
+def contradicted(f: PlateFit, spots: list[PlateSpot], layout: PlateLayout) -> bool:
+    """Whether spots of the wrong colour sit where the fitted plate has its spots: the other
+    team's colour on its centre, or two corners of the wrong marker colour (another robot's
+    plate, taken for this one by the corners they share)."""
+    slots = _slots(f.team, f.marker, layout)
+    c, s = math.cos(f.heading), math.sin(f.heading)
+    gate2 = (0.4 * layout.corner_m) ** 2
+    used = {id(p) for p in f.spots}
+    wrong_corners = 0
+    for p in spots:
+        if id(p) in used:
+            continue
+        for k, (col, lx, ly) in enumerate(slots):
+            if (f.x + c * lx - s * ly - p.x) ** 2 + (f.y + s * lx + c * ly - p.y) ** 2 > gate2 or col == p.colour:
+                continue
+            if k == 0 and p.colour == OTHER[f.team]:
+                return True
+            if k > 0 and p.colour in MARKERS:
+                wrong_corners += 1
+    return wrong_corners >= 2
+
+
 def _fit_hypothesis(pts, slots, theta: float, origin: tuple[float, float], gate: float, gate2: float):
     """(cost, x, y, heading, spread, spots used, strong, told) of one hypothesis: the heading
     theta and the plate's centre at `origin`, refined by assignment and fit, twice.

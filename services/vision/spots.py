@@ -85,6 +85,7 @@ class BoxLut:
     def __init__(self, thresholds: Thresholds) -> None:
         self.lut = np.zeros((1, 256, 3), np.uint8)
         self.bits: dict[str, int] = {}
+        self._planes: list[np.ndarray] | None = None
         j = 0
         for name in COLOURS:
             for lo, hi in thresholds.get(name, []):
@@ -96,10 +97,17 @@ class BoxLut:
                 j += 1
 
     def classify(self, hsv: np.ndarray) -> np.ndarray:
-        bits = cv2.LUT(hsv, self.lut)
-        h, s, v = cv2.split(bits)
-        cv2.bitwise_and(h, s, dst=h)
-        return cv2.bitwise_and(h, v, dst=h)
+        return self.classify_planes(*cv2.split(hsv))
+
+    def classify_planes(self, h: np.ndarray, s: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The bits from the H, S and V planes (one LUT each: faster than the 3-channel LUT
+        and the split of its result)."""
+        if self._planes is None:
+            self._planes = [np.ascontiguousarray(self.lut[0, :, ch]).reshape(1, 256) for ch in range(3)]
+        lh, ls, lv = self._planes
+        bits = cv2.LUT(h, lh)
+        cv2.bitwise_and(bits, cv2.LUT(s, ls), dst=bits)
+        return cv2.bitwise_and(bits, cv2.LUT(v, lv), dst=bits)
 
 
 class SpotFinder:
@@ -140,12 +148,12 @@ class SpotFinder:
         # every s-th row only (a strided view: half or a third of the frame is read), then every
         # s-th pixel of those: the blobs are found on this, their spots measured at full resolution
         small = cv2.resize(frame_bgr[::s], (w // s, h // s), interpolation=cv2.INTER_NEAREST)
-        hsv_small = cv2.cvtColor(small, cv2.COLOR_BGR2HSV)
-        bits = self.lut.classify(hsv_small)
+        planes = cv2.split(cv2.cvtColor(small, cv2.COLOR_BGR2HSV))
+        bits = self.lut.classify_planes(*planes)
         loose = None
         if self.lut_relaxed is not None and self.lut_relaxed.bits:
-            loose = cv2.bitwise_and(self.lut_relaxed.classify(hsv_small),
-                                    _brighter(hsv_small[..., 2], CONTRAST_RING_PX * np.sqrt(area_k) / s))
+            loose = cv2.bitwise_and(self.lut_relaxed.classify_planes(*planes),
+                                    _brighter(planes[2], CONTRAST_RING_PX * np.sqrt(area_k) / s))
         rois: list[list[int]] = []
         present: list[set[str]] = []
         pad = int(3 * np.sqrt(area_k)) + s
@@ -188,11 +196,12 @@ class SpotFinder:
     def _find_whole(self, frame_bgr: np.ndarray, region: "Region | None", area_k: float) -> Spots:
         """Small frames (a JPEG decoded at half size, say): one pass at full resolution, the
         blobs measured where they are found."""
-        hsv = cv2.cvtColor(cv2.GaussianBlur(frame_bgr, (3, 3), 0), cv2.COLOR_BGR2HSV)
-        bits = self.lut.classify(hsv)
+        planes = cv2.split(cv2.cvtColor(cv2.GaussianBlur(frame_bgr, (3, 3), 0), cv2.COLOR_BGR2HSV))
+        bits = self.lut.classify_planes(*planes)
         loose = None
         if self.lut_relaxed is not None and self.lut_relaxed.bits:
-            loose = cv2.bitwise_and(self.lut_relaxed.classify(hsv), _brighter(hsv[..., 2], CONTRAST_RING_PX * np.sqrt(area_k)))
+            loose = cv2.bitwise_and(self.lut_relaxed.classify_planes(*planes),
+                                    _brighter(planes[2], CONTRAST_RING_PX * np.sqrt(area_k)))
         cols: list = []
         xs: list = []
         ys: list = []

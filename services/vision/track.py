@@ -203,21 +203,25 @@ class BallTrack:
         return self.x + self.filt.vx * dt, self.y + self.filt.vy * dt
 
     def offer(self, stamp_ns: int, x: float, y: float) -> bool:
-        """A fix of the ball: True if taken (within the gate, confirmed by a second frame, or
-        after the ball was lost a while), False if it is held back as pending."""
+        """A fix of the ball: True if taken, False if held back as pending. A fix farther than
+        the ball can have got to is no velocity: it starts the filter afresh; and while the
+        ball lies at rest it must be confirmed by a second frame first (a ball at rest stays
+        where it is unless it is seen to have gone)."""
         lost = self.since_s(stamp_ns) > LONG_GAP_S
         if not lost:
             px, py = self.predict(stamp_ns)
             if math.hypot(x - px, y - py) > self.gate_m(stamp_ns):
                 p = self.pending
                 reach = 0.05 + BALL_MAX_SPEED * (stamp_ns - p[0]) * 1e-9 if p is not None else 0.0
-                if p is None or math.hypot(x - p[1], y - p[2]) > reach:
+                confirmed = p is not None and math.hypot(x - p[1], y - p[2]) <= reach
+                if self.at_rest and not confirmed:
                     self.pending = (stamp_ns, x, y)
                     return False
-                # a second frame agrees: a kick, or the ball was put elsewhere; the velocity
-                # starts from the two fixes, bounded
+                # a kick, or the ball was put elsewhere: the velocity starts from the fixes
                 self.filt = Track(q=self.filt.fx.q, r=self.filt.fx.r, v_max=BALL_MAX_SPEED)
-                self.filt.update(p[0], p[1], p[2])
+                if confirmed:
+                    self.filt.update(p[0], p[1], p[2])
+                self.still_frames = -1  # (moved: not at rest, whatever the new filter says)
         self.pending = None
         self.filt.update(stamp_ns, x, y)
         self.x, self.y, self.seen_ns = x, y, stamp_ns

@@ -15,6 +15,7 @@ from schemas.messages import Ball, GroundTruth, Robot
 from services.sim.render import RenderOptions, Renderer
 from services.vision import autocal
 from services.vision.pipeline import Vision, VisionConfig
+from services.vision.spots import SpotFinder
 from tests.conftest import DATA
 from tests.vision.test_pipeline import REAL, random_truth
 from venus.pitch import load_pitch
@@ -118,6 +119,7 @@ def drifting(renderer, truth, i: int, n: int, s_end: float, v_end: float, rng) -
 def test_adaptation_keeps_tracking_while_the_light_drifts(pitch, renderer, seed, s_end, v_end):
     n = 60
     lost = {}
+    boxes_find = {}
     for adapt in (False, True):
         rng = np.random.default_rng(seed)
         truth = random_truth(rng)
@@ -135,8 +137,11 @@ def test_adaptation_keeps_tracking_while_the_light_drifts(pitch, renderer, seed,
             lost[adapt].append((4 - ok) + (not ball))
         if adapt:
             assert auto.adapter.updates >= 10
+        # the calibration's boxes alone (no tracks, no looser boxes for bright discs) on the last frame
+        boxes_find[adapt] = len(SpotFinder(vision.config.thresholds, vision.finder.min_area, contrast=False).find(frame))
     assert sum(lost[True]) == 0, lost[True]
-    assert sum(lost[False][-10:]) >= 10  # without adapting, the last frames are lost
+    # without adapting, the boxes lose most spots by the end (the tracks still keep the robots)
+    assert boxes_find[True] >= 19 and boxes_find[False] <= 12, boxes_find
 
 
 def test_adapter_guards_against_a_sudden_jump(pitch, renderer):

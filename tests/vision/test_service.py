@@ -210,8 +210,8 @@ def test_service_applies_a_pitch_geometry_sent_over_zenoh(router, procs):
                 time.sleep(0.05)
             return cond()
 
-        def robot(w):
-            return next(r for r in w.robots if (r.team, r.marker) == ("yellow", "green"))
+        def robot(w):  # (with pitch 0's original thresholds, the robot they find and name right)
+            return next(r for r in w.robots if (r.team, r.marker) == ("blue", "green"))
 
         assert until(lambda: worlds and robot(worlds[-1]).visible), "no robot seen"
         before = robot(worlds[-1])

@@ -85,7 +85,8 @@ def _literal(path: Path) -> object:
 
 
 def read_original(folder: str | Path, number: int) -> OriginalFiles:
-    """Read colorN.txt, pitchN.txt, roomN.txt, camera_matrixN.txt, distortionN.txt from `folder`."""
+    """Read colorN.txt, pitchN.txt, roomN.txt, camera_matrixN.txt, distortionN.txt from `folder`
+    (the intrinsics may be the original team's mtxN.txt and distN.txt instead)."""
     folder = Path(folder)
     colors_raw = _literal(folder / f"color{number}.txt")
     geometry_raw = _literal(folder / f"pitch{number}.txt")
@@ -95,8 +96,12 @@ def read_original(folder: str | Path, number: int) -> OriginalFiles:
               for name, ranges in colors_raw.items()}
     geometry = {str(name): [(int(x), int(y)) for x, y in pts] for name, pts in geometry_raw.items()}
     room = [int(float(tok)) for tok in (folder / f"room{number}.txt").read_text().split()]
-    camera_matrix = np.loadtxt(folder / f"camera_matrix{number}.txt").reshape(3, 3)
-    distortion = np.loadtxt(folder / f"distortion{number}.txt").reshape(-1)
+    # the intrinsics under this repo's names, or the original team's (mtxN.txt, distN.txt)
+    matrix_path, dist_path = folder / f"camera_matrix{number}.txt", folder / f"distortion{number}.txt"
+    if not matrix_path.exists() and (folder / f"mtx{number}.txt").exists():
+        matrix_path, dist_path = folder / f"mtx{number}.txt", folder / f"dist{number}.txt"
+    camera_matrix = np.loadtxt(matrix_path).reshape(3, 3)
+    distortion = np.loadtxt(dist_path).reshape(-1)
     return OriginalFiles(number, colors, geometry, room, camera_matrix, distortion)
 
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import re
 import sys
 import time
 from pathlib import Path
@@ -36,51 +37,109 @@ from services.vision import autocal
 from services.vision.annotate import annotate, jpeg
 from services.vision.calibration import pitch_with_geometry, read_min_area
 from services.vision.pipeline import Vision, VisionConfig
-from services.vision.sources import Camera, decode_frame, folder_frames, video_frames
+from services.vision.sources import (IMAGE_EXT, Camera, decode_frame, folder_frames, folder_sequence, shrink,
+                                     video_frames)
 from services.vision.worker import Done, SearchWorker
 from venus import bus
 from venus.logs import RateLimitedLog, setup_logging
 from venus.pitch import BUNDLED, load_pitch
 
 log = logging.getLogger("venus.vision")
+DEFAULT_FPS = 30.0  # a folder of frames has no times of its own
+
+
+class CliError(Exception):
+    """Something the user gave that cannot be used: one line on stderr, exit code 2."""
+
+
+def calibration_folder(folder: str | Path, number: int) -> Path:
+    """The folder holding pitch `number`'s calibration files: `folder` itself, or its `vision/`
+    (the original team's repository keeps them there). CliError if neither has them."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise CliError(f"no such calibration folder: {folder}")
+    for cand in (folder, folder / "vision"):
+        if (cand / f"color{number}.txt").exists():
+            return cand
+    have = sorted({int(m.group(1)) for c in (folder, folder / "vision") if c.is_dir()
+                   for m in (re.fullmatch(r"color(\d+)\.txt", q.name) for q in c.iterdir()) if m})
+    raise CliError(f"no calibration for pitch {number} in {folder} "
+                   + (f"(it has pitch{'es' if len(have) > 1 else ''} {', '.join(map(str, have))})" if have
+                      else "(no colorN.txt there, nor in its vision/ folder)"))
 
 
 def build(args: argparse.Namespace) -> Vision:
-    pitch = load_pitch(args.pitch, args.calibration)
-    kw = {"our_robot": args.our_robot, "camera_id": args.camera_id,
-          "min_area": read_min_area(args.calibration, args.pitch)}  # min_areaN.txt, saved by the page
+    folder = calibration_folder(args.calibration, args.pitch)
+    try:
+        pitch = load_pitch(args.pitch, folder)
+        min_area = read_min_area(folder, args.pitch)  # min_areaN.txt, saved by the page
+    except FileNotFoundError as exc:
+        raise CliError(f"pitch {args.pitch}'s calibration in {folder} is incomplete: no {Path(exc.filename).name}") from None
+    except (OSError, ValueError, SyntaxError, KeyError, cv2.error) as exc:
+        raise CliError(f"cannot read pitch {args.pitch}'s calibration in {folder}: {type(exc).__name__}: {exc}") from None
+    kw = {"our_robot": args.our_robot, "camera_id": args.camera_id, "min_area": min_area}
     if args.no_thresholds:
         kw["thresholds"] = {}
     return Vision(VisionConfig.from_pitch(pitch, **kw))
 
 
-def frames_of(path: Path):
-    return folder_frames(path) if path.is_dir() else video_frames(path)
+def batch_frames(args: argparse.Namespace, want_full):
+    """(frames, what the folder held that is not a frame of the sequence, a description)."""
+    path = Path(args.batch)
+    if not path.exists():
+        raise CliError(f"no such file or folder: {path}")
+    if path.is_dir():
+        seq = folder_sequence(path)
+        if not seq.paths:
+            raise CliError(f"no frames in {path} (images: {', '.join(sorted(IMAGE_EXT))})")
+        fps = args.fps or DEFAULT_FPS
+        note = f"{len(seq.paths)} frames named like {seq.pattern}, {fps:g} fps" + (
+            "" if args.fps else " (the folder has no frame times: give --fps)")
+        return folder_frames(seq, fps, args.decode_scale, want_full), seq.skipped, note
+    try:
+        return video_frames(path, args.fps, args.decode_scale, want_full), [], f"video {path.name}"
+    except OSError as exc:
+        raise CliError(str(exc)) from None
 
 
 def run_batch(args: argparse.Namespace) -> int:
-    """One WorldState per frame as JSON lines; unreadable frames give a line with valid=false."""
+    """One line of JSON per frame: the WorldState with the frame's name ("frame": the file name,
+    or the video's frame index) first; a frame that cannot be read gives {"frame", "valid":
+    false, "error"}. What is in a folder and not a frame of its sequence is reported on stderr,
+    not processed."""
     vision = build(args)
-    out = open(args.out, "w") if args.out and args.out != "-" else sys.stdout
-    bad = 0
     auto = autocal.AutoCalibration(retry=args.auto_retry) if args.auto else None  # searched in line
+    search_due = {"now": False}
+
+    def want_full() -> bool:  # the search looks at the frame at full size
+        search_due["now"] = auto is not None and auto.wanted()
+        return search_due["now"]
+
+    frames, skipped, note = batch_frames(args, want_full)
+    for name, why in skipped:
+        log.warning("skipped %s: %s", name, why)
+    out = open(args.out, "w") if args.out and args.out != "-" else sys.stdout
+    bad = done = 0
     try:
-        for frame, stamp, name in frames_of(Path(args.batch)):
-            if frame is None or frame.ndim != 3:
+        for f in frames:
+            if f.image is None:
                 bad += 1
-                out.write(msgspec.json.encode({"valid": False, "frame": name}).decode() + "\n")
+                out.write(msgspec.json.encode({"frame": f.name, "valid": False, "error": f.error}).decode() + "\n")
                 continue
+            if search_due["now"] and f.full is not None:
+                auto.apply(vision, auto.search(f.full, vision.config.pitch.for_resolution(*f.full.shape[1::-1])))
+            world = vision.process(f.image, f.stamp_ns, args.decode_scale)
             if auto is not None:
-                auto.before(vision, frame)
-            world = vision.process(frame, stamp)
-            if auto is not None:
-                auto.after(vision, frame)
-            out.write(msgspec.json.encode(world).decode() + "\n")
+                auto.after(vision, f.image)
+            out.write(msgspec.json.encode({"frame": f.name, **msgspec.to_builtins(world)}).decode() + "\n")
+            done += 1
     finally:
         if out is not sys.stdout:
             out.close()
-    if bad:
-        log.warning("%d unreadable frames", bad)
+    print(f"vision: {done} frames processed ({note})" + (f", {bad} not" if bad else "")
+          + (f"; {len(skipped)} files that are not frames of the sequence skipped: "
+             + ", ".join(f"{n} ({why})" for n, why in skipped[:8]) + (" ..." if len(skipped) > 8 else "")
+             if skipped else ""), file=sys.stderr)
     return 0
 
 
@@ -155,6 +214,7 @@ def run_service(args: argparse.Namespace) -> int:
         elif args.source == "zenoh":
             frames = node.latest(keys.CAMERA_FRAME, camera=args.camera_id)
         feed_period = 1.0 / args.feed_hz if args.feed_hz > 0 else float("inf")
+        scale = args.decode_scale
         last_feed = 0.0
         size = None
         while node.running:
@@ -177,12 +237,16 @@ def run_service(args: argparse.Namespace) -> int:
                     next_raw = time.monotonic() + 1.0 / args.raw_hz
                     raw_pub.put(CameraFrame(stamp_ns=stamp, camera_id=args.camera_id, width_px=frame.shape[1],
                                             height_px=frame.shape[0], encoding="jpeg", data=jpeg(frame, 90)))
+                raw = frame
+                frame = shrink(raw, scale)
+                full = (lambda raw=raw: raw)
             else:
                 msg = frames.wait(0.2)
                 if msg is None:  # wait() returns only a newly arrived frame
                     continue
                 stamp = msg.stamp_ns or now_ns()
-                frame = decode_frame(msg)
+                frame = decode_frame(msg, scale)  # at 1/scale: the search and the feed decode it whole
+                full = (lambda msg=msg: decode_frame(msg))
                 if frame is None:
                     node.counters.add("frames.bad")
                     ratelog.warning("decode", "unreadable frame %d (%s, %d bytes)", msg.seq, msg.encoding, len(msg.data))
@@ -200,9 +264,10 @@ def run_service(args: argparse.Namespace) -> int:
                 if searched(worker.poll()):
                     state["calibrated"] = state["changed"] = True
                     state["source"] = "auto"
-                if worker.idle and auto.wanted():
-                    worker.submit(frame, vision.pitch_for(frame), auto.generation)
-            world = vision.process(frame, stamp)
+                if worker.idle and auto.wanted() and (whole := full()) is not None:
+                    worker.submit(whole, vision.config.pitch.for_resolution(whole.shape[1], whole.shape[0]),
+                                  auto.generation)
+            world = vision.process(frame, stamp, scale)
             if state["auto"] and auto.after(vision, frame) and auto.adapter.updates % 10 == 1:
                 state["changed"] = True  # adapted: published now and then
             world_pub.put(world)
@@ -213,9 +278,11 @@ def run_service(args: argparse.Namespace) -> int:
             now = time.monotonic()
             if now - last_feed >= feed_period:
                 last_feed = now
-                img = annotate(frame, vision.last, args.our_robot)
+                whole = full() if scale != 1 else frame
+                img = annotate(whole if whole is not None else frame, vision.last, args.our_robot,
+                               scale if whole is not None else 1)
                 if vision.undistort:
-                    p = vision.pitch_for(frame).camera
+                    p = vision.config.pitch.camera.for_resolution(img.shape[1], img.shape[0])
                     img = cv2.undistort(img, p.matrix, p.distortion)
                 feed_pub.put(CameraFrame(stamp_ns=stamp, camera_id=args.camera_id, seq=world.frame_seq,
                                          width_px=img.shape[1], height_px=img.shape[0], encoding="jpeg",
@@ -234,6 +301,12 @@ def main(argv: list[str] | None = None) -> int:
                         help="zenoh (frames on camera_frame), or camera:INDEX|DEVICE (default: zenoh)")
     parser.add_argument("--batch", metavar="VIDEO_OR_FOLDER", help="offline: process a video or a folder of images")
     parser.add_argument("--out", default="-", help="batch output, JSON lines (default: stdout)")
+    parser.add_argument("--fps", type=float, metavar="N",
+                        help=f"batch: frame times i/N seconds (a folder has none: default {DEFAULT_FPS:g}; a video "
+                             "keeps its own clock unless this is given); velocities use them")
+    parser.add_argument("--decode-scale", type=int, choices=(1, 2, 4), default=2,
+                        help="process frames at 1/N size (JPEGs decoded so by libjpeg: their colour is at "
+                             "half size anyway; default 2); positions and pixels are reported at full size")
     parser.add_argument("--pitch", type=int, default=0, help="pitch number of the calibration files (default 0)")
     parser.add_argument("--calibration", default=str(BUNDLED), help="folder of the original-format files")
     parser.add_argument("--camera-id", default="cam0")
@@ -249,9 +322,15 @@ def main(argv: list[str] | None = None) -> int:
                              "the calibration page (default 0: off)")
     bus.add_session_arguments(parser)
     args = parser.parse_args(argv)
+    if args.fps is not None and not args.fps > 0:
+        parser.error("--fps must be positive")
     setup_logging()
     cv2.setNumThreads(1)
-    return run_batch(args) if args.batch else run_service(args)
+    try:
+        return run_batch(args) if args.batch else run_service(args)
+    except CliError as exc:
+        print(f"vision: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

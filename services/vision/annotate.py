@@ -14,12 +14,14 @@ DRAW_BGR = {"red": (0, 0, 255), "yellow": (0, 230, 255), "blue": (255, 120, 0),
 ORDER = ("yellow-green", "yellow-pink", "blue-green", "blue-pink")  # numbered 0..3
 
 
-def annotate(frame: np.ndarray, result: FrameResult, our_robot: str = "yellow-green") -> np.ndarray:
+def annotate(frame: np.ndarray, result: FrameResult, our_robot: str = "yellow-green", scale: float = 1.0) -> np.ndarray:
+    """The feed: `frame` at the camera's size; `scale`: how much smaller the frame the result
+    came from was (its spots are drawn scaled up; the world's pixels are the camera's)."""
     img = frame.copy()
     s = result.spots
     for i in range(len(s)):
-        r = max(3, int(math.sqrt(s.area[i] / math.pi)) + 2)
-        cv2.circle(img, (int(s.x[i]), int(s.y[i])), r, DRAW_BGR[COLOURS[s.colour[i]]], 1, cv2.LINE_AA)
+        r = max(3, int(scale * math.sqrt(s.area[i] / math.pi)) + 2)
+        cv2.circle(img, (int(scale * s.x[i]), int(scale * s.y[i])), r, DRAW_BGR[COLOURS[s.colour[i]]], 1, cv2.LINE_AA)
     order = [our_robot] + [o for o in ORDER if o != our_robot]
     for r in result.world.robots:
         n = order.index(f"{r.team}-{r.marker}")

@@ -64,6 +64,6 @@ def test_video_file_frames_and_stamps(tmp_path):
     path = tmp_path / "v.avi"
     write_video(path, 5)
     got = list(video_frames(path))
-    assert len(got) == 5 and [name for _, _, name in got] == [f"{i:06d}" for i in range(5)]
-    stamps = [s for _, s, _ in got]
-    assert stamps == sorted(stamps)
+    assert len(got) == 5 and [f.name for f in got] == list(range(5))
+    stamps = [f.stamp_ns for f in got]
+    assert stamps == sorted(stamps) and len(set(stamps)) == 5

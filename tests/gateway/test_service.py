@@ -6,6 +6,7 @@ import sys
 import time
 from pathlib import Path
 
+import msgpack
 import pytest
 
 from schemas import keys
@@ -67,13 +68,14 @@ def fresh_status(status, pred, timeout=2.0) -> RobotStatus:
 def test_sources_hand_over_and_motors_stop_when_the_last_goes_quiet(rig):
     board, node, cmds, status, gw = rig
     strategy = MotionCommand(source="strategy", speed=0.3)
-    teleop = MotionCommand(source="teleop", priority=PRIORITY_TELEOP, speed=0.6, direction=3.14159265)
+    teleop = MotionCommand(source="teleop", priority=PRIORITY_TELEOP, speed=1.5, direction=3.14159265)
     publish_for(cmds, 0.5, strategy)
     s = fresh_status(status, lambda m: m.source_in_control == "strategy")
-    assert s.motor_powers[:4] == [50, -50, -50, 50] and s.firmware == "venus" and s.line_check == "crc8"
+    assert s.motor_powers[:4] == [34, -34, -34, 34] and s.firmware == "venus" and s.line_check == "crc8"
     publish_for(cmds, 0.5, strategy, teleop)
     s = fresh_status(status, lambda m: m.source_in_control == "teleop")
     assert s.motor_powers[:4] == [-100, 100, 100, -100] and "priority" in s.control_reason
+    assert s.saturated and s.command_scale == pytest.approx(0.99 / 1.5, abs=0.01)  # 1.5 m/s: beyond the robot
     assert board.wait_for("motor", pred=lambda e: e[2] == ("0", "-100"))
     publish_for(cmds, 0.5, strategy)
     s = fresh_status(status, lambda m: m.source_in_control == "strategy")
@@ -92,10 +94,14 @@ def test_estop_and_bad_input_are_counted_and_never_reach_the_board(rig):
     raw = node.session.declare_publisher(keys.ROBOT_CMD.key(node.namespace, robot=ROBOT))
     for payload in (b"not msgpack", b"\x81\xa5speed\xcb\x40\x59\x00\x00\x00\x00\x00\x00"):
         raw.put(payload)
+    # issue #11: thirty `{}` made a source called "unknown" take control; partial payloads too
+    for payload in [{}] * 30 + [{"stamp_ns": time.time_ns(), "speed": 0.3}, {"source": "me", "speed": 0.3}]:
+        raw.put(msgpack.packb(payload))
     cmds.put(MotionCommand(source="x", priority=PRIORITY_ESTOP, speed=0.3))  # e-stop with motion
     cmds.put(MotionCommand(source="", speed=0.3))
-    s = fresh_status(status, lambda m: m.rejected_commands >= 4)
-    assert s.link_up and gw.poll() is None
+    s = fresh_status(status, lambda m: m.rejected_commands >= 36)
+    assert s.refused["undecodable"] == 1 and s.refused["missing_field"] == 32 and s.refused["invalid"] == 3
+    assert s.link_up and gw.poll() is None and s.source_in_control == ""
     time.sleep(0.2)
     assert board.motor_events()[before:] == []
     publish_for(cmds, 0.3, MotionCommand(source="panic", priority=PRIORITY_ESTOP, stop=True, lease_ms=2000),

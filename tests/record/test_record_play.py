@@ -45,6 +45,7 @@ class Match:
     files: dict[str, Path] = field(default_factory=dict)
     results: dict[str, subprocess.CompletedProcess] = field(default_factory=dict)
     killed_at_ns: int = 0
+    main_span_s: float = 0.0  # from the main recorder's first flush to its SIGINT
     mount: Path | None = None
 
     def argv(self, namespace: str | None = None) -> list[str]:
@@ -125,6 +126,8 @@ def match(tmp_path_factory):
         # to start four Pythons); the timeline starts then
         for path in (m.files["main"], m.files["termed"], m.files["killed"], m.files["full"]):
             wait_for(lambda: path.exists() and path.stat().st_size > 0, timeout_s=60)
+            if path == m.files["main"]:
+                main_started = time.monotonic()
         t0 = time.monotonic()
         time.sleep(KILL_AT_S)  # the recording's length is the point here, not a wait for an event
         m.killed_at_ns = time.time_ns()
@@ -133,6 +136,7 @@ def match(tmp_path_factory):
         m.results["termed"] = finish(termed, signal.SIGTERM)
         m.results["full"] = finish(full, timeout_s=30)
         time.sleep(max(0.0, RECORD_S - (time.monotonic() - t0)))
+        m.main_span_s = time.monotonic() - main_started
         m.results["main"] = finish(main, signal.SIGINT)
         stop.set()
         extras.join(5)
@@ -276,7 +280,7 @@ def test_info_figures_match_the_recording(match):
     assert f["messages"] == len(msgs) and f["complete"] and f["namespace"] == match.namespace
     assert f["start_ns"] == min(m[1] for m in msgs) and f["end_ns"] == max(m[1] for m in msgs)
     assert f["duration_s"] == pytest.approx((f["end_ns"] - f["start_ns"]) / 1e9)
-    assert 2.0 < f["duration_s"] < RECORD_S + 0.5  # the recorder's start-up is part of RECORD_S
+    assert match.main_span_s - 1.5 < f["duration_s"] < match.main_span_s + 0.5
     per_key: dict[str, list[int]] = {}
     for k, t, _, _ in msgs:
         per_key.setdefault(k, []).append(t)

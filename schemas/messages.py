@@ -337,6 +337,8 @@ class Heartbeat(Message, kw_only=True):
     uptime_s: doc(float, "seconds since the instance started") = 0.0
     counters: doc(dict[str, int], "'<topic>.received', '<topic>.dropped', '<topic>.errors', '<topic>.sent' "
                                   "per topic, and received / dropped / errors totals") = field(default_factory=dict)
+    publishes: doc(list[str], "the keys this instance has publishers on (`venus topic list` shows them as live "
+                              "publishers)") = field(default_factory=list)
 
 
 class VisionCalibration(Message, kw_only=True):

@@ -411,6 +411,8 @@ class Node:
         if self._heartbeat_enabled:
             self._heartbeat_pub = self.publisher(keys.HEARTBEAT, team=self.team, service=self.service,
                                                  instance=self.instance)
+            # the same heartbeat on request, so a tool (venus topic list) need not wait a period
+            self._declared.append(self.session.declare_queryable(self._heartbeat_pub.key, self._on_heartbeat_query))
             self.spawn(self._heartbeat_loop, name="heartbeat")
         return self
 
@@ -505,7 +507,14 @@ class Node:
         counters.update(self.counters.totals())
         return Heartbeat(stamp_ns=now_ns(), service=self.service, instance=self.instance,
                          host=socket.gethostname(), pid=os.getpid(),
-                         uptime_s=time.monotonic() - self._started, counters=counters)
+                         uptime_s=time.monotonic() - self._started, counters=counters,
+                         publishes=sorted({p.key for p in self._declared if isinstance(p, Publisher)}))
+
+    def _on_heartbeat_query(self, query: zenoh.Query) -> None:
+        try:
+            query.reply(self._heartbeat_pub.key, codec.encode(self.heartbeat()))
+        except Exception as exc:  # the session may be closing under us
+            self.ratelog.warning("heartbeat-query", "heartbeat query not answered: %r", exc)
 
     def _heartbeat_loop(self) -> None:
         while self.running:

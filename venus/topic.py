@@ -14,7 +14,7 @@ import yaml
 import zenoh
 
 from schemas import codec, keys
-from schemas.messages import Message, now_ns
+from schemas.messages import Heartbeat, Message, now_ns
 from venus import bus
 
 
@@ -22,7 +22,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     topic = sub.add_parser("topic", help="inspect and publish topics")
     verbs = topic.add_subparsers(dest="verb", required=True)
 
-    p = verbs.add_parser("list", help="keys seen on the bus, their types and publishers")
+    p = verbs.add_parser("list", help="keys seen on the bus, their types, live publishers and the registry's")
     p.add_argument("-t", "--show-types", action="store_true", help="show each key's message type")
     p.add_argument("-v", "--verbose", action="store_true", help="also the registry's topics not seen")
     p.add_argument("--timeout", type=float, default=1.0, help="seconds to listen for keys (default 1)")
@@ -254,7 +254,23 @@ def cmd_pub(args: argparse.Namespace) -> int:
     return 0
 
 
+def live_instances(node: bus.Node, timeout_s: float) -> list[Heartbeat]:
+    """Every service instance that answers for its heartbeat now (bus.Node's queryable): what it
+    is, and the keys it publishes on."""
+    found = []
+    for reply in node.session.get(keys.HEARTBEAT.pattern(node.namespace), timeout=timeout_s):
+        if reply.ok is None:
+            continue
+        try:
+            found.append(codec.decode(reply.ok.payload.to_bytes(), Heartbeat))
+        except codec.DecodeError:
+            continue
+    return found
+
+
 def cmd_list(args: argparse.Namespace) -> int:
+    """Keys seen on the bus (and those live instances say they publish on), with their live
+    publishers (from the instances' heartbeats and liveliness tokens) beside the registry's."""
     ns = keys.check_namespace(args.namespace)
     seen: dict[str, int] = {}
     lock = threading.Lock()
@@ -276,23 +292,32 @@ def cmd_list(args: argparse.Namespace) -> int:
                     alive.get(parts[-2], set()).discard(parts[-1])
 
         tokens = node.session.liveliness().declare_subscriber(keys.alive_pattern(ns), on_token, history=True)
-        node.sleep(args.timeout)
+        started = time.monotonic()
+        instances = live_instances(node, args.timeout)
+        node.sleep(max(0.0, args.timeout - (time.monotonic() - started)))
         tokens.undeclare()
         sub.undeclare()
 
     alive.pop("venus-cli", None)
+    live: dict[str, list[str]] = {}
+    for hb in instances:
+        if hb.service == "venus-cli" or hb.instance not in alive.get(hb.service, {hb.instance}):
+            continue
+        for key in hb.publishes:
+            live.setdefault(key, []).append(f"{hb.service}/{hb.instance}")
+    heartbeat_keys = {k for k in live if (found := keys.resolve(ns, k)) and found[0] is keys.HEARTBEAT}
     rows = []
-    for key in sorted(seen):
+    for key in sorted((set(seen) | set(live)) - (heartbeat_keys - set(seen))):
         found = keys.resolve(ns, key)
         type_name = found[0].type.__name__ if found else "?"
-        publisher = found[0].publisher if found else "?"
-        rows.append((key, type_name, publisher))
+        publishers = ", ".join(sorted(live.get(key, []))) or "none that says so"
+        rows.append((key, type_name, f"live: {publishers}  registry: {found[0].publisher if found else '?'}"))
     if args.verbose:
         for t in keys.TOPICS:
-            if not any(keys.resolve(ns, k) and keys.resolve(ns, k)[0] is t for k in seen):
-                rows.append((t.pattern(ns), t.type.__name__, t.publisher + " (not seen)"))
-    for key, type_name, publisher in rows:
-        print(f"{key} [{type_name}]  publisher: {publisher}" if args.show_types else f"{key}")
-    if alive:
+            if not any(keys.resolve(ns, k) and keys.resolve(ns, k)[0] is t for k in set(seen) | set(live)):
+                rows.append((t.pattern(ns), t.type.__name__, f"not seen  registry: {t.publisher}"))
+    for key, type_name, publishers in rows:
+        print(f"{key} [{type_name}]  {publishers}" if args.show_types else f"{key}")
+    if any(alive.values()):
         print("alive: " + ", ".join(f"{svc} ({len(inst)})" for svc, inst in sorted(alive.items()) if inst))
     return 0

@@ -3,11 +3,12 @@ from __future__ import annotations
 
 import re
 import subprocess
+import threading
 import time
 
 import yaml
 
-from schemas import keys
+from schemas import codec, keys
 from schemas import messages as m
 from tests.conftest import PY
 from venus import bus
@@ -29,8 +30,25 @@ def test_list_shows_keys_types_and_live_publishers(procs, router):
     start_demo(procs, router)
     out = venus(router, "list", "-t", "--timeout", "1.5")
     assert out.returncode == 0, out.stderr
-    assert f"{router.namespace}/world [WorldState]  publisher: vision" in out.stdout
+    # issue #11: the registry's expected publisher (vision) was shown; now the live one beside it
+    assert re.search(rf"^{router.namespace}/world \[WorldState\]  live: demo/[\w.-]+  registry: vision$",
+                     out.stdout, re.M), out.stdout
     assert re.search(r"alive: .*demo \(1\)", out.stdout)
+    # a raw publisher (no node, no heartbeat) is seen, but nobody says it publishes
+    with bus.Node("raw", router.options(), heartbeat=False, handle_signals=False) as node:
+        raw = node.session.declare_publisher(keys.REFEREE.key(router.namespace))
+        stop = threading.Event()
+
+        def publish():
+            while not stop.wait(0.05):
+                raw.put(codec.encode(m.Referee(stamp_ns=time.time_ns())))
+
+        threading.Thread(target=publish, daemon=True).start()
+        try:
+            out = venus(router, "list", "-t", "--timeout", "1.0")
+        finally:
+            stop.set()
+    assert f"{router.namespace}/referee [Referee]  live: none that says so  registry: sim, referee" in out.stdout
     verbose = venus(router, "list", "-t", "-v", "--timeout", "0.5")
     assert f"{router.namespace}/team/*/robot/*/cmd [MotionCommand]" in verbose.stdout
 

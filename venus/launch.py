@@ -13,15 +13,23 @@ A compose file is data (YAML)::
           session: true            # append the launcher's bus flags (--connect, --namespace ...)
           restart: true            # restart when it exits (default true), with back-off
 
+An argument may name an environment variable, `${NAME}` or `${NAME:-default}` (as in a shell or
+docker compose), e.g. the router's port: scripts/run.sh sets VENUS_ROUTER_PORT per deployment.
+
+A file may also say how its sessions join the bus, e.g. `bus: {mode: client}` (compose/lab.yaml:
+behind the lab router every process is a client, so that the router checks all it carries);
+the command line's `--mode` overrides it, and without either sessions are peers.
+
 The launcher is generic: it starts each process in order, prefixes its output with its name,
 restarts a process that dies (doubling the wait up to 10 s, reset after 30 s of good running),
-and on SIGINT/SIGTERM stops them all in reverse order, by pid (SIGTERM, then SIGKILL).
+and on SIGINT/SIGTERM/SIGHUP stops them all in reverse order, by pid (SIGTERM, then SIGKILL).
 """
 from __future__ import annotations
 
 import argparse
 import logging
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -49,6 +57,39 @@ class ProcessSpec:
     delay_s: float = 0.0  # wait this long after starting it before the next one
 
 
+BUS_KEYS = ("mode",)  # what a compose file's `bus:` may set
+
+
+def bus_defaults(path: str | Path) -> dict[str, str]:
+    """The compose file's `bus:` settings (its sessions' mode), checked."""
+    doc = yaml.safe_load(Path(path).read_text())
+    found = (doc or {}).get("bus") or {}
+    if not isinstance(found, dict) or set(found) - set(BUS_KEYS):
+        raise ValueError(f"{path}: `bus:` may set only {', '.join(BUS_KEYS)}")
+    if found.get("mode", "peer") not in ("peer", "client"):
+        raise ValueError(f"{path}: bus mode must be peer or client")
+    return {k: str(v) for k, v in found.items()}
+
+
+_VAR = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_]*)(?::-([^}]*))?\}")
+
+
+def expand(text: str, env: dict[str, str] | None = None) -> str:
+    """`${NAME}` and `${NAME:-default}` replaced from the environment; ValueError if NAME is unset
+    and has no default."""
+    env = os.environ if env is None else env
+
+    def value(m: re.Match) -> str:
+        name, default = m.group(1), m.group(2)
+        if env.get(name):
+            return env[name]
+        if default is None:
+            raise ValueError(f"${{{name}}} is not set (give it a default: ${{{name}:-...}})")
+        return default
+
+    return _VAR.sub(value, text)
+
+
 def load(path: str | Path, role: str | None = None) -> tuple[str, list[ProcessSpec]]:
     """The processes of one role in a compose file (the only role if there is just one)."""
     doc = yaml.safe_load(Path(path).read_text())
@@ -71,7 +112,7 @@ def load(path: str | Path, role: str | None = None) -> tuple[str, list[ProcessSp
             argv = [str(a) for a in entry["command"]]
         else:
             raise ValueError(f"{path}: {entry['name']} needs `module` or `command`")
-        argv += [str(a) for a in entry.get("args", [])]
+        argv += [expand(str(a)) for a in entry.get("args", [])]
         specs.append(ProcessSpec(name=str(entry["name"]), argv=argv, restart=bool(entry.get("restart", True)),
                                  session=bool(entry.get("session", False)),
                                  env={k: str(v) for k, v in (entry.get("env") or {}).items()},
@@ -142,12 +183,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--role", help="which machine's role to start (default: the only one)")
     p.add_argument("--list", action="store_true", help="print what would run, and exit")
     bus.add_session_arguments(p)
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, mode=None)  # None: the compose file's `bus: mode`, else peer
 
 
 def run(args: argparse.Namespace) -> int:
     try:
         role, specs = load(args.file, args.role)
+        if args.mode is None:
+            args.mode = bus_defaults(args.file).get("mode", "peer")
     except (OSError, ValueError, yaml.YAMLError) as exc:
         print(f"venus launch: {exc}", file=sys.stderr)
         return 2
@@ -157,7 +200,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"{s.name}: {' '.join(s.argv + (extra if s.session else []))}")
         return 0
     stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # SIGHUP: its terminal went away
         signal.signal(sig, lambda *_: stop.set())
     children = [Supervised(s, extra) for s in specs]
     log.info("role %s: %s", role, ", ".join(s.name for s in specs))

@@ -5,6 +5,13 @@ command. An e-stop (priority >= PRIORITY_ESTOP) outranks everyone. When the cont
 lapses, the next live source takes over; when none is left, nobody is (and the gateway stops the
 motors). Like twist_mux, the arbiter itself never invents motion.
 
+A source hands control back with a release (`MotionCommand.release`, or `lease_ms` 0): its lease
+ends at once and the decision is taken again as if it had lapsed.
+
+A lease counts from the command's stamp (the shell hands in the time the command was issued,
+not when it arrived), and a source whose process is gone (its liveliness token vanished) loses
+control at once: `gone(sender, now)`.
+
 Velocity commands are a deadman: their lease counts for at most `deadman_s`, so motors stop
 within that time (plus one gateway tick and one line on the wire) of the last source going quiet,
 whatever lease a source asked for. Primitive moves (R on the board, which stops itself) keep the
@@ -24,6 +31,9 @@ class Source:
     expires: float  # monotonic seconds
     received: float
     cmd: MotionCommand
+    released: bool = False
+    sender: str = ""  # the publishing process's liveliness key ("" when unknown)
+    ended: str = ""  # why its lease was ended before its time ("its process is gone", ...)
 
 
 @dataclass(frozen=True)
@@ -43,21 +53,50 @@ class Arbiter:
         self._last: str | None = None  # the source in control at the last decision
         self._note = ""
 
-    def offer(self, cmd: MotionCommand, now: float) -> Source:
-        """Record a command from its source (a source's newest command replaces its last)."""
+    def offer(self, cmd: MotionCommand, now: float, sender: str = "") -> Source:
+        """Record a command from its source (a source's newest command replaces its last);
+        `now` is when it was issued (its stamp, on this clock): the lease counts from there."""
         lease = cmd.lease_ms / 1000.0
         if not is_primitive(cmd) and not cmd.stop:
             lease = min(lease, self.deadman_s)
-        src = Source(cmd.source, cmd.priority, now + lease, now, cmd)
+        src = Source(cmd.source, cmd.priority, now + lease, now, cmd, sender=sender)
         self.sources[cmd.source] = src
         return src
+
+    def release(self, source: str, now: float) -> None:
+        """`source` hands control back: its lease ends now."""
+        src = self.sources.get(source)
+        if src is not None and self.end(source, now, f"{source} released control"):
+            src.released = True
+
+    def end(self, name: str, now: float, why: str) -> bool:
+        """End a source's lease now (`why` goes into the reasons); True if it was live."""
+        src = self.sources.get(name)
+        if src is None or src.expires <= now:
+            return False
+        src.expires = now
+        src.ended = why
+        return True
+
+    def gone(self, sender: str, now: float) -> list[str]:
+        """The process behind `sender` went away: every source it spoke for loses control now.
+        Returns their names."""
+        names = [s.name for s in self.sources.values() if sender and s.sender == sender]
+        return [n for n in names if self.end(n, now, f"{n}'s process is gone")]
+
+    @staticmethod
+    def _ended(src: Source) -> str:
+        return src.ended or f"{src.name}'s lease lapsed"
 
     def decide(self, now: float) -> Decision:
         live = [s for s in self.sources.values() if s.expires > now]
         for name in [n for n, s in self.sources.items() if s.expires <= now and now - s.expires > 60.0]:
             del self.sources[name]  # forget sources quiet for a minute
         if not live:
-            if self._last:
+            prev = self.sources.get(self._last) if self._last else None
+            if prev is not None:
+                reason = f"no live source: motors stopped ({self._ended(prev)})"
+            elif self._last:
                 reason = f"no live source: motors stopped ({self._last}'s lease lapsed)"
             else:
                 reason = "no live source: motors stopped" if self.sources else "no source yet"
@@ -72,7 +111,7 @@ class Arbiter:
             reason = f"highest live priority {best.priority} over {others[0].name} ({others[0].priority})"
         if self._last != best.name:
             prev = self.sources.get(self._last) if self._last else None
-            self._note = f"; took over when {prev.name}'s lease lapsed" if prev and prev.expires <= now else ""
+            self._note = f"; took over when {self._ended(prev)}" if prev and prev.expires <= now else ""
         reason += self._note
         self._last = best.name
         return Decision(best, reason)

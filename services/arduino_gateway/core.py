@@ -2,7 +2,14 @@
 
 Plain class, no I/O: `offer` takes a decoded MotionCommand, `step(now)` arbitrates and submits
 protocol requests to the Link, `status(now)` builds the RobotStatus. The shell (__main__) calls
-them from one thread; `offer` is also safe from Zenoh's threads (it only queues).
+them from one thread; `offer` and `sender_gone` are also safe from Zenoh's threads (they only
+queue).
+
+Freshness (freshness.py): the shell hands `offer` an Arrival (its wall clock, the sample's Zenoh
+timestamp, the sender's liveliness key). A command older than the bound, stamped ahead of it, or
+marked `valid: false` is refused and counted (`refused["stale"]`); the rest take part with their
+lease counted from their stamp. When a sender's liveliness token vanishes (`sender_gone`), the
+sources it spoke for lose control at the next step, and what it sends later is refused.
 """
 from __future__ import annotations
 
@@ -10,30 +17,53 @@ import logging
 import math
 import threading
 from collections import deque
+from dataclasses import dataclass
 
-from schemas.messages import PRIORITY_ESTOP, MotionCommand, RobotStatus, now_ns
+from schemas.messages import (PRIORITY_ESTOP, REFUSAL_REASONS, REFUSED_INVALID, REFUSED_LOWER_PRIORITY,
+                              REFUSED_STALE, MotionCommand, RobotStatus, now_ns)
 from services.arduino_gateway import primitives as prim
 from services.arduino_gateway.arbiter import Arbiter, is_primitive
+from services.arduino_gateway.freshness import DEFAULT_MAX_AGE_S, Freshness
 from services.arduino_gateway.link import Link, Request
 from services.arduino_gateway.protocol import ProtocolError
+from venus.drive import DriveSpec
+from venus.holonomic import Mix
 from venus.logs import RateLimitedLog
 
 log = RateLimitedLog(logging.getLogger("venus.arduino_gateway"))
 IDLE_POLL_S = 0.05  # how often a running primitive is asked whether it has finished (I)
+GONE_MEMORY_S = 60.0  # a vanished sender's later commands are refused for this long
+
+
+@dataclass(frozen=True)
+class Arrival:
+    """What the shell knows of a command beyond its payload."""
+
+    wall_ns: int  # the gateway's wall clock when it arrived (time.time_ns())
+    sent_ns: int | None = None  # the sample's Zenoh timestamp: its publisher's clock at put time
+    sender: str = ""  # the publisher's liveliness key (the bus's attachment), "" if unknown
+
+
+def is_release(cmd: MotionCommand) -> bool:
+    """`release`, or a lease of 0 ms: the source hands control back."""
+    return cmd.release or cmd.lease_ms == 0
 
 
 def check_command(cmd: MotionCommand) -> str | None:
-    """Why a decoded command is refused, or None. Ranges are already checked by the schema."""
+    """Why a decoded command is refused (as invalid), or None. Ranges are already checked by the
+    schema; a command built in Python (not decoded) is checked here as well."""
     if not cmd.source or len(cmd.source) > 64:
         return "source must be a name of 1..64 characters"
     for name in ("direction", "speed", "turn_rate", "move_cm", "rotate_deg"):
         if not math.isfinite(getattr(cmd, name)):
             return f"{name} is not a finite number"
-    if cmd.lease_ms <= 0:
-        return "lease_ms must be > 0"
+    moving = cmd.speed > 0 or cmd.turn_rate != 0
+    if is_release(cmd):
+        if moving or cmd.stop or is_primitive(cmd):
+            return "a release (release, or lease_ms 0) hands control back: it cannot also ask for motion or stop"
+        return None
     if cmd.priority >= PRIORITY_ESTOP and not cmd.stop:
         return f"priority {cmd.priority} is the e-stop's: such a command must say stop"
-    moving = cmd.speed > 0 or cmd.turn_rate != 0
     drives = [n for n in ("move_cm", "rotate_deg") if getattr(cmd, n)] + (["kick"] if cmd.kick != "none" else [])
     if len(drives) > 1 or (drives and moving):
         return f"one drive motion at a time, got {drives + (['velocity'] if moving else [])}"
@@ -41,14 +71,21 @@ def check_command(cmd: MotionCommand) -> str | None:
 
 
 class Gateway:
-    def __init__(self, robot: str, cal: prim.Calibration, link: Link, deadman_s: float = 0.25) -> None:
+    def __init__(self, robot: str, cal: prim.Calibration, link: Link, deadman_s: float = 0.25,
+                 drive: DriveSpec | None = None, max_age_s: float = DEFAULT_MAX_AGE_S) -> None:
         self.robot = robot
-        self.cal = cal
+        self.drive = drive or DriveSpec.for_robot(robot)
+        self.cal = cal.for_drive(self.drive)
+        self.mix: Mix | None = None  # the velocity command in force, as mixed (saturation)
         self.link = link
         self.arbiter = Arbiter(deadman_s)
+        self.freshness = Freshness(max_age_s)
+        self._gone: dict[str, float] = {}  # vanished sender -> monotonic time it vanished
+        self._ends: deque[tuple[str, str, float]] = deque(maxlen=1000)  # ("sender"|"source", name, t)
         self.port = ""
         self.reconnects = 0
-        self.rejected = 0
+        self.refused = dict.fromkeys(REFUSAL_REASONS, 0)  # RobotStatus.refused, this core's part
+        self.released: dict[str, int] = {}  # source -> seq of its last release (RobotStatus.released)
         self.send_errors = 0
         self.powers = [0] * link.spec.motor_count  # believed in force, from acked commands
         self._timed_until = [0.0] * link.spec.motor_count
@@ -57,7 +94,7 @@ class Gateway:
         self.ball_fresh = False  # a reading arrived since the last status
         self.reason = "no source yet"
         self.in_control = ""
-        self._inbox: deque[tuple[MotionCommand, float]] = deque(maxlen=1000)
+        self._inbox: deque[tuple[MotionCommand, float, str]] = deque(maxlen=1000)  # (cmd, issued, sender)
         self._lock = threading.Lock()
         self._mode = "stopped"  # stopped, velocity, primitive
         self._prim_owner = ""
@@ -72,16 +109,52 @@ class Gateway:
         self._now = 0.0
 
     # -- input
-    def offer(self, cmd: MotionCommand, now: float) -> str | None:
-        """Queue a command for the next step; returns why it is refused, or None."""
+    def offer(self, cmd: MotionCommand, now: float, arrival: Arrival | None = None) -> str | None:
+        """Queue a command for the next step; returns why it is refused, or None. `now` is the
+        monotonic clock on arrival; `arrival` its wall clock and sender (the shell always gives
+        it; without it the command is taken as issued `now`, for tests of arbitration alone)."""
         why = check_command(cmd)
         if why is not None:
+            return self.refuse(REFUSED_INVALID, why)
+        issued, sender = now, ""
+        if arrival is not None:
+            sender = arrival.sender
             with self._lock:
-                self.rejected += 1
-            return why
+                verdict = self.freshness.judge(cmd, arrival.wall_ns, arrival.sent_ns, sender)
+                gone = sender in self._gone
+            if verdict.refused:
+                if not cmd.valid:
+                    with self._lock:  # its newest word says not to trust it: its lease ends too
+                        self._ends.append(("source", cmd.source, now))
+                return self.refuse(REFUSED_STALE, f"stale: {verdict.why}")
+            if gone:
+                return self.refuse(REFUSED_STALE, f"its sender {sender} has gone (liveliness token vanished)")
+            issued = now - max(verdict.age_s, 0.0)  # the lease counts from the stamp
         with self._lock:
-            self._inbox.append((cmd, now))
+            self._inbox.append((cmd, issued, sender))
         return None
+
+    def sender_gone(self, sender: str, now: float) -> None:
+        """A liveliness token vanished: its process is gone (killed, crashed, cut off)."""
+        with self._lock:
+            self._gone[sender] = now
+            self._ends.append(("sender", sender, now))
+
+    def sender_back(self, sender: str) -> None:
+        """A liveliness token (re)appeared: that process is there (again)."""
+        with self._lock:
+            self._gone.pop(sender, None)
+
+    def refuse(self, reason: str, why: str) -> str:
+        """Count a refused command under `reason` (a key of RobotStatus.refused); returns `why`."""
+        with self._lock:
+            self.refused[reason] = self.refused.get(reason, 0) + 1
+        return why
+
+    @property
+    def rejected(self) -> int:
+        """Commands refused for what they are (every reason but lower_priority)."""
+        return sum(n for r, n in self.refused.items() if r != REFUSED_LOWER_PRIORITY)
 
     # -- the step
     def step(self, now: float) -> None:
@@ -89,11 +162,26 @@ class Gateway:
         with self._lock:
             inbox = list(self._inbox)
             self._inbox.clear()
-        for cmd, t in inbox:
-            self.arbiter.offer(cmd, t)
+            ends = list(self._ends)
+            self._ends.clear()
+            for sender, t in list(self._gone.items()):
+                if now - t > GONE_MEMORY_S:
+                    del self._gone[sender]
+        for cmd, t, sender in inbox:
+            if is_release(cmd):
+                self.arbiter.release(cmd.source, t)
+                self.released[cmd.source] = cmd.seq
+                continue
+            self.released.pop(cmd.source, None)  # it takes part again
+            self.arbiter.offer(cmd, t, sender)
             if cmd.query_ball and (cmd.source, cmd.seq, "ball") not in self._done_keys:
                 self._done_keys.add((cmd.source, cmd.seq, "ball"))
                 self._next_ball = 0.0
+        for kind, name, t in ends:
+            if kind == "sender":
+                self.arbiter.gone(name, t)
+            else:
+                self.arbiter.end(name, t, f"{name} said valid: false")
         for m, until in enumerate(self._timed_until):
             if until and now >= until:
                 self.powers[m], self._timed_until[m] = 0, 0.0
@@ -108,6 +196,10 @@ class Gateway:
         self.reason = decision.reason
         src = decision.source
         self.in_control = src.name if src else ""
+        outranked = sum(1 for cmd, _, _ in inbox if not is_release(cmd) and cmd.source != self.in_control)
+        if outranked:
+            with self._lock:
+                self.refused[REFUSED_LOWER_PRIORITY] += outranked
         for s in self.arbiter.sources.values():  # primitives of sources not in control are dropped
             if s is not src and is_primitive(s.cmd):
                 self._done_keys.add((s.name, s.cmd.seq))
@@ -118,13 +210,16 @@ class Gateway:
 
     def _drive(self, cmd: MotionCommand | None, now: float) -> None:
         if cmd is None or cmd.stop:
+            self.mix = None
             return self._want_stop()
         key = (cmd.source, cmd.seq)
         if is_primitive(cmd) and key not in self._done_keys:
             self._done_keys.add(key)
             return self._run_primitive(cmd, now)
         if cmd.speed > 0 or cmd.turn_rate != 0:
-            return self._want_velocity(prim.velocity(self.cal, cmd.direction, cmd.speed, cmd.turn_rate), now)
+            self.mix = prim.velocity(self.drive, cmd.direction, cmd.speed, cmd.turn_rate)
+            return self._want_velocity(self.mix.powers, now)
+        self.mix = None
         if self._mode == "primitive" and self._prim_owner == cmd.source:
             return self._poll_idle(now)
         self._want_stop()
@@ -243,13 +338,26 @@ class Gateway:
         self._next_ball = 0.0
 
     # -- output
-    def status(self) -> RobotStatus:
+    def status(self, dropped: dict[str, int] | None = None) -> RobotStatus:
+        """The RobotStatus now; `dropped`: the payloads the bus refused before they were commands
+        (bus.Counters.by_reason), added to this core's refusals."""
         s = self.link.stats
         self.ball_fresh = False
+        with self._lock:
+            refused = dict(self.refused)
+        for reason, n in (dropped or {}).items():
+            refused[reason] = refused.get(reason, 0) + n
+        rejected = sum(n for r, n in refused.items() if r != REFUSED_LOWER_PRIORITY)
         return RobotStatus(
             stamp_ns=now_ns(), valid=self.link.up, robot=self.robot, link_up=self.link.up, port=self.port,
             firmware=self.link.detected, line_check="crc8" if self.link.codec.crc else "sum",
             rtt_s=s.rtt_s, acks=s.acks, retries=s.retries, timeouts=s.timeouts,
             checksum_errors=s.checksum_errors, reconnects=self.reconnects,
             motor_powers=list(self.powers), ball_sensor=self.ball, ball_sensor_stamp_ns=self.ball_stamp_ns,
-            source_in_control=self.in_control, control_reason=self.reason, rejected_commands=self.rejected)
+            source_in_control=self.in_control, control_reason=self.reason, rejected_commands=rejected,
+            refused=refused, released=dict(self.released), saturated=bool(self.mix and self.mix.saturated),
+            command_scale=self.mix.scale if self.mix else 1.0, clock_warning=self._clock_warning())
+
+    def _clock_warning(self) -> str:
+        with self._lock:
+            return self.freshness.warning(now_ns())

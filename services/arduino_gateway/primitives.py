@@ -7,12 +7,13 @@ original prompt's `c DEG` turned clockwise: send a negative angle for that).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
 import yaml
 
 from venus import holonomic
+from venus.drive import DriveSpec
 from services.arduino_gateway.protocol import load_spec
 
 ROBOTS_DIR = Path(__file__).resolve().parent / "robots"
@@ -24,14 +25,12 @@ Cmd = tuple[str, tuple[int, ...]]
 class Calibration:
     """See robots/default.yaml for what each value means and its unit."""
 
-    max_speed_mps: float = 0.6
-    max_turn_rps: float = 4.0
     refresh_s: float = 0.15
     watchdog_ms: int = 400
-    units_per_cm: float = 18.0
-    units_offset_cm: float = 0.0
-    units_per_deg: float = 2.2
-    units_offset_deg: float = 0.0
+    units_per_cm: float | None = None  # None: from the drive description (for_drive)
+    units_offset_cm: float = -38.0
+    units_per_deg: float | None = None
+    units_offset_deg: float = -23.5
     move_power: int = 80
     rotate_power: int = 60
     grabber_open_power: int = 100
@@ -43,17 +42,30 @@ class Calibration:
     ball_poll_hz: float = 5.0
 
     def __post_init__(self) -> None:
-        for name in ("max_speed_mps", "max_turn_rps", "units_per_cm", "units_per_deg", "refresh_s"):
-            if not getattr(self, name) > 0:
+        for name in ("units_per_cm", "units_per_deg", "refresh_s"):
+            if getattr(self, name) is not None and not getattr(self, name) > 0:
                 raise ValueError(f"calibration: {name} must be > 0, not {getattr(self, name)}")
         for name in ("move_power", "rotate_power", "grabber_open_power", "grabber_close_power", "kick_spin_power"):
             if not -100 <= getattr(self, name) <= 100:
                 raise ValueError(f"calibration: {name} must be in -100..100")
 
+    def for_drive(self, drive: DriveSpec) -> "Calibration":
+        """The encoder units per cm and per degree that the file leaves out, from the robot's
+        geometry: a wheel travels cos 45 of a forward move (all four alike), and wheel_base_m x
+        the angle of a rotation on the spot."""
+        per_cm = 0.01 * sum(abs(ux) for ux, _ in drive.wheel_dirs) / len(drive.wheel_dirs) * drive.counts_per_m
+        per_deg = math.radians(1.0) * drive.wheel_base_m * drive.counts_per_m
+        return replace(self, units_per_cm=self.units_per_cm or per_cm, units_per_deg=self.units_per_deg or per_deg)
+
     @classmethod
     def load(cls, path: str | Path) -> "Calibration":
         data = yaml.safe_load(Path(path).read_text()) or {}
         known = {f.name: f.type for f in fields(cls)}
+        moved = set(data) & {"max_speed_mps", "max_turn_rps"}
+        if moved:
+            raise ValueError(f"{path}: {sorted(moved)} are gone: speeds are true m/s and rad/s now, from the "
+                             f"robot's drive description (venus/robots/<robot>.yaml: max_wheel_speed_mps, "
+                             f"dead_band_pct, wheel geometry)")
         unknown = set(data) - set(known)
         if unknown:
             raise ValueError(f"{path}: unknown calibration keys {sorted(unknown)}")
@@ -69,7 +81,9 @@ class Calibration:
         return cls(), Path("<defaults>")
 
 
-def _units(amount: float, per: float, offset: float) -> int:
+def _units(amount: float, per: float | None, offset: float) -> int:
+    if per is None:
+        raise ValueError("calibration: units per cm/degree not known (Calibration.for_drive fills them in)")
     limit = load_spec().values["units"][1]
     return int(min(max(round(per * abs(amount) + offset), 0), limit))
 
@@ -78,9 +92,9 @@ def _drive(powers: list[int]) -> tuple[int, ...]:
     return tuple(v for m, p in zip(load_spec().drive_motors, powers) for v in (m, p))
 
 
-def velocity(cal: Calibration, direction: float, speed: float, turn_rate: float) -> list[int]:
-    """Motor powers 0..3 for a velocity command (rad, m/s, rad/s)."""
-    return holonomic.mix(direction, speed / cal.max_speed_mps, turn_rate / cal.max_turn_rps)
+def velocity(drive: DriveSpec, direction: float, speed: float, turn_rate: float) -> holonomic.Mix:
+    """Motor powers 0..3 for a velocity command (rad, m/s, rad/s), through the robot's drive."""
+    return holonomic.velocity(drive, direction, speed, turn_rate)
 
 
 def move_cm(cal: Calibration, cm: float) -> list[Cmd]:

@@ -78,6 +78,9 @@ class PlateFit:
     spacing: float  # observed / expected centre-corner distance (1: plate at its height)
     filter: int
     spots: list[PlateSpot]
+    cost: float = 0.0  # fit_identity's: weighted squared residuals in noise units, plus penalties
+    told: bool = True  # the spots alone tell the heading (else it came from the prior)
+    strong: bool = False  # the spots alone tell identity and heading: centre, lone and a marker
 
 
 def group_spots(spots: list[PlateSpot], layout: PlateLayout) -> list[Group]:
@@ -312,3 +315,197 @@ def _best_rotation(g: Group, slots, layout: PlateLayout) -> float | None:
             if r < best_r:
                 best, best_r = th, r
     return best
+
+
+# --------------------------------------------------------------------------- the weighted fit
+
+SPOT_SIGMA_M = 0.004  # a spot centre's noise, metres (a pixel is ~4 mm; JPEG, combing, blur)
+HEADING_SIGMA = 0.35  # how far the heading may turn from its prediction without cost, rad
+FLIP_COST = 60.0  # a heading more than FLIP_RAD from the prediction, unless the spots tell it
+FLIP_RAD = math.radians(50)
+
+
+def _weighted_rigid(pairs: list, theta: float):
+    """Weighted least-squares rotation and translation of layout points (qx, qy) onto observed
+    (px, py), pairs of (px, py, qx, qy, w, ...); theta is kept when one pair cannot tell it."""
+    sw = px = py = qx = qy = 0.0
+    for p in pairs:
+        w = p[4]
+        sw += w
+        px += p[0] * w
+        py += p[1] * w
+        qx += p[2] * w
+        qy += p[3] * w
+    px, py, qx, qy = px / sw, py / sw, qx / sw, qy / sw
+    sxx = sxy = rq = rp = 0.0
+    for p in pairs:
+        w = p[4]
+        ax, ay, bx, by = p[2] - qx, p[3] - qy, p[0] - px, p[1] - py
+        sxx += w * (ax * bx + ay * by)
+        sxy += w * (ax * by - ay * bx)
+        rq += w * (ax * ax + ay * ay)
+        rp += w * (bx * bx + by * by)
+    if len(pairs) >= 2 and rq > 1e-10:
+        theta = math.atan2(sxy, sxx)
+    c, s = math.cos(theta), math.sin(theta)
+    spread = math.sqrt(rp / rq) if rq > 1e-10 else 1.0
+    return px - (c * qx - s * qy), py - (s * qx + c * qy), theta, spread
+
+
+def fit_identity(spots: list[PlateSpot], team: str, marker: str, layout: PlateLayout,
+                 prior: tuple[float, float, float] | None = None, weights: list[float] | None = None
+                 ) -> PlateFit | None:
+    """The pose of plate (team, marker) from every spot it shows, each weighted by how well it
+    is seen (`weights`, 0..1: its area against a full spot's, say).
+
+    Heading hypotheses are the right-angle turns of the `prior` heading (the track's prediction)
+    and those the spots themselves suggest; for each, every spot goes to the nearest free slot
+    of its colour and a weighted rigid fit (2D Kabsch) follows, twice. The cost is the weighted
+    squared residuals in units of SPOT_SIGMA_M (a spot no slot takes costs as if at the gate),
+    plus continuity: turning from the prior costs (dtheta / HEADING_SIGMA)^2, and more than
+    FLIP_RAD costs FLIP_COST more unless the spots tell the heading alone (centre or a corner
+    with the lone corner, and at least three spots). So a plate whose spots are symmetric (the
+    lone corner unseen) keeps the heading it had, and a flip needs the spots to say so.
+    None when no spot is of this plate's colours."""
+    slots = _slots(team, marker, layout)
+    colours = {team, marker, OTHER[marker]}
+    pts = [(p, (weights[i] if weights is not None else 1.0)) for i, p in enumerate(spots) if p.colour in colours]
+    if not pts:
+        return None
+    pts.sort(key=lambda t: -t[1])
+    gate = 0.4 * layout.corner_m
+    gate2 = (gate / SPOT_SIGMA_M) ** 2
+    centre = next((p for p, _ in pts if p.colour == team), None)
+    # the fast path: the prior's heading, from the centre spot (or where the prior puts it),
+    # every spot taken close to its slot
+    if prior is not None:
+        origin = (centre.x, centre.y) if centre is not None else (prior[0], prior[1])
+        fit = _fit_hypothesis(pts, slots, prior[2], origin, gate, gate2)
+        if fit is not None and len(fit[5]) == len(pts) and fit[0] < 2.0 * len(pts):
+            return _as_fit(team, marker, fit, prior)
+    # heading hypotheses: the prior's right-angle turns, and what pairs of spots suggest; each
+    # from the centre spot and from the prior's place (the "centre" may be a stray)
+    hyps: list[float] = []
+    if prior is not None:
+        hyps.extend(prior[2] + k * math.pi / 2 for k in range(4))
+    for i, (a, _) in enumerate(pts):
+        for b, _ in pts[i + 1:]:
+            for sa in slots:
+                if sa[0] != a.colour:
+                    continue
+                for sb in slots:
+                    if sb[0] != b.colour or sb is sa:
+                        continue
+                    obs = math.atan2(b.y - a.y, b.x - a.x)
+                    lay = math.atan2(sb[2] - sa[2], sb[1] - sa[1])
+                    hyps.append(obs - lay)
+    if not hyps:  # one spot and no prior: no heading to tell
+        return None
+    uniq: list[float] = []
+    for h in hyps:
+        h = _wrap(h)
+        if all(abs(_wrap(h - u)) > 0.17 for u in uniq):
+            uniq.append(h)
+    origins = []
+    if centre is not None:
+        origins.append((centre.x, centre.y))
+    if prior is not None:
+        origins.append((prior[0], prior[1]))
+    if not origins:
+        origins.append((sum(p.x for p, _ in pts) / len(pts), sum(p.y for p, _ in pts) / len(pts)))
+    best = None
+    for theta in uniq:
+        for origin in origins:
+            fit = _fit_hypothesis(pts, slots, theta, origin, gate, gate2)
+            if fit is None:
+                continue
+            cost = fit[0]
+            if prior is not None:
+                d = abs(_wrap(fit[3] - prior[2]))
+                cost += (d / HEADING_SIGMA) ** 2
+                if d > FLIP_RAD and not fit[7]:
+                    cost += FLIP_COST
+            if best is None or cost < best[0]:
+                best = (cost, fit)
+    if best is None:
+        return None
+    return _as_fit(team, marker, best[1], None, best[0])
+
+
+def _as_fit(team: str, marker: str, fit, prior, cost: float | None = None) -> PlateFit:
+    c, x, y, theta, spread, used, strong, told = fit
+    if prior is not None:
+        c += (abs(_wrap(theta - prior[2])) / HEADING_SIGMA) ** 2
+    return PlateFit(team, marker, x, y, _wrap(theta), spread, 0, used, cost=c if cost is None else cost,
+                    told=told, strong=strong)
+
+
+def contradicted(f: PlateFit, spots: list[PlateSpot], layout: PlateLayout) -> bool:
+    """Whether spots of the wrong colour sit where the fitted plate has its spots: the other
+    team's colour on its centre, or two corners of the wrong marker colour (another robot's
+    plate, taken for this one by the corners they share)."""
+    slots = _slots(f.team, f.marker, layout)
+    c, s = math.cos(f.heading), math.sin(f.heading)
+    gate2 = (0.4 * layout.corner_m) ** 2
+    used = {id(p) for p in f.spots}
+    wrong_corners = 0
+    for p in spots:
+        if id(p) in used:
+            continue
+        for k, (col, lx, ly) in enumerate(slots):
+            if (f.x + c * lx - s * ly - p.x) ** 2 + (f.y + s * lx + c * ly - p.y) ** 2 > gate2 or col == p.colour:
+                continue
+            if k == 0 and p.colour == OTHER[f.team]:
+                return True
+            if k > 0 and p.colour in MARKERS:
+                wrong_corners += 1
+    return wrong_corners >= 2
+
+
+def _fit_hypothesis(pts, slots, theta: float, origin: tuple[float, float], gate: float, gate2: float):
+    """(cost, x, y, heading, spread, spots used, strong, told) of one hypothesis: the heading
+    theta and the plate's centre at `origin`, refined by assignment and fit, twice.
+    `pts` are (spot, weight), best-seen first."""
+    x, y = origin
+    g2 = gate * gate
+    pairs: list = []
+    spread = 1.0
+    for _ in range(2):
+        c, s = math.cos(theta), math.sin(theta)
+        taken = 0
+        pairs = []
+        for p, w in pts:
+            best, best_d = -1, g2
+            for k, (col, lx, ly) in enumerate(slots):
+                if col != p.colour or taken >> k & 1:
+                    continue
+                dx = x + c * lx - s * ly - p.x
+                dy = y + s * lx + c * ly - p.y
+                d = dx * dx + dy * dy
+                if d < best_d:
+                    best, best_d = k, d
+            if best >= 0:
+                taken |= 1 << best
+                pairs.append((p.x, p.y, slots[best][1], slots[best][2], w, p, best))
+        if not pairs:
+            return None
+        x, y, theta, spread = _weighted_rigid(pairs, theta)
+    c, s = math.cos(theta), math.sin(theta)
+    k2 = 1.0 / (SPOT_SIGMA_M * SPOT_SIGMA_M)
+    cost = 0.0
+    wsum = 0.0
+    for ox_, oy_, lx, ly, w, p, _ in pairs:
+        r2 = ((x + c * lx - s * ly - ox_) ** 2 + (y + s * lx + c * ly - oy_) ** 2) * k2
+        cost += w * min(r2, gate2)
+        wsum += w
+    cost += (sum(w for _, w in pts) - wsum) * gate2  # the spots no slot took
+    roles = {q[6] for q in pairs}
+    # the heading is told by the spots when no right-angle turn maps them onto slots of their
+    # colours: the lone corner is among them, or all three marker corners are
+    told = len(pairs) >= 2 and (1 in roles or len(roles & {2, 3, 4}) == 3)
+    strong = told and len(pairs) >= 3
+    return cost, x, y, theta, spread, [q[5] for q in pairs], strong, told
+
+
+def _wrap(a: float) -> float:
+    return math.atan2(math.sin(a), math.cos(a))

@@ -1,5 +1,5 @@
 # A simulated match on one laptop: the router, the simulator (four robots, each running its own
-# firmware behind a pty), one gateway per robot (with the simulated robots' calibration), vision on
+# firmware behind a pty), one gateway per robot, vision on
 # the simulator's camera, and four strategy instances: ours and our team mate (yellow, the state
 # machine of the specification's 3.4) against two chasers (blue).
 # `venus launch compose/match.yaml`, then e.g. `venus topic echo strategy/yellow-green/status`.
@@ -15,13 +15,13 @@ roles:
       session: true
       delay_s: 1.0
     - {name: gateway-yellow-green, module: services.arduino_gateway, session: true,
-       args: [--robot, yellow-green, --port, sim, --calibration, services/arduino_gateway/robots/sim.yaml]}
+       args: [--robot, yellow-green, --port, sim]}
     - {name: gateway-yellow-pink, module: services.arduino_gateway, session: true,
-       args: [--robot, yellow-pink, --port, sim, --calibration, services/arduino_gateway/robots/sim.yaml]}
+       args: [--robot, yellow-pink, --port, sim]}
     - {name: gateway-blue-green, module: services.arduino_gateway, session: true,
-       args: [--robot, blue-green, --port, sim, --calibration, services/arduino_gateway/robots/sim.yaml]}
+       args: [--robot, blue-green, --port, sim]}
     - {name: gateway-blue-pink, module: services.arduino_gateway, session: true,
-       args: [--robot, blue-pink, --port, sim, --calibration, services/arduino_gateway/robots/sim.yaml]}
+       args: [--robot, blue-pink, --port, sim]}
     - name: vision
       module: services.vision
       args: [--source, zenoh, --pitch, "0"]

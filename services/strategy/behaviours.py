@@ -57,13 +57,16 @@ class Commander:
     """Makes this instance's MotionCommands: source, priority, seq, lease, the world's stamp."""
 
     cfg: StrategyConfig
-    source: str = "strategy"
+    source: str = ""  # strategy-<robot> unless given
     seq: int = 0
     moving: bool = False  # the last command asked for motion (the gateway is in velocity mode)
     grabber: str = "unknown"  # open | close | unknown: the last grabber command
     grabber_t: float = -1e9
     grabber_cut: bool = False  # a stop cut the grabber's travel short: send it again
     out: list[MotionCommand] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.source = self.source or f"strategy-{self.cfg.robot}"
 
     def _cmd(self, stamp_ns: int, lease_ms: int, **kw) -> MotionCommand:
         self.seq += 1

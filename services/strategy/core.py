@@ -13,8 +13,9 @@ What every instance does, whichever behaviour set it runs (`venus`: Table 2 over
   stops the motors), the status says why, and it resumes by itself with good data;
 - the referee: `play` plays; `kickoff` takes the kick-off place; `pre_game`, `goal`, `paused`
   and `ended` stop the robot;
-- the sides: `defend: left|right`, or `auto`: the end our team stands in before a kick-off
-  (the robots are in their own half then), yellow left until seen.
+- the sides and the pitch: `defend: left|right`, or `auto`: the referee's `yellow_attacks` /
+  `blue_attacks` (with no referee: the end our team stands in when first seen, as before a
+  kick-off; yellow left until then); the geometry is the referee's `pitch` once it publishes one, else `pitch:`'s.
 """
 from __future__ import annotations
 
@@ -83,6 +84,7 @@ class Strategy:
         self.geometry = geometry or Geometry.load(cfg.pitch)
         self.cmd = Commander(cfg)
         self.side = {"left": -1.0, "right": 1.0}.get(cfg.defend, -1.0 if cfg.team == "yellow" else 1.0)
+        self._side_seen = False
         self.brain = ChaserBrain(self) if cfg.behaviour == "chaser" else VenusBrain(self)
         self.state = ""
         self.state_since = 0.0
@@ -97,7 +99,9 @@ class Strategy:
         now = inp.now_ns * 1e-9
         phase = inp.referee.phase if inp.referee is not None else "play"
         world = inp.world
-        if world is not None and self.cfg.defend == "auto" and phase in ("pre_game", "kickoff"):
+        if inp.referee is not None:
+            self._from_referee(inp.referee)
+        if world is not None and self.cfg.defend == "auto" and inp.referee is None and not self._side_seen:
             self._learn_side(world)
         why = self._bad_input(inp, now)
         vision = None
@@ -162,10 +166,22 @@ class Strategy:
                 return False
         return bool(status.ball_sensor)
 
+    def _from_referee(self, ref: Referee) -> None:
+        """The sides and the pitch the referee publishes (Referee.yellow_attacks, .pitch)."""
+        if self.cfg.defend == "auto":
+            attacks = ref.yellow_attacks if self.cfg.team == "yellow" else ref.blue_attacks
+            self.side = 1.0 if attacks == "left" else -1.0
+        p = ref.pitch
+        if p.length_m > 0 and p.width_m > 0 and (p.length_m / 2, p.width_m / 2) != (self.geometry.half_length,
+                                                                                self.geometry.half_width):
+            self.geometry = Geometry.from_message(p, self.geometry)
+
     def _learn_side(self, world: WorldState) -> None:
+        """No referee: the end our team stands in when it first shows up (before a kick-off)."""
         xs = [r.x for r in world.robots if r.team == self.cfg.team and r.visible and not r.ghost]
         if xs and abs(sum(xs) / len(xs)) > 0.1:
             self.side = -1.0 if sum(xs) < 0 else 1.0
+            self._side_seen = True
 
     # ------------------------------------------------------------------ the referee
 

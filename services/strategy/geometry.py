@@ -32,6 +32,19 @@ class Geometry:
                    box_half_width=round(float(np.mean(half)), 3))
 
     @classmethod
+    def from_message(cls, pitch, fallback: "Geometry | None" = None) -> "Geometry":
+        """The geometry a Referee message carries (schemas Pitch, metres); a zero field keeps
+        `fallback`'s value."""
+        fb = fallback or cls()
+
+        def pick(value: float, default: float) -> float:
+            return value if value > 0 else default
+
+        return cls(half_length=pick(pitch.length_m / 2, fb.half_length), half_width=pick(pitch.width_m / 2, fb.half_width),
+                   goal_half=pick(pitch.goal_width_m / 2, fb.goal_half), box_depth=pick(pitch.defence_depth_m, fb.box_depth),
+                   box_half_width=pick(pitch.defence_width_m / 2, fb.box_half_width))
+
+    @classmethod
     def load(cls, number: int) -> "Geometry":
         return cls.from_pitch(load_pitch(number))
 

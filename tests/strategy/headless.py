@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 
 from schemas.messages import RobotStatus, WorldState
-from services.arduino_gateway.core import Gateway
+from services.arduino_gateway.core import Arrival, Gateway
 from services.arduino_gateway.link import LinkStats, Request
 from services.arduino_gateway.primitives import ROBOTS_DIR, Calibration
 from services.arduino_gateway.protocol import load_spec
@@ -31,7 +31,6 @@ from services.sim.engine import ROBOT_IDS, SimConfig, Simulation
 SPEC = load_spec()
 IDLE, FOREVER, TIMED, ROTARY = range(4)
 LINE_S = 0.0035  # one line and its ack on the wire at 115200 baud (arduino_gateway/README.md)
-SIM_CALIBRATION = ROBOTS_DIR / "sim.yaml"
 
 
 class Firmware:
@@ -137,7 +136,9 @@ class DirectLink:
 
 
 def sim_calibration() -> Calibration:
-    return Calibration.load(SIM_CALIBRATION)
+    """The gateway's default calibration (robots/default.yaml): its offsets were measured on the
+    simulated default robot."""
+    return Calibration.load(ROBOTS_DIR / "default.yaml")
 
 
 @dataclass
@@ -239,7 +240,7 @@ class Match:
         ours = self.robots.get("yellow-green")
         sensor = bool(ours and ours.status and ours.status.ball_sensor)
         world = self.vision.world(stamp, sensor) if self.vision else truth_world(self.sim, stamp)
-        referee = self.sim.referee.message(stamp)
+        referee = self.sim.referee_message(stamp)
         if self.on_frame is not None:
             self.on_frame(self, world)
         for rid, player in self.players.items():
@@ -250,7 +251,7 @@ class Match:
             self.decision_ms.append((time.perf_counter() - t) * 1e3)
             self.statuses[rid] = out.status
             for cmd in out.commands:
-                why = r.gateway.offer(cmd, now)
+                why = r.gateway.offer(cmd, now, Arrival(wall_ns=stamp))
                 if why is not None:
                     raise AssertionError(f"the gateway refused {rid}'s command: {why}: {cmd}")
 

@@ -2,6 +2,7 @@
 status, the local-minimum timer, and what the commands carry."""
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -35,7 +36,7 @@ def test_commands_carry_the_worlds_stamp_source_priority_and_a_short_lease():
     assert out.status.state == "FREE_BALL_YOURS" and out.status.valid
     assert out.commands and moving(out.commands)
     for cmd in out.commands:
-        assert cmd.stamp_ns == STAMP + 123 and cmd.source == "strategy" and cmd.priority == 10
+        assert cmd.stamp_ns == STAMP + 123 and cmd.source == "strategy-yellow-green" and cmd.priority == 10
         assert 0 < cmd.lease_ms <= 300
     c = core()
     seqs = [cmd.seq for k in range(3) for cmd in play(c, world(**FETCH, stamp_ns=STAMP + k * 33 * MS)).commands]
@@ -90,15 +91,31 @@ def test_kickoff_takes_the_kickoff_place_then_play_plays():
     assert out.status.state in ("FREE_BALL_YOURS", "ATTACK_GOAL") and out.changed
 
 
-def test_the_side_is_learnt_from_where_the_team_stands_before_kickoff():
+def test_the_sides_and_the_pitch_come_from_the_referee():
+    from schemas.messages import Pitch, Referee
+
+    c = core(robot="yellow-green")
+    ref = Referee(stamp_ns=STAMP, phase="play", yellow_attacks="left", blue_attacks="right",
+                  pitch=Pitch(length_m=3.0, width_m=2.0, goal_width_m=0.6, defence_depth_m=0.7, defence_width_m=1.0))
+    w = world(**FETCH)
+    c.tick(dataclasses.replace(inputs(w), referee=ref))
+    assert c.side == 1.0  # yellow attacks the left goal: it defends the right one
+    assert (c.geometry.half_length, c.geometry.half_width, c.geometry.goal_half) == (1.5, 1.0, 0.3)
+    fixed = core(defend="left")
+    fixed.tick(dataclasses.replace(inputs(w), referee=ref))
+    assert fixed.side == -1.0
+
+
+def test_with_no_referee_the_side_is_where_the_team_stands_when_first_seen():
     c = core(robot="yellow-green")
     assert c.side == -1.0  # yellow left until seen
-    play(c, world(yellow_green=(0.3, 0.1, math.pi), yellow_pink=(0.9, 0.4, math.pi), blue_green=(-0.5, 0, 0),
-                  blue_pink=(-1.0, 0.3, 0)), phase="pre_game")
-    assert c.side == 1.0
-    fixed = core(defend="left")
-    play(fixed, world(yellow_green=(0.3, 0.1, math.pi), yellow_pink=(0.9, 0.4, math.pi)), phase="pre_game")
-    assert fixed.side == -1.0
+    w = world(ball=(0.0, 0.0), yellow_green=(0.3, 0.1, math.pi), yellow_pink=(0.9, 0.4, math.pi),
+              blue_green=(-0.5, 0, 0), blue_pink=(-1.0, 0.3, 0))
+    out = c.tick(dataclasses.replace(inputs(w), referee=None))
+    assert c.side == 1.0 and out.status.state != "WAITING"  # no referee: it plays
+    c.tick(dataclasses.replace(inputs(world(yellow_green=(-0.3, 0.1, 0.0), yellow_pink=(-0.9, 0.4, 0.0))),
+                               referee=None))
+    assert c.side == 1.0  # learnt once: a team crossing the half-way line does not swap ends
 
 
 def test_status_at_10_hz_and_at_every_state_change():
@@ -134,7 +151,7 @@ def test_local_minimum_timer_drops_the_furthest_robot_blocking_the_goal():
     potential: after local_minimum_s the goal shadow of the furthest enemy goes, then the other."""
     poses = dict(ball=(-0.2, 0.3), yellow_green=(0.8, 0.0, 0.0), yellow_pink=(-0.4, 0.0, 0.0),
                  blue_green=(1.0, 0.25, math.pi), blue_pink=(0.95, -0.35, math.pi))
-    cfg = StrategyConfig(receive_potential=-50.0, local_minimum_s=1.0)  # never satisfied here
+    cfg = StrategyConfig(receive_potential=-50.0, local_minimum_s=1.0, defend="right")  # never satisfied here
     scene, facts = facts_of(world(**poses), cfg, side=1.0)  # attacking the left goal: both enemies goal-side
     assert facts.goalside == (True, True)
     memory = P.PlanMemory()
@@ -146,7 +163,6 @@ def test_local_minimum_timer_drops_the_furthest_robot_blocking_the_goal():
     furthest = "goal_shadow1" if d1 > d2 else "goal_shadow2"
     assert plan.droppable[0] == furthest
     c = Strategy(cfg, GEOMETRY)
-    c.side = 1.0
     c.cmd.grabber = "open"
     actions = []
     for k in range(80):  # 2.6 s of world updates, nothing moves

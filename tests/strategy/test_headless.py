@@ -58,7 +58,7 @@ def test_the_quantised_grab_uses_rotate_move_and_grabber():
     sent: list[MotionCommand] = []
     gw = m.robots["yellow-green"].gateway
     offer = gw.offer
-    gw.offer = lambda cmd, now: (sent.append(cmd), offer(cmd, now))[1]
+    gw.offer = lambda cmd, now, *a: (sent.append(cmd), offer(cmd, now, *a))[1]
     m.run(4.0, until=lambda mm: sim.world.ball.held_by == "yellow-green")
     assert sim.world.ball.held_by == "yellow-green"
     assert any(c.rotate_deg for c in sent) and any(c.move_cm for c in sent)
@@ -73,7 +73,7 @@ def test_the_venus1_planner_moves_square_to_square_by_calibrated_moves():
     sent: list[MotionCommand] = []
     gw = m.robots["yellow-green"].gateway
     offer = gw.offer
-    gw.offer = lambda cmd, now: (sent.append(cmd), offer(cmd, now))[1]
+    gw.offer = lambda cmd, now, *a: (sent.append(cmd), offer(cmd, now, *a))[1]
     m.run(25.0, until=lambda mm: sim.world.ball.held_by == "yellow-green")
     assert sim.world.ball.held_by == "yellow-green"
     moves = [c for c in sent if c.move_cm or c.rotate_deg]

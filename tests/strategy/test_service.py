@@ -12,7 +12,6 @@ from tests.conftest import wait_for
 from venus import bus
 
 ROBOTS = ("yellow-green", "yellow-pink", "blue-green", "blue-pink")
-CALIBRATION = "services/arduino_gateway/robots/sim.yaml"
 
 
 def start_match(procs, router, tmp_path, strategy_args=()):
@@ -21,7 +20,7 @@ def start_match(procs, router, tmp_path, strategy_args=()):
                  *router.argv())
     for rid in ROBOTS:
         procs.python("-m", "services.arduino_gateway", "--robot", rid, "--port", str(link_dir / rid),
-                     "--calibration", CALIBRATION, "--log-level", "WARNING", *router.argv())
+                     "--log-level", "WARNING", *router.argv())
     for rid in ROBOTS:
         behaviour = "venus" if rid.startswith("yellow") else "chaser"
         procs.python("-m", "services.strategy", "--robot", rid, "--behaviour", behaviour, "--input", "truth",
@@ -41,18 +40,22 @@ def test_four_strategy_processes_play_and_a_goal_is_scored(procs, router, tmp_pa
         wait_for(lambda: all(g.poll() is not None and g.msg.link_up for g in gateways.values()), 60)
         wait_for(lambda: all(s.poll() is not None and s.msg.valid and s.msg.state not in ("STOPPED", "WAITING")
                              for s in statuses.values()), 60)
-        wait_for(lambda: all(g.poll().source_in_control == "strategy" for g in gateways.values()), 30)
+        wait_for(lambda: all(g.poll().source_in_control == f"strategy-{r}" for r, g in gateways.items()), 30)
         assert referee.poll().phase in ("kickoff", "play")
         assert {statuses[r].poll().state for r in ROBOTS[2:]} <= {"CHASE", "DRIVE_GRAB", "KICK", "CARRY", "KICKOFF"}
 
         # the ball in front of blue's goal: our pair fetches it and scores (the chasers are far)
         wait_for(lambda: referee.poll().phase == "play", 30)
-        for rid, (x, y) in zip(ROBOTS, ((0.45, 0.1), (-0.8, 0.3), (-0.4, -0.6), (-0.9, -0.3))):
-            control.put(SimControl(stamp_ns=now_ns(), action="place_robot", robot=rid, x=x, y=y, heading=0.0))
-        control.put(SimControl(stamp_ns=now_ns(), action="place_ball", x=0.85, y=0.05))
-        moved = wait_for(lambda: truth.poll() is not None and math.hypot(truth.msg.ball.x - 0.85, truth.msg.ball.y) < 0.05
-                         and truth.msg, 10)
-        assert moved
+        assert control.wait_matched(10)
+
+        def placed() -> bool:
+            for rid, (x, y) in zip(ROBOTS, ((0.45, 0.1), (-0.8, 0.3), (-0.4, -0.6), (-0.9, -0.3))):
+                control.put(SimControl(stamp_ns=now_ns(), action="place_robot", robot=rid, x=x, y=y, heading=0.0))
+            control.put(SimControl(stamp_ns=now_ns(), action="place_ball", x=0.85, y=0.05))
+            seen = truth.wait(1.0)
+            return seen is not None and seen.ball.x > 0.6 and seen.robots[0].x > 0.3
+
+        wait_for(placed, 20, period_s=0.5)
         ref = wait_for(lambda: (r := referee.poll()) is not None and r.score_yellow + r.score_blue > 0 and r, 60)
         assert ref.score_yellow == 1 and ref.last_goal_team == "yellow"
         # the strategies follow the referee: stopped while the ball sits in the net (2 s)

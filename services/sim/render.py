@@ -272,6 +272,7 @@ def _motion_blur(img: np.ndarray, centre, vel_px, radius: float, exposure_s: flo
     kernel = np.zeros((size, size), np.float32)
     length = math.hypot(dx, dy)
     ux, uy = dx / length, dy / length
+    length = min(length, 2 * n)  # a smear longer than the kernel (a kicked ball) is cut to it
     for t in np.linspace(-0.5, 0.5, 2 * n + 1):
         kernel[int(round(n + t * length * uy)), int(round(n + t * length * ux))] += 1.0
     kernel /= kernel.sum()

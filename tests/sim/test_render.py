@@ -147,6 +147,15 @@ def test_motion_blur_smears_a_fast_ball_along_its_path(pitch):
     assert fast_w >= still_w + 5 and abs(fast_h - still_h) <= 2
 
 
+def test_a_ball_too_fast_for_the_blur_kernel_is_drawn(pitch):
+    """At the physics' top ball speed the smear is longer than the blur kernel: cut to it, not
+    an index out of its bounds (a headless match with vision in the loop ran into it)."""
+    opts = RenderOptions(noise_sigma=0.0, blur=True)
+    for vx, vy in ((6.0, 0.0), (-4.0, 4.5), (0.0, -6.0)):
+        frame = render(GroundTruth(ball=Ball(x=0.1, y=-0.2, vx=vx, vy=vy)), pitch, np.random.default_rng(0), opts)
+        assert frame.image.shape == (480, 640, 3)
+
+
 def test_the_background_does_not_depend_on_its_band_height(pitch, monkeypatch):
     """Built in bands of rows to keep its temporaries small, with the same random draws as in
     one piece: any band height gives the same image, lighting and noise bank."""

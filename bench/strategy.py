@@ -114,8 +114,8 @@ def service_rss_mb(seconds: float = 6.0) -> float:
             k = 0
             while time.monotonic() < end:
                 stamp = now_ns()
-                x = -0.8 + 0.6 * np.sin(k / 60.0)
-                worlds.put(world(ball=(0.3, 0.2 * np.cos(k / 45.0)), yellow_green=(x, 0.0, 0.0), stamp_ns=stamp))
+                x = float(-0.8 + 0.6 * np.sin(k / 60.0))
+                worlds.put(world(ball=(0.3, float(0.2 * np.cos(k / 45.0))), yellow_green=(x, 0.0, 0.0), stamp_ns=stamp))
                 if k % 3 == 0:
                     ref.put(Referee(stamp_ns=stamp, phase="play"))
                 k += 1
@@ -182,7 +182,7 @@ def main() -> int:
            "vision_goals_for": per10(vis, "yellow"), "vision_goals_against": per10(vis, "blue"),
            "self_play_goal_diff": round(per10(sp, "yellow") - per10(sp, "blue"), 2),
            "peak_rss_mb": round(service, 1)}
-    print(json.dumps(out))
+    print(json.dumps({k: (None if isinstance(v, float) and v != v else v) for k, v in out.items()}))
     return 0
 
 

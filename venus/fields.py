@@ -85,15 +85,20 @@ def walls(p: object, half_length: float, half_width: float, amp: float, soft: fl
     """
     p = points(p)
     x, y = p[..., 0], p[..., 1]
-    # signed distances, positive on the pitch side, and the unit normal into the pitch of each
-    d = np.stack((half_length - x, half_length + x, half_width - y, half_width + y), axis=-1)
+    # signed distances, positive on the pitch side: to the right, left, top and bottom walls
+    d = np.empty(p.shape[:-1] + (4,))
+    np.subtract(half_length, x, out=d[..., 0])
+    np.add(half_length, x, out=d[..., 1])
+    np.subtract(half_width, y, out=d[..., 2])
+    np.add(half_width, y, out=d[..., 3])
     r = np.abs(d)
     rs2 = r * r + soft * soft
-    rs = np.sqrt(rs2)
-    sign = np.where(d >= 0.0, 1.0, -1.0)
-    u = (sign * amp / (rs2 * rs)).sum(axis=-1)
-    push = 3.0 * amp * r / (rs2 * rs2 * rs)  # -dU/dd: along the inward normal, both sides
-    f = np.stack((push[..., 1] - push[..., 0], push[..., 3] - push[..., 2]), axis=-1)
+    rs3 = rs2 * np.sqrt(rs2)
+    u = np.copysign(amp / rs3, d).sum(axis=-1)
+    push = 3.0 * amp * r / (rs2 * rs3)  # -dU/dd: along the inward normal, both sides
+    f = np.empty(p.shape)
+    np.subtract(push[..., 1], push[..., 0], out=f[..., 0])
+    np.subtract(push[..., 3], push[..., 2], out=f[..., 1])
     return u, f
 
 
@@ -139,15 +144,19 @@ def radial(p: object, centres: object, amp: object, soft: float, radius: float =
     """
     p = points(p)
     c = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
-    amp = np.broadcast_to(np.asarray(amp, dtype=np.float64), (len(c),))
+    amp = np.asarray(amp, dtype=np.float64)
     dv = p[..., None, :] - c  # (..., K, 2)
-    dist = np.sqrt((dv * dv).sum(axis=-1))
+    dist = np.sqrt(np.einsum("...i,...i->...", dv, dv))
     r = np.maximum(dist - radius, 0.0)
     rs2 = r * r + soft * soft
-    u = amp / rs2 ** (power / 2.0)
-    # -dU/dr = power * amp * r / rs^(power + 2), along the unit vector away from the centre
-    mag = power * amp * r / (rs2 ** (power / 2.0 + 1.0) * np.where(dist > 1e-12, dist, 1.0))
-    return u.sum(axis=-1), (dv * mag[..., None]).sum(axis=-2)
+    if power == 2.0:  # the specification's laws: no general power needed
+        u = amp / rs2
+        mag = 2.0 * u * r / (rs2 * np.where(dist > 1e-12, dist, 1.0))
+    else:
+        u = amp / rs2 ** (power / 2.0)
+        # -dU/dr = power * amp * r / rs^(power + 2), along the unit vector away from the centre
+        mag = power * u * r / (rs2 * np.where(dist > 1e-12, dist, 1.0))
+    return u.sum(axis=-1), np.einsum("...ki,...k->...i", dv, mag)
 
 
 def axial(p: object, a: object, b: object, amp: object, soft: float) -> tuple[Array, Array]:
@@ -163,24 +172,27 @@ def axial(p: object, a: object, b: object, amp: object, soft: float) -> tuple[Ar
     a = np.asarray(a, dtype=np.float64).reshape(-1, 2)
     b = np.asarray(b, dtype=np.float64).reshape(-1, 2)
     seg = b - a
-    length = np.sqrt((seg * seg).sum(axis=-1))  # (K,)
+    length = np.sqrt(np.einsum("ki,ki->k", seg, seg))  # (K,)
     live = length > 1e-9
-    amp = np.where(live, np.broadcast_to(np.asarray(amp, dtype=np.float64), length.shape), 0.0)
+    amp = np.asarray(amp, dtype=np.float64) * live
     e = seg / np.where(live, length, 1.0)[:, None]  # (K, 2) unit along each segment
-    rel = p[..., None, :] - a  # (..., K, 2)
-    s = (rel * e).sum(axis=-1)  # parallel distance to end a (towards b)
+    ex, ey = e[:, 0], e[:, 1]
+    rx = p[..., None, 0] - a[:, 0]  # (..., K)
+    ry = p[..., None, 1] - a[:, 1]
+    s = rx * ex + ry * ey  # parallel distance to end a (towards b)
     t = length - s  # parallel distance to end b
-    d = rel[..., 1] * e[:, 0] - rel[..., 0] * e[:, 1]  # signed perpendicular distance (along n)
+    d = ry * ex - rx * ey  # signed perpendicular distance (along n = (-e_y, e_x))
     ds2 = d * d + soft * soft
     ds = np.sqrt(ds2)
     qa = np.sqrt(s * s + ds2)
     qb = np.sqrt(t * t + ds2)
     u = amp * (np.arcsinh(s / ds) + np.arcsinh(t / ds))
     f_par = amp * (1.0 / qb - 1.0 / qa)  # along e
-    f_perp = amp * (s / qa + t / qb) * d / ds2  # along n = (-e_y, e_x), away from the line
-    fx = f_par * e[:, 0] - f_perp * e[:, 1]
-    fy = f_par * e[:, 1] + f_perp * e[:, 0]
-    return u.sum(axis=-1), np.stack((fx.sum(axis=-1), fy.sum(axis=-1)), axis=-1)
+    f_perp = amp * (s / qa + t / qb) * d / ds2  # along n, away from the line
+    f = np.empty(p.shape)
+    f[..., 0] = (f_par * ex - f_perp * ey).sum(axis=-1)
+    f[..., 1] = (f_par * ey + f_perp * ex).sum(axis=-1)
+    return u.sum(axis=-1), f
 
 
 def shadow(p: object, sources: object, blockers: object, length: float, amp: object,

@@ -257,7 +257,7 @@ class VenusBrain:
                 self.behaviour = None
                 if b.name in ("grab", "drive_grab") and not b.ok:
                     self.retry_at = now + GRAB_RETRY_S
-            u = float(P.evaluate(plan.terms, scene.me.xy)[0])
+            u = plan.at(scene.me.xy)[0]
             return Decision(row.state, b.action, u, b.target), True
         if holding(self.core, scene) and plan.grabber == "open":
             plan.grabber = "none"  # never let go of the ball but to kick it
@@ -271,7 +271,7 @@ class VenusBrain:
     def _satisfied(self, plan: P.Plan, scene: S.Scene, now: float) -> bool:
         """Whether the potential is satisfactory; the local-minimum timer drops a field when it
         has not been for `local_minimum_s`."""
-        u = float(P.evaluate(plan.terms, scene.me.xy)[0])
+        u = plan.at(scene.me.xy)[0]
         if u <= plan.satisfied:
             self.unsatisfied_since = None
             return True
@@ -301,7 +301,7 @@ class VenusBrain:
         pressed = any(math.hypot(e[0] - scene.ball.x, e[1] - scene.ball.y) < 0.8 for e in scene.enemy_points)
         if scene.ball.speed > 0.25 or cfg.grab == "drive" or (cfg.grab == "auto" and pressed):
             return DriveGrab(ctx) if dist < 0.45 else None
-        u = float(P.evaluate(plan.terms, scene.me.xy)[0])
+        u = plan.at(scene.me.xy)[0]
         if u <= plan.satisfied and dist < 0.6:
             return Grab(ctx)
         return None

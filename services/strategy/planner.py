@@ -38,8 +38,7 @@ class Venus2:
     def drive(self, ctx: Context, plan: Plan, hold: bool) -> float:
         """One velocity command along the force; returns the potential at the robot."""
         me, cfg = ctx.scene.me, ctx.cmd.cfg
-        u0, f0 = evaluate(plan.terms, me.xy)
-        u0 = float(u0)
+        u0, f0 = plan.at(me.xy)
         turn = ctx_turn(face_error(ctx, plan), cfg)
         fx, fy = float(f0[0]), float(f0[1])
         mag = math.hypot(fx, fy)
@@ -72,7 +71,7 @@ class Venus1:
     def drive(self, ctx: Context, plan: Plan, hold: bool) -> float:
         me, cfg = ctx.scene.me, ctx.cmd.cfg
         g = cfg.grid_m
-        u0 = float(evaluate(plan.terms, me.xy)[0])
+        u0 = plan.at(me.xy)[0]
         if self.pending is not None:
             if not self.pending.done(ctx.now, me, ctx.status, ctx.status_t):
                 return u0

@@ -44,6 +44,14 @@ class Plan:
     approach: Point | None = None  # slow down near this point (the ball)
     droppable: list[str] = field(default_factory=list)
     dropped: list[str] = field(default_factory=list)
+    _at: dict = field(default_factory=dict, repr=False)
+
+    def at(self, point: Point) -> tuple[float, np.ndarray]:
+        """The potential and force at one point (the robot's), computed once per plan."""
+        if point not in self._at:
+            u, f = evaluate(self.terms, point)
+            self._at[point] = (float(u), f)
+        return self._at[point]
 
 
 def evaluate(terms: list[Term], p: object) -> tuple[np.ndarray, np.ndarray]:

@@ -305,9 +305,8 @@ def cmd_list(args: argparse.Namespace) -> int:
             continue
         for key in hb.publishes:
             live.setdefault(key, []).append(f"{hb.service}/{hb.instance}")
-    heartbeat_keys = {k for k in live if (found := keys.resolve(ns, k)) and found[0] is keys.HEARTBEAT}
     rows = []
-    for key in sorted((set(seen) | set(live)) - (heartbeat_keys - set(seen))):
+    for key in sorted(set(seen) | set(live)):
         found = keys.resolve(ns, key)
         type_name = found[0].type.__name__ if found else "?"
         publishers = ", ".join(sorted(live.get(key, []))) or "none that says so"

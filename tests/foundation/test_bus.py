@@ -73,7 +73,8 @@ def test_every_message_type_round_trips_between_processes(procs, router):
 def test_bad_payloads_are_dropped_counted_and_the_subscriber_goes_on(procs, router):
     proc, reader = start_echo(procs, router)
     bad_payloads = [b"", b"\xc1\xc1", b"not msgpack at all", msgpack.packb([1, 2]),
-                    msgpack.packb({"stamp_ns": "x"}), codec.encode(m.WorldState())[:5]]
+                    msgpack.packb({"stamp_ns": "x"}), codec.encode(m.WorldState())[:5],
+                    msgpack.packb({}), msgpack.packb({"valid": True, "seq": 3})]  # issue #11: no stamp_ns
     with bus.Node("tester", router.options(), instance="i1", heartbeat=False) as node:
         beats = node.latest(keys.HEARTBEAT, service="testecho", instance="one")
         sent = 0
@@ -110,6 +111,9 @@ def test_bad_payloads_are_dropped_counted_and_the_subscriber_goes_on(procs, rout
                     break
         assert dropped == sent
         assert hb.counters["referee.received"] >= 1
+        for topic in keys.TOPICS:  # `{}` and the stamp-less partial payload: refused with a reason, on every key
+            if topic is not keys.HEARTBEAT:
+                assert hb.counters.get(f"{topic.name}.dropped.missing_field") == 2, topic.name
 
 
 def test_freshness_turns_stale_when_the_publisher_stops(procs, router):

@@ -77,6 +77,11 @@ def test_sources_hand_over_and_motors_stop_when_the_last_goes_quiet(rig):
     assert s.motor_powers[:4] == [-100, 100, 100, -100] and "priority" in s.control_reason
     assert s.saturated and s.command_scale == pytest.approx(0.99 / 1.5, abs=0.01)  # 1.5 m/s: beyond the robot
     assert board.wait_for("motor", pred=lambda e: e[2] == ("0", "-100"))
+    # teleop hands control back at once (its lease would hold it 300 ms more): acknowledged
+    cmds.put(MotionCommand(source="teleop", priority=PRIORITY_TELEOP, release=True, seq=77))
+    publish_for(cmds, 0.15, strategy)
+    s = fresh_status(status, lambda m: m.source_in_control == "strategy")
+    assert s.released.get("teleop") == 77 and "teleop released control" in s.control_reason
     publish_for(cmds, 0.5, strategy)
     s = fresh_status(status, lambda m: m.source_in_control == "strategy")
     stops = len(board.events("stopall"))

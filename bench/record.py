@@ -302,6 +302,7 @@ def main() -> int:
     p.add_argument("--firmware", choices=("simavr", "host"), default="simavr",
                    help="the simulated boards (default simavr, as make run)")
     p.add_argument("--quick", action="store_true", help="10 s recordings")
+    p.add_argument("--keep", metavar="DIR", help="copy the two recordings into DIR (a.mcap, b.mcap)")
     p.add_argument("--play-only", metavar="FILE", help="only measure venus play on this recording (no JSON line)")
     args = p.parse_args()
     if args.play_only:
@@ -360,6 +361,11 @@ def main() -> int:
         finally:
             procs.stop()
         compression_table(b["file"])
+        if args.keep:
+            import shutil
+            Path(args.keep).mkdir(parents=True, exist_ok=True)
+            for phase in (a, b):
+                shutil.copy(phase["file"], Path(args.keep) / phase["file"].name)
     figures = {
         "record_msgs_per_s": round(a["msgs_per_s"], 1),
         "record_dropped": a["dropped"] + b["dropped"],

@@ -146,3 +146,17 @@ def test_bad_operator_commands_stop_and_say_why(line):
     cmds = core.operator(line, 0.0)
     assert all(c.stop for c in cmds)
     assert core.message
+
+
+def test_the_screen_shows_what_vision_sees_the_robot_do():
+    """Issue #11: the screen's speeds were not the robot's. Asked speeds are true m/s now, and
+    the screen also shows the speed and turn rate vision measures."""
+    from schemas.messages import Robot, WorldState
+    from services.teleop.__main__ import seen_line
+
+    world = WorldState(stamp_ns=1, robots=[Robot(team="yellow", marker="green", x=0.5, y=-0.25, heading=0.5,
+                                                 vx=0.18, vy=0.24, omega=-1.25, visible=True)])
+    assert seen_line("yellow-green", world, True) == \
+        "seen: 0.30 m/s, turning -1.25 rad/s at (+0.50, -0.25) m, heading +29 deg"
+    assert seen_line("yellow-green", world, False).startswith("seen: no fresh sight")
+    assert seen_line("blue-pink", world, True).startswith("seen: no fresh sight")

@@ -372,8 +372,12 @@ class Node:
     """One running service instance: its session, liveliness token, heartbeat and counters."""
 
     def __init__(self, service: str, options: SessionOptions | None = None, instance: str | None = None,
-                 heartbeat: bool = True, handle_signals: bool = True, switch_interval_s: float | None = 0.0005) -> None:
+                 heartbeat: bool = True, handle_signals: bool = True, switch_interval_s: float | None = 0.0005,
+                 unique: bool = False) -> None:
         self.service = keys.check_segment(service, "service")
+        # unique: only one such instance in the namespace (a robot's gateway, the simulator);
+        # joining refuses when another one holds the same liveliness token
+        self._unique = unique
         self.instance = keys.check_segment(instance or f"{socket.gethostname().lower()}-{os.getpid()}", "instance")
         self.options = options or SessionOptions()
         self.namespace = keys.check_namespace(self.options.namespace)
@@ -407,6 +411,12 @@ class Node:
         except (zenoh.ZError, ValueError, OSError) as exc:
             self.close()
             raise SystemExit(f"{self.service}: cannot join the bus: {exc}") from None
+        if self._unique:
+            other = self._other_instance()
+            if other is not None:
+                self.close()
+                raise SystemExit(f"{self.service}: {other} already runs in namespace {self.namespace}: "
+                                 f"stop it, or run this one in another --namespace")
         self._token = self.session.liveliness().declare_token(self.alive_key)
         if self._heartbeat_enabled:
             self._heartbeat_pub = self.publisher(keys.HEARTBEAT, team=self.team, service=self.service,
@@ -500,6 +510,26 @@ class Node:
         sub = Latest(self, topic, topic.pattern(self.namespace, **params), stale_periods)
         self._declared.append(sub)
         return sub
+
+    def _other_instance(self, timeout_s: float = 1.0) -> str | None:
+        """Another live holder of this node's liveliness token, in words (with its host and pid
+        from its heartbeat, when it answers), or None."""
+        deadline = time.monotonic() + 2.0  # first be connected to someone who would know
+        while not (self.session.info.routers_zid() or self.session.info.peers_zid()) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        replies = self.session.liveliness().get(self.alive_key, timeout=timeout_s)
+        if not any(r.ok is not None for r in replies):
+            return None
+        who = f"{self.service} {self.instance}"
+        key = keys.HEARTBEAT.key(self.namespace, team=self.team, service=self.service, instance=self.instance)
+        for reply in self.session.get(key, timeout=timeout_s):
+            if reply.ok is not None:
+                try:
+                    hb = codec.decode(reply.ok.payload.to_bytes(), Heartbeat)
+                except codec.DecodeError:
+                    continue
+                return f"{who} (pid {hb.pid} on {hb.host})"
+        return who
 
     # -- heartbeat
     def heartbeat(self) -> Heartbeat:

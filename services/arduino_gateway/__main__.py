@@ -91,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
     log.info("robot %s, port %s, firmware %s, calibration %s, top speed %.2f m/s ahead, %.1f rad/s turning",
              args.robot, args.port, args.firmware, cal_path, drive.top_speed(0.0), drive.top_turn_rate)
 
-    with bus.Node("arduino_gateway", bus.SessionOptions.from_args(args), instance=args.robot) as node:
+    with bus.Node("arduino_gateway", bus.SessionOptions.from_args(args), instance=args.robot, unique=True) as node:
         status_pub = node.publisher(keys.ROBOT_STATUS, robot=args.robot)
 
         def on_command(cmd: MotionCommand, key: str, info: bus.SampleInfo) -> None:

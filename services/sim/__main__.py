@@ -93,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
                           left_team=args.left_team, render=not args.no_render, start=args.start,
                           ideal_motors=args.ideal_motors, battery_drain_per_s=args.battery_drain,
                           camera_profile=args.camera_profile)
-    with bus.Node("sim", session_options(args)) as node:
+    with bus.Node("sim", session_options(args), instance="main", unique=True) as node:  # one simulator a namespace
         SimService(node, opts).run()
     return 0
 

@@ -131,11 +131,21 @@ def test_two_deployments_side_by_side_and_a_second_in_the_same_namespace_refused
         assert again.stdout.splitlines() == [f"venus: already running in namespace {a.ns} (pid {a.proc.pid}); "
                                              "leave it, or run another beside it with --namespace"]
         assert a.proc.poll() is None and a.link.is_symlink() and live_status(a) and live_status(b)
-        # a simulator started by hand in a's namespace refuses a's ports folder
-        sim = subprocess.run([str(ROOT / ".venv/bin/python"), "-m", "services.sim", "--fast-firmware", "--no-render",
-                              *a.options().to_argv()], cwd=ROOT, capture_output=True, text=True, timeout=60)
-        assert sim.returncode != 0 and f"/tmp/venus-sim/{a.slug} is in use by another simulator" in sim.stderr
-        assert a.link.is_symlink()
+        # a simulator or a gateway started by hand in a's namespace: refused, a untouched
+        py = str(ROOT / ".venv/bin/python")
+        for argv, who in ((["-m", "services.sim", "--fast-firmware", "--no-render"], "sim main"),
+                          (["-m", "services.arduino_gateway", "--robot", ROBOT, "--port", "sim"],
+                           f"arduino_gateway {ROBOT}")):
+            out = subprocess.run([py, *argv, *a.options().to_argv()], cwd=ROOT, capture_output=True, text=True,
+                                 timeout=60)
+            assert out.returncode != 0 and f"{who} (pid " in out.stderr and f"already runs in namespace {a.ns}" \
+                in out.stderr, out.stderr
+        # and one in another namespace refuses a's ports folder
+        out = subprocess.run([py, "-m", "services.sim", "--fast-firmware", "--no-render", "--link-dir",
+                              str(a.link.parent), "--connect", f"tcp/127.0.0.1:{b.port}", "--namespace", f"{a.ns}x"],
+                             cwd=ROOT, capture_output=True, text=True, timeout=60)
+        assert out.returncode != 0 and f"{a.link.parent} is in use by another simulator" in out.stderr, out.stderr
+        assert a.link.is_symlink() and live_status(a)
         # Ctrl-C (SIGINT) leaves quietly with status 0, and b goes on
         code, out, err = a.interrupt()
         assert code == 0 and err == "" and out.splitlines()[-1] == f"venus: stopped (namespace {a.ns})"

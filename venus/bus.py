@@ -19,7 +19,9 @@ What it guarantees:
 - "latest only" subscriptions for state (a ring channel of one), freshness from the registry;
 - one liveliness token per running instance, and a heartbeat with the counters, both in the
   subtree of the team the session logged in as (`team/<user>/...`, `team/lab/...` without a
-  login: see schemas/keys.py);
+  login: see schemas/keys.py); the heartbeat is also answered on request, with the keys the
+  instance publishes on (`venus topic list`), and `unique=True` refuses to start a second
+  instance of the same name in the namespace (a robot's gateway, the simulator);
 - every session stamps what it publishes (Zenoh timestamping on), and every put carries the
   sender's liveliness key as its attachment, so a receiver can judge a sample's age and tell
   when its sender has gone (`subscribe(..., with_info=True)`);

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from schemas import keys
-from tests.conftest import PY, ROOT, free_port, wait_port
+from tests.conftest import PY, ROOT, free_port, wait_port, wait_for
 from venus import bus, launch
 
 
@@ -75,7 +75,7 @@ roles:
     with bus.Node("tester", opts, heartbeat=False) as node:
         world = node.latest(keys.WORLD)
         assert world.wait(20) is not None
-        first = _alive(node, "demo")
+        first = wait_for(lambda: _alive(node, "demo"), timeout_s=10)  # (a loaded host answers late)
         assert len(first) == 1
         os.kill(int(first[0].rsplit("-", 1)[1]), signal.SIGKILL)
         deadline = time.monotonic() + 20

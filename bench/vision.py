@@ -1,8 +1,20 @@
 """Vision benchmark: ms per frame of the whole pipeline (decoded BGR frame -> WorldState) on one
 thread at 640x480 and 1280x720, beside the original K-means grouping in the same run, and the
-position / heading error and identity accuracy against the simulator's ground truth.
+position / heading error and identity accuracy against the simulator's ground truth; and the
+real path on recording-like frames.
 
-    .venv/bin/python bench/vision.py [--frames 200]
+    .venv/bin/python bench/vision.py [--frames 200] [--real-seconds 15]
+
+`real_*`: what the service does per frame, JPEG bytes in -> decode (at half size, the
+service's default) -> pipeline -> colour adaptation -> world state encoded, on frames of the
+simulator's recording-like camera profile (services/sim/camera_profile.py: interlaced, washed
+out, colours drifting, JPEG 40), two seeded scenes of `--real-seconds` at 30 fps (a robot parked
+in the dim corner, the ball at rest against a parked plate, fast spinning plates; a plate
+under a hot spot, two robots chasing the ball), from automatic calibration only (no
+thresholds given; the searches are not timed: the service runs them in a child process).
+Accuracy as services/vision/evaluate.py defines it. Beside it, in the same run:
+`real_ms_p50_whole_decode` (the same frames decoded whole) and `clean_jpeg_ms_p50` (today's
+clean renders, JPEG 80 as the simulator publishes them, through the same path).
 
 The last line is one JSON object with the figures. `peak_rss_mb` is this process (which holds
 every rendered frame); `service_peak_rss_mb` is the vision service itself, run as a child process
@@ -27,8 +39,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from services.sim import scenes  # noqa: E402
+from services.sim.camera_profile import ProfiledCamera  # noqa: E402
 from services.sim.render import Renderer  # noqa: E402
 from services.sim.scenes import random_truth  # noqa: E402
+from services.vision.evaluate import replay, score  # noqa: E402
 from services.vision.kmeans import kmeans_spots  # noqa: E402
 from services.vision.pipeline import Vision, VisionConfig  # noqa: E402
 from venus.pitch import load_pitch  # noqa: E402
@@ -70,7 +85,7 @@ def kmeans_accuracy(n: int, seed: int) -> dict:
     rng = np.random.default_rng(seed)
     vision = Vision(VisionConfig.from_pitch(base))
     ours = Vision(VisionConfig.from_pitch(base))
-    vision.finder.find = lambda img: kmeans_spots(img, vision.config.thresholds)  # type: ignore[method-assign]
+    vision.finder.find = lambda img, region=None: kmeans_spots(img, vision.config.thresholds)  # type: ignore[method-assign]
     res = {"kmeans": [0, 0, []], "ours": [0, 0, []]}
     for i in range(n):
         truth = random_truth(rng)
@@ -167,11 +182,39 @@ def autocal_off_loop(n: int, seed: int) -> dict:
     return out
 
 
+def real(seconds: float, camera_seed: int = 5, scene_seed: int = 101) -> dict:
+    """The real path on recording-like frames (held-out seeds: not the tests')."""
+    base = load_pitch(0)
+    cam = ProfiledCamera(base, "recording", seed=camera_seed)
+    seqs = [scenes.parked_scene(scene_seed, seconds, cam.dim_centre_m),
+            scenes.washed_scene(scene_seed + 1, seconds, lambda t: cam.hot_spots_m(t)[0][:2])]
+    clean = ProfiledCamera(base, "clean", seed=camera_seed)
+    out: dict = {"ms": [], "ms_whole": [], "ms_clean": [], "worlds": [], "truths": []}
+    t_render = time.perf_counter()
+    shots = [[cam.shoot(t, t.sim_time_s) for t in seq] for seq in seqs]
+    out["render_s"] = time.perf_counter() - t_render
+    for seq, sh in zip(seqs, shots):
+        jpegs, stamps = [s.jpeg for s in sh], [s.stamp_s for s in sh]
+        worlds, ms = replay(jpegs, stamps, base)
+        out["ms"] += ms
+        out["worlds"] += worlds
+        out["truths"] += [s.truth for s in sh]
+        out["ms_whole"] += replay(jpegs, stamps, base, decode_scale=1)[1]
+        cl = [clean.shoot(t, t.sim_time_s).jpeg for t in seq]
+        out["ms_clean"] += replay(cl, stamps, base)[1]
+    sc = score(out["worlds"], out["truths"])
+    return {"score": sc, "ms_p50": float(np.median(out["ms"])), "ms_p99": float(np.percentile(out["ms"], 99)),
+            "ms_whole_p50": float(np.median(out["ms_whole"])), "ms_clean_p50": float(np.median(out["ms_clean"])),
+            "frames": len(out["ms"]), "jpeg_kb": float(np.mean([len(s.jpeg) for sh in shots for s in sh])) / 1024}
+
+
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--frames", type=int, default=200)
+    ap.add_argument("--real-seconds", type=float, default=15.0, help="length of each recording-like scene (30 fps)")
     args = ap.parse_args()
     cv2.setNumThreads(1)
+    rl = real(args.real_seconds)
     r640 = run((640, 480), args.frames, 1)
     r1280 = run((1280, 720), max(50, args.frames // 2), 2)
     km = kmeans_accuracy(max(40, args.frames // 4), 3)
@@ -192,6 +235,14 @@ def main() -> None:
           f"{ac['ms_p50_searching']:.3f} ms median, {ac['ms_p99_searching']:.3f} ms p99 (no search: "
           f"{ac['ms_p50_idle']:.3f} / {ac['ms_p99_idle']:.3f}); one search in line stalled it "
           f"{ac['inline_search_ms_p50']:.0f} ms")
+    sc = rl["score"]
+    print(f"recording-like frames ({rl['frames']} of 640x480, JPEG {rl['jpeg_kb']:.0f} kB, from automatic calibration): "
+          f"JPEG in -> world out {rl['ms_p50']:.3f} ms median, {rl['ms_p99']:.3f} ms p99 (decoded whole: "
+          f"{rl['ms_whole_p50']:.3f} ms; clean renders through the same path: {rl['ms_clean_p50']:.3f} ms)")
+    print(f"  all four found {sc.all_four_pct:.1f}% of frames, {sc.swaps} swaps ({sc.misnamed_frames} misnamed "
+          f"robot-frames), heading {sc.heading_err_deg_p95:.2f} deg p95, ball found {sc.ball_found_pct:.1f}% where "
+          f"visible, false ball {sc.false_ball_pct:.1f}% of frames; robots marked seen {sc.visible_pct:.1f}%; "
+          f"per robot found {', '.join(f'{k} {v:.1f}%' for k, v in sc.found_pct.items())}")
     print(json.dumps({"ms_p50_640": round(r640["ms_p50"], 3), "ms_p99_640": round(r640["ms_p99"], 3),
                       "ms_p50_1280": round(r1280["ms_p50"], 3), "ms_p99_1280": round(r1280["ms_p99"], 3),
                       "kmeans_ms_p50_640": round(r640["kmeans_spots_ms_p50"], 3),
@@ -202,7 +253,13 @@ def main() -> None:
                       "service_peak_rss_mb": svc["service_peak_rss_mb"],
                       "ms_p50_640_autocal_searching": round(ac["ms_p50_searching"], 3),
                       "ms_p99_640_autocal_searching": round(ac["ms_p99_searching"], 3),
-                      "autocal_inline_search_ms": round(ac["inline_search_ms_p50"], 1)}))
+                      "autocal_inline_search_ms": round(ac["inline_search_ms_p50"], 1),
+                      "real_ms_p50": round(rl["ms_p50"], 3), "real_all_four_pct": round(sc.all_four_pct, 2),
+                      "real_swaps": sc.swaps, "real_heading_err_deg_p95": round(sc.heading_err_deg_p95, 3),
+                      "real_ball_found_pct": round(sc.ball_found_pct, 2),
+                      "real_false_ball_pct": round(sc.false_ball_pct, 2),
+                      "real_ms_p99": round(rl["ms_p99"], 3), "real_ms_p50_whole_decode": round(rl["ms_whole_p50"], 3),
+                      "clean_jpeg_ms_p50": round(rl["ms_clean_p50"], 3), "real_frames": rl["frames"]}))
 
 
 if __name__ == "__main__":

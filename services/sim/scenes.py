@@ -157,3 +157,25 @@ def play_sequence(seed: int, seconds: float, roles: dict[str, Role], fps: float 
         truth.stamp_ns = int(round(i * step * 1e9))
         out.append(truth)
     return out
+
+
+def parked_scene(seed: int, seconds: float, dim_at: tuple[float, float], fps: float = 30.0) -> list[GroundTruth]:
+    """A robot parked in the dim corner `dim_at` (blue-green), one parked by the top wall with
+    the ball at rest against its side (yellow-pink, its pink corners a few centimetres from the
+    ball), and two fast robots roaming and spinning round them (their plates comb)."""
+    hw = 1.035 - 0.26
+    return play_sequence(seed, seconds, {
+        "blue-green": Role("park", at=(0.9 * dim_at[0], 0.9 * dim_at[1]), heading=0.7),
+        "yellow-pink": Role("park", at=(0.3, hw), heading=2.0),
+        "yellow-green": Role("roam", speed=100, spin=90),
+        "blue-pink": Role("roam", speed=100, spin=90)}, fps=fps, ball=(0.3, hw - 0.135, 0.0, 0.0),
+        keep_clear_of_ball=True)
+
+
+def washed_scene(seed: int, seconds: float, hot_path: Callable[[float], tuple[float, float]],
+                 fps: float = 30.0) -> list[GroundTruth]:
+    """A robot keeping to a moving point `hot_path(t)` (yellow-green: under a hot spot of the
+    camera, its plate washed out), two chasing the ball and one roaming fast."""
+    return play_sequence(seed, seconds, {
+        "yellow-green": Role("follow", path=hot_path), "blue-pink": Role("chase"),
+        "yellow-pink": Role("chase", speed=90), "blue-green": Role("roam", speed=100, spin=90)}, fps=fps)

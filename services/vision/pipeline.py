@@ -36,7 +36,8 @@ LOOK_FRACTION = 0.5  # a robot looked for by its own colours: S and V at least t
 LOOK_HUE = 10.0  # and hue within this (OpenCV units)
 LOOK_S_FLOOR, LOOK_V_FLOOR = 12, 35
 PLATE_MARGIN_M = 0.0  # plates' spots are looked for up to the pitch outline (a spot is >= 4 cm from a wall)
-BALL_MARGIN_M = 0.12  # the ball's: the goals are 0.10 deep
+BALL_MARGIN_M = 0.015  # the ball's centre up to the outline (it is 2.5 cm inside a wall) ...
+GOAL_DEPTH_M = 0.12  # ... and in the goals (0.10 deep)
 LIFTED_SPACING = 1.25  # a plate this much bigger than its layout is closer to the camera
 
 
@@ -110,19 +111,28 @@ class Vision:
         return self._pitch
 
     def _region_for(self, pitch: Pitch) -> Region:
-        """Where spots can be: plates over the pitch (at plate height, PLATE_MARGIN_M beyond the
-        outline), the ball over the pitch and in the goals (at its height, BALL_MARGIN_M)."""
+        """Where spots can be: plates over the pitch (at plate height, up to the outline), the
+        ball's centre over the pitch and in the goals (at its height): not on the walls and the
+        floor around, whose wood and shadows can take a spot's colour."""
         key = (id(pitch), tuple(pitch.camera.size))
         if self._region is None or self._region[0] != key:
             w, h = pitch.camera.size
+            hl, hw = pitch.length_m / 2, pitch.width_m / 2
+            # the goals: as wide as their posts, GOAL_DEPTH_M deep behind each goal line
+            posts = [float(np.max(np.abs(g[:, 1]))) for g in (pitch.left_goal_m, pitch.right_goal_m) if len(g)]
+            gh = max(posts) + 0.02 if posts else 0.0
+            plate = [(-hl - PLATE_MARGIN_M, hl + PLATE_MARGIN_M, -hw - PLATE_MARGIN_M, hw + PLATE_MARGIN_M)]
+            ball = [(-hl - BALL_MARGIN_M, hl + BALL_MARGIN_M, -hw - BALL_MARGIN_M, hw + BALL_MARGIN_M)]
+            if gh > 0:
+                ball += [(-hl - GOAL_DEPTH_M, -hl, -gh, gh), (hl, hl + GOAL_DEPTH_M, -gh, gh)]
             masks = []
-            for height, grow in ((self.config.plate_height_m, PLATE_MARGIN_M), (BALL_CENTRE_HEIGHT_M, BALL_MARGIN_M)):
-                half = np.array([pitch.length_m / 2 + grow, pitch.width_m / 2 + grow])
-                corners = np.array([[-1, 1], [1, 1], [1, -1], [-1, -1]]) * half
-                edge = np.concatenate([corners[k] + np.linspace(0, 1, 16)[:, None] * (corners[(k + 1) % 4] - corners[k])
-                                       for k in range(4)])
+            for height, boxes in ((self.config.plate_height_m, plate), (BALL_CENTRE_HEIGHT_M, ball)):
                 m = np.zeros((h, w), np.uint8)
-                cv2.fillPoly(m, [np.round(pitch.pitch_to_pixel(edge, height)).astype(np.int32)], 255)
+                for x0, x1, y0, y1 in boxes:
+                    corners = np.array([[x0, y1], [x1, y1], [x1, y0], [x0, y0]])
+                    edge = np.concatenate([corners[k] + np.linspace(0, 1, 16)[:, None] * (corners[(k + 1) % 4] - corners[k])
+                                           for k in range(4)])
+                    cv2.fillPoly(m, [np.round(pitch.pitch_to_pixel(edge, height)).astype(np.int32)], 255)
                 masks.append(m)
             self._region = (key, Region(*masks))
         return self._region[1]

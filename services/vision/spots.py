@@ -166,7 +166,7 @@ class SpotFinder:
             mask = cv2.bitwise_and(bits, b)
             if loose is not None and name in self.lut_relaxed.bits:
                 cv2.bitwise_or(mask, cv2.bitwise_and(loose, self.lut_relaxed.bits[name]), dst=mask)
-            if region is not None:
+            if region is not None and name != "red":
                 cv2.bitwise_and(mask, region.small(name, s, mask.shape), dst=mask)
             contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
             for c in contours:
@@ -189,9 +189,7 @@ class SpotFinder:
                       if loose is not None and names & self.relaxed.keys() else None)
             for name in names:
                 self._measure(hsv, name, x0, y0, area_k, cols, xs, ys, areas, bright)
-        if not cols:
-            return Spots.empty()
-        return _dedupe(Spots(np.array(cols), np.array(xs), np.array(ys), np.array(areas)), self.max_per_colour)
+        return _found(cols, xs, ys, areas, region, self.max_per_colour)
 
     def _find_whole(self, frame_bgr: np.ndarray, region: "Region | None", area_k: float) -> Spots:
         """Small frames (a JPEG decoded at half size, say): one pass at full resolution, the
@@ -213,13 +211,11 @@ class SpotFinder:
             mask = cv2.bitwise_and(bits, b)
             if loose is not None and name in self.lut_relaxed.bits:
                 cv2.bitwise_or(mask, cv2.bitwise_and(loose, self.lut_relaxed.bits[name]), dst=mask)
-            if region is not None:
+            if region is not None and name != "red":
                 cv2.bitwise_and(mask, region.small(name, 1, mask.shape), dst=mask)
             lo_a = self.min_area[name] * area_k
             _contour_blobs(mask, lo_a, lo_a * MAX_AREA_FACTOR, COLOUR_INDEX[name], 0, 0, cols, xs, ys, areas)
-        if not cols:
-            return Spots.empty()
-        return _dedupe(Spots(np.array(cols), np.array(xs), np.array(ys), np.array(areas)), self.max_per_colour)
+        return _found(cols, xs, ys, areas, region, self.max_per_colour)
 
     def _measure(self, hsv: np.ndarray, name: str, x0: int, y0: int, area_k: float,
                  cols: list, xs: list, ys: list, areas: list, bright: np.ndarray | None = None) -> None:
@@ -227,6 +223,24 @@ class SpotFinder:
         loose = (self._np_relaxed.get(name), bright) if bright is not None and name in self._np_relaxed else None
         _blobs(hsv, self._np_boxes[name], lo_a, lo_a * MAX_AREA_FACTOR, COLOUR_INDEX[name], x0, y0, cols, xs, ys, areas,
                loose)
+
+
+def _found(cols: list, xs: list, ys: list, areas: list, region: "Region | None", max_per_colour: int) -> Spots:
+    """The spots measured; red ones whose centre is outside the ball's region dropped (a ball
+    half hidden against a wall keeps its visible half; the wall's own red-brown goes)."""
+    if not cols:
+        return Spots.empty()
+    spots = Spots(np.array(cols), np.array(xs), np.array(ys), np.array(areas))
+    if region is not None:
+        red = spots.colour == COLOUR_INDEX["red"]
+        if red.any():
+            h, w = region.ball.shape
+            xi = np.clip(np.round(spots.x).astype(int), 0, w - 1)
+            yi = np.clip(np.round(spots.y).astype(int), 0, h - 1)
+            keep = ~red | (region.ball[yi, xi] > 0)
+            if not keep.all():
+                spots = Spots(spots.colour[keep], spots.x[keep], spots.y[keep], spots.area[keep])
+    return _dedupe(spots, max_per_colour)
 
 
 class Region:

@@ -204,9 +204,10 @@ class BallTrack:
 
     def offer(self, stamp_ns: int, x: float, y: float) -> bool:
         """A fix of the ball: True if taken, False if held back as pending. A fix farther than
-        the ball can have got to is no velocity: it starts the filter afresh; and while the
-        ball lies at rest it must be confirmed by a second frame first (a ball at rest stays
-        where it is unless it is seen to have gone)."""
+        the ball can have got to since it was last seen (under LONG_GAP_S ago) must be
+        confirmed by a second frame first (a red blob somewhere else for a frame is no ball,
+        and a ball at rest stays where it is unless it is seen to have gone); then it is no
+        velocity: the filter starts afresh from the two fixes."""
         lost = self.since_s(stamp_ns) > LONG_GAP_S
         if not lost:
             px, py = self.predict(stamp_ns)
@@ -214,7 +215,7 @@ class BallTrack:
                 p = self.pending
                 reach = 0.05 + BALL_MAX_SPEED * (stamp_ns - p[0]) * 1e-9 if p is not None else 0.0
                 confirmed = p is not None and math.hypot(x - p[1], y - p[2]) <= reach
-                if self.at_rest and not confirmed:
+                if not confirmed:
                     self.pending = (stamp_ns, x, y)
                     return False
                 # a kick, or the ball was put elsewhere: the velocity starts from the fixes

@@ -54,9 +54,9 @@ def run(size: tuple[int, int], n: int, seed: int) -> dict:
     renderer = Renderer(pitch)
     rng = np.random.default_rng(seed)
     frames = [(t, renderer.render(t, rng).image) for t in (random_truth(rng) for _ in range(n))]
-    vision = Vision(VisionConfig.from_pitch(base))
     ms, pos, head, ok, total, kms = [], [], [], 0, 0, []
     for i, (truth, img) in enumerate(frames):
+        vision = Vision(VisionConfig.from_pitch(base))  # independent scenes: no track carries over
         t0 = time.perf_counter()
         world = vision.process(img, (i + 1) * 33_000_000)
         ms.append((time.perf_counter() - t0) * 1e3)

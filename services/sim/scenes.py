@@ -76,6 +76,7 @@ def play_sequence(seed: int, seconds: float, roles: dict[str, Role], fps: float 
     hl, hw = f.half_length - 0.2, f.half_width - 0.2
     state: dict[str, dict] = {}
     placed: list[tuple[float, float]] = []
+    ball_at = [(ball[0], ball[1])] if ball is not None else []
     for rid in sim.robot_ids:
         role = roles.get(rid, Role("roam"))
         if role.at is not None:
@@ -85,7 +86,8 @@ def play_sequence(seed: int, seconds: float, roles: dict[str, Role], fps: float 
         else:
             while True:
                 x, y = rng.uniform(-hl, hl), rng.uniform(-hw, hw)
-                if all(math.hypot(x - a, y - b) > 0.45 for a, b in placed):
+                if all(math.hypot(x - a, y - b) > 0.45 for a, b in placed + [r.at for r in roles.values() if r.at]) \
+                        and all(math.hypot(x - a, y - b) > 0.3 for a, b in ball_at):
                     break
         placed.append((x, y))
         sim.place_robot(rid, x, y, role.heading if role.at is not None else rng.uniform(-math.pi, math.pi))

@@ -405,7 +405,7 @@ class Vision:
             cands.sort(key=lambda c: math.hypot(c[1] - px, c[2] - py))
         for i, x, y in cands[:1]:
             if bt.offer(stamp_ns, x, y):
-                b.x, b.y, b.vx, b.vy = x, y, bt.filt.vx, bt.filt.vy
+                b.x, b.y, b.vx, b.vy = bt.x, bt.y, bt.vx, bt.vy
                 b.px, b.py = float(spots.x[i]), float(spots.y[i])
                 b.visible, b.imaginary = True, False
                 self.holder = self._nearest_robot(x, y)

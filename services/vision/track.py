@@ -176,31 +176,40 @@ class RobotTrack:
 class BallTrack:
     """The ball across frames: a filter, gating against jumps, and rest."""
 
-    filt: Track = field(default_factory=lambda: Track(q=60.0, r=4e-5, v_max=BALL_MAX_SPEED))
-    x: float = 0.0
+    filt: Track = field(default_factory=lambda: Track(q=3.0, r=4e-5, v_max=BALL_MAX_SPEED))
+    x: float = 0.0  # the ball as reported: the last fix, or where it lies at rest
     y: float = 0.0
     seen_ns: int | None = None
-    still_frames: int = 0  # frames in a row it has been seen at rest
+    still_frames: int = 0  # frames in a row its fixes have stayed within REST_SPREAD_M
     pending: tuple[int, float, float] | None = None  # a far fix waiting for a second frame
+    recent: list[tuple[float, float]] = field(default_factory=list)  # the last REST_FRAMES fixes
 
-    REST_SPEED = 0.05  # m/s
-    REST_FRAMES = 5
+    REST_SPREAD_M = 0.012  # fixes this close together are a ball at rest (noise, not motion)
+    REST_FRAMES = 6
+
+    @property
+    def vx(self) -> float:
+        return 0.0 if self.at_rest else self.filt.vx
+
+    @property
+    def vy(self) -> float:
+        return 0.0 if self.at_rest else self.filt.vy
 
     def since_s(self, stamp_ns: int) -> float:
         return math.inf if self.seen_ns is None else (stamp_ns - self.seen_ns) * 1e-9
 
     @property
     def at_rest(self) -> bool:
-        return self.seen_ns is not None and self.still_frames >= self.REST_FRAMES
+        return self.seen_ns is not None and self.still_frames >= 1
 
     def gate_m(self, stamp_ns: int) -> float:
         dt = min(1.0, self.since_s(stamp_ns))
-        speed = math.hypot(self.filt.vx, self.filt.vy)
+        speed = math.hypot(self.vx, self.vy)
         return 0.05 + (speed + 1.0) * dt + 0.5 * 8.0 * dt * dt
 
     def predict(self, stamp_ns: int) -> tuple[float, float]:
         dt = min(LONG_GAP_S, max(0.0, self.since_s(stamp_ns)))
-        return self.x + self.filt.vx * dt, self.y + self.filt.vy * dt
+        return self.x + self.vx * dt, self.y + self.vy * dt
 
     def offer(self, stamp_ns: int, x: float, y: float) -> bool:
         """A fix of the ball: True if taken, False if held back as pending. A fix farther than
@@ -225,9 +234,16 @@ class BallTrack:
                 self.still_frames = -1  # (moved: not at rest, whatever the new filter says)
         self.pending = None
         self.filt.update(stamp_ns, x, y)
-        self.x, self.y, self.seen_ns = x, y, stamp_ns
-        moving = math.hypot(self.filt.vx, self.filt.vy) >= self.REST_SPEED
-        self.still_frames = 0 if moving else self.still_frames + 1
+        self.seen_ns = stamp_ns
+        if self.still_frames < 0:  # it jumped
+            self.recent.clear()
+        self.recent = (self.recent + [(x, y)])[-self.REST_FRAMES:]
+        mx = sum(p[0] for p in self.recent) / len(self.recent)
+        my = sum(p[1] for p in self.recent) / len(self.recent)
+        still = len(self.recent) == self.REST_FRAMES and all(
+            math.hypot(p[0] - mx, p[1] - my) < self.REST_SPREAD_M for p in self.recent)
+        self.still_frames = self.still_frames + 1 if still and self.still_frames >= 0 else (1 if still else 0)
+        self.x, self.y = (mx, my) if still else (x, y)  # at rest: the mean of its last fixes
         return True
 
     def missed(self) -> None:

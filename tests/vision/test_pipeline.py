@@ -23,11 +23,11 @@ def pitch():
 def test_accuracy_against_ground_truth(pitch, size):
     p = pitch if size == (640, 480) else pitch.for_resolution(*size)
     renderer = Renderer(p, options=RenderOptions(noise_sigma=6.0))
-    vision = Vision(VisionConfig.from_pitch(pitch))
     rng = np.random.default_rng(11)
     pos, head, ball = [], [], []
     for i in range(40):
         truth = random_truth(rng)
+        vision = Vision(VisionConfig.from_pitch(pitch))  # independent scenes: no track carries over
         world = vision.process(renderer.render(truth, rng).image, (i + 1) * 33_000_000)
         found = {(r.team, r.marker): r for r in world.robots}
         for g in truth.robots:

@@ -74,7 +74,8 @@ def build(args: argparse.Namespace) -> Vision:
         pitch = load_pitch(args.pitch, folder)
         min_area = read_min_area(folder, args.pitch)  # min_areaN.txt, saved by the page
     except FileNotFoundError as exc:
-        raise CliError(f"pitch {args.pitch}'s calibration in {folder} is incomplete: no {Path(exc.filename).name}") from None
+        missing = Path(exc.filename).name if exc.filename else str(exc).split()[0]  # (numpy says "<path> not found.")
+        raise CliError(f"pitch {args.pitch}'s calibration in {folder} is incomplete: no {Path(missing).name}") from None
     except (OSError, ValueError, SyntaxError, KeyError, cv2.error) as exc:
         raise CliError(f"cannot read pitch {args.pitch}'s calibration in {folder}: {type(exc).__name__}: {exc}") from None
     kw = {"our_robot": args.our_robot, "camera_id": args.camera_id, "min_area": min_area}

@@ -41,6 +41,9 @@ GOAL_DEPTH_M = 0.12  # ... and in the goals (0.10 deep)
 LIFTED_SPACING = 1.25  # a plate this much bigger than its layout is closer to the camera
 
 
+_REGIONS: dict[tuple, "Region"] = {}  # by camera and pitch geometry: every Vision of one pitch shares them
+
+
 @dataclass
 class VisionConfig:
     pitch: Pitch
@@ -115,7 +118,16 @@ class Vision:
         ball's centre over the pitch and in the goals (at its height): not on the walls and the
         floor around, whose wood and shadows can take a spot's colour."""
         key = (id(pitch), tuple(pitch.camera.size))
-        if self._region is None or self._region[0] != key:
+        if self._region is not None and self._region[0] == key:
+            return self._region[1]
+        cam = pitch.camera
+        geo = (tuple(cam.size), cam.matrix.tobytes(), cam.distortion.tobytes(), cam.rvec.tobytes(), cam.tvec.tobytes(),
+               pitch.length_m, pitch.width_m, pitch.left_goal_m.tobytes(), pitch.right_goal_m.tobytes(),
+               self.config.plate_height_m)
+        cached = _REGIONS.get(geo)
+        if cached is not None:
+            self._region = (key, cached)
+        else:
             w, h = pitch.camera.size
             hl, hw = pitch.length_m / 2, pitch.width_m / 2
             # the goals: as wide as their posts, GOAL_DEPTH_M deep behind each goal line
@@ -134,7 +146,9 @@ class Vision:
                                            for k in range(4)])
                     cv2.fillPoly(m, [np.round(pitch.pitch_to_pixel(edge, height)).astype(np.int32)], 255)
                 masks.append(m)
-            self._region = (key, Region(*masks))
+            if len(_REGIONS) >= 8:
+                _REGIONS.pop(next(iter(_REGIONS)))
+            self._region = (key, _REGIONS.setdefault(geo, Region(*masks)))
         return self._region[1]
 
     # -- the pipeline
@@ -190,7 +204,8 @@ class Vision:
                 tr = self.tracks[ident]
                 prior = tr.predict(stamp_ns) if tr.known else None
                 near = prior is not None and math.hypot(f.x - prior[0], f.y - prior[1]) <= tr.gate_m(stamp_ns)
-                refit = fit_identity(f.spots, *ident, cfg.layout, prior if near else None,
+                # weighted, from the track's prediction when it is near, else from the filters' pose
+                refit = fit_identity(f.spots, *ident, cfg.layout, prior if near else (f.x, f.y, f.heading),
                                      [min(1.0, p.area / a_full) for p in f.spots]) or f
                 recent = tr.since_s(stamp_ns) < TRACK_LOST_S
                 if recent and not near and not (refit.strong and f.filter <= 2):
@@ -271,11 +286,14 @@ class Vision:
         if not len(local):
             return None, spots, metres, bool(mine)
         m = pitch.pixel_to_pitch(local.xy(), cfg.plate_height_m)
-        others = [(g.x, g.y) for g in fits.values()]
-        keep = [k for k in range(len(local)) if math.hypot(m[k, 0] - prior[0], m[k, 1] - prior[1]) < reach
-                and all(math.hypot(m[k, 0] - ox, m[k, 1] - oy) > cfg.layout.block_m * 0.6 for ox, oy in others)
-                and not np.any((spots.colour == local.colour[k]) & (np.abs(spots.x - local.x[k]) < 2.0)
-                               & (np.abs(spots.y - local.y[k]) < 2.0))]  # found by the frame's pass already
+        ok = np.hypot(m[:, 0] - prior[0], m[:, 1] - prior[1]) < reach
+        for g in fits.values():  # not another robot's
+            ok &= np.hypot(m[:, 0] - g.x, m[:, 1] - g.y) > cfg.layout.block_m * 0.6
+        if len(spots):  # nor found by the frame's own pass already
+            same = ((spots.colour[None, :] == local.colour[:, None]) & (np.abs(spots.x[None, :] - local.x[:, None]) < 2.0)
+                    & (np.abs(spots.y[None, :] - local.y[:, None]) < 2.0))
+            ok &= ~same.any(axis=1)
+        keep = np.flatnonzero(ok).tolist()
         if not keep:
             return None, spots, metres, bool(mine)
         base = len(spots)
@@ -336,7 +354,8 @@ class Vision:
         """A whole spot's area in pixels, for the weights: the median of this frame's, or the
         pitch model's when there are few."""
         if len(spots) >= 6:
-            return max(4.0, 0.8 * float(np.median(spots.area)))
+            a = sorted(spots.area.tolist())
+            return max(4.0, 0.8 * a[len(a) // 2])
         r = 0.017 / pitch.camera.metres_per_pixel(self.config.plate_height_m)
         return math.pi * r * r
 

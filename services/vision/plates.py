@@ -381,7 +381,7 @@ def fit_identity(spots: list[PlateSpot], team: str, marker: str, layout: PlateLa
     if prior is not None:
         origin = (centre.x, centre.y) if centre is not None else (prior[0], prior[1])
         fit = _fit_hypothesis(pts, slots, prior[2], origin, gate, gate2)
-        if fit is not None and len(fit[5]) == len(pts) and fit[0] < 2.0 * len(pts):
+        if fit is not None and _settled(fit, pts, slots, gate):
             return _as_fit(team, marker, fit, prior)
     # heading hypotheses: the prior's right-angle turns, and what pairs of spots suggest; each
     # from the centre spot and from the prior's place (the "centre" may be a stray)
@@ -402,9 +402,12 @@ def fit_identity(spots: list[PlateSpot], team: str, marker: str, layout: PlateLa
     if not hyps:  # one spot and no prior: no heading to tell
         return None
     uniq: list[float] = []
-    for h in hyps:
+    bins: set[int] = set()
+    for h in hyps:  # one hypothesis per 10 degrees
         h = _wrap(h)
-        if all(abs(_wrap(h - u)) > 0.17 for u in uniq):
+        b = int(round(h / 0.17)) % 37
+        if b not in bins:
+            bins.add(b)
             uniq.append(h)
     origins = []
     if centre is not None:
@@ -430,6 +433,21 @@ def fit_identity(spots: list[PlateSpot], team: str, marker: str, layout: PlateLa
     if best is None:
         return None
     return _as_fit(team, marker, best[1], None, best[0])
+
+
+def _settled(fit, pts, slots, gate: float) -> bool:
+    """Whether a hypothesis needs no other: every spot it took sits close to its slot, and
+    every spot it left is off the plate (beyond its corners' circle), so no turn of the plate
+    can explain more of them."""
+    cost, x, y, _, _, used, _, _ = fit
+    left = len(pts) - len(used)
+    if cost - left * (gate / SPOT_SIGMA_M) ** 2 > 2.0 * len(used):
+        return False
+    if not left:
+        return True
+    taken = {id(p) for p in used}
+    r2 = (math.hypot(slots[1][1], slots[1][2]) + gate) ** 2
+    return all((x - p.x) ** 2 + (y - p.y) ** 2 > r2 for p, _ in pts if id(p) not in taken)
 
 
 def _as_fit(team: str, marker: str, fit, prior, cost: float | None = None) -> PlateFit:

@@ -240,6 +240,9 @@ class RobotStatus(Message, kw_only=True):
                        ge=0.0, le=1.0) = 1.0
     released: doc(dict[str, NonNeg], "sources that released control -> the seq of the release, as "
                                      "acknowledgement") = field(default_factory=dict)
+    clock_warning: doc(str, "the lab's clocks disagree with this gateway's by more than the freshness bound "
+                            "(measured from the samples' Zenoh timestamps), or a source's every command "
+                            "arrives older than it: who, by how much and what to do; empty when all is well") = ""
 
 
 class StrategyStatus(Message, kw_only=True):
@@ -337,6 +340,8 @@ class Heartbeat(Message, kw_only=True):
     uptime_s: doc(float, "seconds since the instance started") = 0.0
     counters: doc(dict[str, int], "'<topic>.received', '<topic>.dropped', '<topic>.errors', '<topic>.sent' "
                                   "per topic, and received / dropped / errors totals") = field(default_factory=dict)
+    publishes: doc(list[str], "the keys this instance has publishers on (`venus topic list` shows them as live "
+                              "publishers)") = field(default_factory=list)
 
 
 class VisionCalibration(Message, kw_only=True):

@@ -60,7 +60,7 @@ class StrategyConfig:
     world_rate_hz: float = 30.0  # the world's nominal rate
     stale_frames: float = 3.0  # older than this many frames: stop commanding
     # motion (schema units: m/s, rad/s)
-    max_speed_mps: float = 0.6
+    max_speed_mps: float = 1.0  # the robot's top speed straight ahead; the gateway scales down what it cannot do
     max_turn_rps: float = 3.0
     heading_gain: float = 4.0  # turn rate per radian of heading error [1/s]
     lease_ms: int = 250

@@ -236,6 +236,25 @@ def receive_spot(scene: Scene, memory: PlanMemory) -> Point:
     return (-scene.side * 0.4 * g.half_length, memory.receive_side * 0.45 * g.half_width)
 
 
+def shield_heading(scene: Scene) -> float:
+    """The heading that keeps the ball away from the nearest enemies (which then push on our
+    back), leaning towards their goal, and never with the ball towards our own goal line."""
+    me = scene.me
+    near = [e for e in scene.enemies if e is not None and math.dist(me.xy, e.xy) < 0.8]
+    away = [math.atan2(me.y - e.y, me.x - e.x) for e in near]
+    forward = math.atan2(scene.their_goal[1] - me.y, scene.their_goal[0] - me.x)
+    best, score = forward, -1e9
+    for k in range(16):
+        h = -math.pi + k * math.pi / 8
+        s = 0.6 * math.cos(h - forward) + sum(math.cos(h - a) for a in away)
+        mouth_x = me.x + 0.25 * math.cos(h)
+        if abs(mouth_x - scene.own_goal[0]) < 0.35 and abs(me.y + 0.25 * math.sin(h)) < 0.5:
+            s -= 3.0  # the ball over our own goal line: never
+        if s > score:
+            best, score = h, s
+    return best
+
+
 def threatened(scene: Scene) -> bool:
     """The ball is in our half, or rolling towards our end: no time to wait for a pass."""
     b = scene.ball
@@ -260,11 +279,12 @@ def position(state: str) -> Callable:
             # holonomic: travel towards the goal already turned the way the spin kick starts, the
             # ball (and the enemies chasing it) on the far side from the goal
             _, h0 = spin_for(scene, goal, cfg)
+            what = "carry the ball out of the goal's shadows, turned for the kick"
+            if abs(me.x - scene.own_goal[0]) < 0.9:
+                h0, what = shield_heading(scene), "shield the ball: enemies on our back push us on"
             face = (me.x + math.cos(h0), me.y + math.sin(h0))
-            if abs(me.x - scene.own_goal[0]) < 0.9:  # near our own goal the ball faces away from it
-                face = goal
-            return Plan(state, "carry the ball out of the goal's shadows, turned for the kick", terms, face=face,
-                        grabber="close", target=spot, droppable=[f"goal_shadow{k + 1}" for k, _ in by_distance])
+            return Plan(state, what, terms, face=face, grabber="close", target=spot,
+                        droppable=[f"goal_shadow{k + 1}" for k, _ in by_distance])
         if threatened(scene):
             terms = base_terms(scene, cfg) + [block_term("block", scene.own_goal, scene.ball.xy, cfg.fields.goal_block_amp, cfg)]
             return Plan(state, "guard the goal: the free ball is in our half", terms, satisfied=cfg.goal_block_potential,

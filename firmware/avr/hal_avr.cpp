@@ -16,16 +16,31 @@ int16_t hal_serial_read(void) { return (int16_t)Serial.read(); }   // -1 when em
 
 void hal_serial_write(uint8_t c) { Serial.write(c); }
 
+static bool hal_stuck;
+
+bool hal_i2c_stuck(void) { return hal_stuck; }
+
+// Wire sets its timeout flag when a transfer ran into the timeout (and then resets the TWI,
+// since setWireTimeout was asked to): read it once per transfer and clear it.
+static void hal_note_timeout(void)
+{
+  hal_stuck = Wire.getWireTimeoutFlag();
+  if (hal_stuck) { Wire.clearWireTimeoutFlag(); }
+}
+
 bool hal_i2c_write(uint8_t addr, const uint8_t *buf, uint8_t len)
 {
   Wire.beginTransmission(addr);
   Wire.write(buf, len);
-  return Wire.endTransmission() == 0;
+  bool ok = Wire.endTransmission() == 0;
+  hal_note_timeout();
+  return ok;
 }
 
 uint8_t hal_i2c_read(uint8_t addr, uint8_t *buf, uint8_t len)
 {
   uint8_t n = Wire.requestFrom(addr, len);
+  hal_note_timeout();
   uint8_t got = 0;
   while (Wire.available()) {
     int c = Wire.read();

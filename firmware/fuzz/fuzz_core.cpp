@@ -10,8 +10,9 @@
 // previous parser (test/parse_ref.cpp) in both CRC modes: same reply, same message if accepted.
 // Besides the sanitizers, three invariants are checked and trap when broken:
 //   - every reply byte is one of protocol.json's reply codes;
-//   - exactly one reply per line: a terminated non-blank line (or an overflowing one) gets one,
-//     a blank one none;
+//   - one reply per line: a terminated non-blank line (or an overflowing one) gets one, a blank
+//     one none; except an I or Y query, which may get none (the original format's silence about
+//     a running motor);
 //   - every I2C write is a well-formed motor-board order, the light setup or a T byte.
 #include <stdint.h>
 #include <stdio.h>
@@ -35,17 +36,36 @@ const char REPLIES[] = {PROTO_REPLY_DONE, PROTO_REPLY_NO, PROTO_REPLY_UNKNOWN, P
 struct line_model {
   size_t len = 0;
   bool blank = true;
-  size_t expected = 0;
+  size_t expected = 0;        // at most this many replies
+  size_t silent_ok = 0;       // of which this many may be missing (I/Y queries)
+  char first = 0;             // the line's first token's first byte
+  uint8_t first_len = 0;      // and its length so far (2 means "longer than one byte")
+  bool in_first = false;
   void feed(uint8_t c)
   {
     if (c == '\r' || c == '\n') {
-      if (len > PROTO_LINE_MAX || (len > 0 && !blank)) { expected++; }
+      if (len > PROTO_LINE_MAX || (len > 0 && !blank)) {
+        expected++;
+        if (len <= PROTO_LINE_MAX && first_len == 1 && (first == 'I' || first == 'Y')) { silent_ok++; }
+      }
       len = 0;
       blank = true;
+      first = 0;
+      first_len = 0;
+      in_first = false;
       return;
     }
     len++;
-    if (c != ' ' && c != '\t') { blank = false; }
+    bool sep = c == ' ' || c == '\t';
+    if (!sep && blank) {
+      first = (char)c;
+      in_first = true;
+    } else if (!sep && in_first && first_len < 2) {
+      first_len++;
+    }
+    if (sep) { in_first = false; }
+    if (!sep && in_first && first_len == 0) { first_len = 1; }
+    if (!sep) { blank = false; }
   }
 };
 
@@ -79,7 +99,7 @@ void check_events()
     if (e == "stopall") { continue; }
     if (sscanf(e.c_str(), "float %d%1s", &m, tail) == 1 && m >= 0 && m < PROTO_MOTOR_COUNT) { continue; }
     if (sscanf(e.c_str(), "motor %d %d%1s", &m, &p, tail) == 2 && m >= 0 && m < PROTO_MOTOR_COUNT &&
-        p >= -100 && p <= 100 && p != 0) { continue; }
+        p >= -100 && p <= 100) { continue; }   // 0: the original format's run at 0
     if (e == "i2c 57 43 18 03") { continue; }
     if (strncmp(e.c_str(), "i2c 69 ", 7) == 0 && e.size() == 9) { continue; }
     fprintf(stderr, "unexpected I2C write: %s\n", e.c_str());
@@ -125,8 +145,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         break;
     }
     check_events();
-    if (replies != model.expected) {
-      fprintf(stderr, "%zu replies for %zu lines\n", replies, model.expected);
+    if (replies > model.expected || replies + model.silent_ok < model.expected) {
+      fprintf(stderr, "%zu replies for %zu lines (%zu queries)\n", replies, model.expected, model.silent_ok);
       __builtin_trap();
     }
   }

@@ -149,6 +149,8 @@ uint8_t hal_i2c_read(uint8_t addr, uint8_t *buf, uint8_t len)
   return emu_i2c_read(&boards, addr, buf, len);
 }
 
+bool hal_i2c_stuck(void) { return false; }   // the emulated bus never hangs (simavr's can: `bus hold`)
+
 int main(int argc, char **argv)
 {
   bool hold = true;

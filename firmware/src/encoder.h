@@ -25,4 +25,21 @@ uint32_t enc_progress(const enc_mark_t *m);
 int32_t enc_total(uint8_t motor);
 uint16_t enc_errors(void);                   // reads that came back short (diagnostics)
 
+// An encoder-bounded move's end (R, a rotary job): the encoder mean reaching its units, or a
+// sign that it never will. A dead encoder board or wheels that cannot turn leave the counts
+// where they are; so the move also ends when the counts have not moved for
+// PROTO_ROTARY_STALL_MS, and in any case after PROTO_ROTARY_BOUND_BASE_MS +
+// units * PROTO_ROTARY_BOUND_MS_PER_UNIT (a mean of at least 100 units/s with the defaults).
+enum enc_guard_state_t { ENC_GUARD_RUNNING = 0, ENC_GUARD_REACHED, ENC_GUARD_STALLED, ENC_GUARD_TIMEOUT };
+struct enc_guard_t {
+  enc_mark_t from;
+  uint32_t goal;        // 4 * units, against enc_progress
+  uint32_t best;        // the most progress seen
+  uint32_t moved_at;    // board ms it last grew
+  uint32_t deadline;    // board ms of the time bound
+};
+void enc_guard_start(enc_guard_t *g, uint32_t units, uint32_t now);
+uint8_t enc_guard_check(enc_guard_t *g, uint32_t now);   // enc_guard_state_t
+uint16_t enc_guard_trips(void);              // moves ended by a stall or the time bound
+
 #endif

@@ -2,6 +2,7 @@
 #include "exec.h"
 #include "jobs.h"
 #include "light.h"
+#include "mboard.h"
 #include "motor.h"
 #include "parse.h"
 #include "proto_codes.h"
@@ -15,7 +16,13 @@ void exec_init(void)
 {
   exec_seq = -1;
   exec_crc = false;
+  mboard_set_original(true);
 }
+
+// In the original format (what the original PC software speaks) a query about a running motor
+// gets no reply at all, as from the original firmware: its PC waits for a move's end by
+// resending I until one comes. CRC mode answers N.
+static char exec_busy(void) { return exec_crc ? PROTO_REPLY_NO : 0; }
 
 bool exec_crc_mode(void) { return exec_crc; }
 int8_t exec_last_seq(void) { return exec_seq; }
@@ -53,7 +60,7 @@ static char exec_run(const parse_msg_t *m, uint32_t now)
       return PROTO_REPLY_DONE;
     case PARSE_CMD_MOVE_ROTARY:
       exec_pairs(m, MOTOR_ROTARY, 0);
-      motor_rotary_start((uint32_t)m->fixed[0]);
+      motor_rotary_start((uint32_t)m->fixed[0], now);
       return PROTO_REPLY_DONE;
     case PARSE_CMD_MOVE_FOREVER:
       exec_pairs(m, MOTOR_FOREVER, 0);
@@ -63,12 +70,14 @@ static char exec_run(const parse_msg_t *m, uint32_t now)
       jobs_clear();
       return PROTO_REPLY_DONE;
     case PARSE_CMD_IDLE:
-      return (motor_all_idle() && !jobs_busy()) ? PROTO_REPLY_DONE : PROTO_REPLY_NO;
+      return (motor_all_idle() && !jobs_busy()) ? PROTO_REPLY_DONE : exec_busy();
     case PARSE_CMD_MOTOR_IDLE:
-      return motor_mode((uint8_t)m->fixed[0]) == MOTOR_IDLE ? PROTO_REPLY_DONE : PROTO_REPLY_NO;
+      return motor_mode((uint8_t)m->fixed[0]) == MOTOR_IDLE ? PROTO_REPLY_DONE : exec_busy();
     case PARSE_CMD_HANDSHAKE:
       exec_seq = -1;
       exec_crc = m->nfixed > 0 && m->fixed[0] == 1;
+      mboard_set_original(!exec_crc);
+      wdog_set_default(exec_crc);
       return PROTO_REPLY_DONE;
     case PARSE_CMD_LIGHT: {
       uint8_t v;
@@ -96,6 +105,7 @@ static char exec_msg(char r, const parse_msg_t &m, uint32_t now);
 char exec_line(const char *buf, uint8_t len, uint32_t now)
 {
   parse_msg_t m;
+  m.cmd = PARSE_CMD_COUNT;
   char r = parse_line(buf, len, exec_crc, &m);
   return exec_msg(r, m, now);
 }
@@ -103,6 +113,7 @@ char exec_line(const char *buf, uint8_t len, uint32_t now)
 char exec_tokens(const char *buf, parse_tok_t *tok, uint32_t now)
 {
   parse_msg_t m;
+  m.cmd = PARSE_CMD_COUNT;   // the parser names the command once it has read the letter
   char r = parse_tokens(buf, tok, exec_crc, &m);
   return exec_msg(r, m, now);
 }
@@ -111,13 +122,20 @@ char exec_tokens(const char *buf, parse_tok_t *tok, uint32_t now)
 static char exec_msg(char r, const parse_msg_t &m, uint32_t now)
 {
   if (r == PARSE_EMPTY) { return 0; }
-  if (r != PARSE_OK) { return r; }
+  if (r != PARSE_OK) {
+    // The original firmware stopped on any S line, whatever followed the letter (`S 12 0`):
+    // in the original format a stop is never refused. CRC mode checks it like any line.
+    if (!exec_crc && m.cmd == PARSE_CMD_STOP && r != PROTO_REPLY_UNKNOWN) {
+      motor_stop_all();
+      jobs_clear();
+      wdog_feed(now);
+      return PROTO_REPLY_DONE;
+    }
+    return r;
+  }
   if (m.seq >= 0 && m.seq == exec_seq) { return PROTO_REPLY_DONE; }   // resend: ack only
   r = exec_run(&m, now);
-  bool changes_state = m.seq >= 0 || m.cmd == PARSE_CMD_TRANSFER;
-  if (r == PROTO_REPLY_DONE && changes_state) {
-    if (m.seq >= 0) { exec_seq = m.seq; }
-    wdog_feed(now);
-  }
+  wdog_feed(now);   // a line that passed its checks: the host is there (wdog.h)
+  if (m.seq >= 0 && r == PROTO_REPLY_DONE) { exec_seq = m.seq; }
   return r;
 }

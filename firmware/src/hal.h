@@ -1,6 +1,6 @@
 // hal.h - the only door between the portable core and the world.
 //
-// The core (everything in src/) calls these five functions and nothing else that touches
+// The core (everything in src/) calls these six functions and nothing else that touches
 // hardware. Three builds implement them: avr/hal_avr.cpp (Arduino Uno: HardwareSerial + Wire),
 // host/hal_host.cpp (a pty and emulated boards, for venus_host) and test/fake_hal.cpp (an
 // in-memory clock, serial queue and boards for GoogleTest and the fuzzer). Link-time
@@ -26,5 +26,10 @@ bool hal_i2c_write(uint8_t addr, const uint8_t *buf, uint8_t len);
 
 // I2C master read of len bytes. Returns how many arrived (0 when the device did not answer).
 uint8_t hal_i2c_read(uint8_t addr, uint8_t *buf, uint8_t len);
+
+// True when the last hal_i2c_write/hal_i2c_read was aborted by the bus timeout (the bus is held
+// low: nothing answered at all), as opposed to a device that said NACK. The core then leaves
+// the bus alone for a while (bus.h).
+bool hal_i2c_stuck(void);
 
 #endif

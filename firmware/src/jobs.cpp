@@ -9,7 +9,7 @@ static uint8_t jobs_count;       // queued, not counting the running one (which 
 static bool jobs_running;
 static job_t jobs_cur;
 static uint32_t jobs_start;      // board ms the running job began
-static enc_mark_t jobs_from;
+static enc_guard_t jobs_guard;   // a rotary job's end (encoder.h)
 
 void jobs_init(void)
 {
@@ -52,7 +52,7 @@ static void jobs_start_next(uint32_t now)
   for (uint8_t m = 0; m < PROTO_MOTOR_COUNT; m++) {
     if (mask & (1u << m)) { motor_set(m, jobs_cur.power[m], MOTOR_JOB, 0); }
   }
-  enc_mark(&jobs_from);
+  enc_guard_start(&jobs_guard, jobs_cur.amount, now);
   jobs_start = now;
   jobs_running = true;
 }
@@ -61,7 +61,7 @@ static bool jobs_done(uint32_t now)
 {
   if (jobs_cur.kind != JOB_PAUSE && !motor_any(MOTOR_JOB)) { return true; }
   if (jobs_cur.kind == JOB_ROTARY) {
-    return enc_progress(&jobs_from) >= (uint32_t)jobs_cur.amount * PROTO_DRIVE_MOTORS;
+    return enc_guard_check(&jobs_guard, now) != ENC_GUARD_RUNNING;
   }
   return now - jobs_start >= jobs_cur.amount;
 }

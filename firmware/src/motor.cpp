@@ -11,8 +11,8 @@ struct motor_t {
 
 static motor_t motors[PROTO_MOTOR_COUNT];
 static bool motor_rotary_on;
-static uint32_t motor_rotary_goal;    // 4 * units: compared with enc_progress, a sum of four
-static enc_mark_t motor_rotary_from;
+static enc_guard_t motor_rotary;
+static uint32_t motor_resync_at;      // board ms of the next try to send the whole state again
 
 void motor_init(void)
 {
@@ -22,6 +22,7 @@ void motor_init(void)
     motors[i].deadline = 0;
   }
   motor_rotary_on = false;
+  motor_resync_at = 0;
   mboard_queue_init();
 }
 
@@ -52,11 +53,28 @@ void motor_stop_all(void)
   motor_rotary_on = false;
 }
 
-void motor_rotary_start(uint32_t units)
+void motor_rotary_start(uint32_t units, uint32_t now)
 {
-  enc_mark(&motor_rotary_from);
-  motor_rotary_goal = units * PROTO_DRIVE_MOTORS;
+  enc_guard_start(&motor_rotary, units, now);
   motor_rotary_on = true;
+}
+
+// A motor-board write failed (bus stuck, board not answering): the board may not do what the
+// scheduler believes. Send the whole state again, at most every PROTO_BUS_RETRY_MS, until a
+// complete send goes through: a stop-all when nothing runs, else each motor's run or float.
+static void motor_resync(uint32_t now)
+{
+  if (!mboard_out_of_sync() || mboard_pending() || (int32_t)(now - motor_resync_at) < 0) { return; }
+  motor_resync_at = now + PROTO_BUS_RETRY_MS;
+  mboard_sent();
+  if (motor_all_idle()) {
+    mboard_queue_stop_all();
+    return;
+  }
+  for (uint8_t i = 0; i < PROTO_MOTOR_COUNT; i++) {
+    if (motors[i].mode == MOTOR_IDLE) { mboard_queue_float(i); }
+    else { mboard_queue_run(i, motors[i].power); }
+  }
 }
 
 void motor_tick(uint32_t now)
@@ -69,8 +87,10 @@ void motor_tick(uint32_t now)
   if (motor_rotary_on) {
     // Every R motor was taken over by a later command: nothing is left to stop.
     if (!motor_any(MOTOR_ROTARY)) { motor_rotary_on = false; }
-    else if (enc_progress(&motor_rotary_from) >= motor_rotary_goal) { motor_stop_all(); }
+    else if (enc_guard_check(&motor_rotary, now) != ENC_GUARD_RUNNING) { motor_stop_all(); }
   }
+  mboard_flush();
+  motor_resync(now);
   mboard_flush();
 }
 

@@ -13,7 +13,8 @@
 // motor-board order (mboard.h); motor_flush() writes the queued orders, in order. The main loop
 // flushes right after a line's reply byte, so the reply does not wait for the I2C transfers;
 // motor_tick (and jobs_tick, wdog_tick) flush before returning, so what they stop is stopped in
-// the same pass.
+// the same pass. When a motor-board write failed (mboard.h), motor_tick sends the whole state
+// again until it goes through: a stop that met a stuck bus is delivered when the bus is back.
 #ifndef MOTOR_H
 #define MOTOR_H
 
@@ -29,8 +30,9 @@ void motor_float(uint8_t motor);
 void motor_stop_all(void);                   // stop-all byte, every motor IDLE, R cancelled
 void motor_flush(void);                      // write the queued motor-board orders now
 // Start R's stop condition for the motors just set ROTARY: stop when the mean of
-// |counts since now| over motors 0..3 reaches units.
-void motor_rotary_start(uint32_t units);
+// |counts since now| over motors 0..3 reaches units, or when the counts stall or the move
+// outlasts its time bound (encoder.h: enc_guard_t).
+void motor_rotary_start(uint32_t units, uint32_t now);
 void motor_tick(uint32_t now);               // flushes before it returns
 
 uint8_t motor_mode(uint8_t motor);

@@ -1,5 +1,6 @@
 // venus.cpp - see venus.h.
 #include "venus.h"
+#include "bus.h"
 #include "encoder.h"
 #include "exec.h"
 #include "hal.h"
@@ -17,6 +18,7 @@ void venus_boot(void)
 {
   uint32_t now = hal_millis();
   line_init(&venus_line);
+  bus_init();
   exec_init();
   motor_init();
   jobs_init();

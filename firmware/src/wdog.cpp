@@ -16,13 +16,14 @@ void wdog_init(uint32_t now)
 }
 
 void wdog_set(uint32_t ms) { wdog_ms = ms; }
+void wdog_set_default(bool crc_mode) { wdog_ms = crc_mode ? PROTO_WDOG_CRC_DEFAULT_MS : PROTO_WDOG_DEFAULT_MS; }
 uint32_t wdog_timeout(void) { return wdog_ms; }
 void wdog_feed(uint32_t now) { wdog_last = now; }
 uint16_t wdog_trips(void) { return wdog_count; }
 
 bool wdog_tick(uint32_t now)
 {
-  if (now - wdog_last < wdog_ms || !motor_any(MOTOR_FOREVER)) { return false; }
+  if (now - wdog_last < wdog_ms || (motor_all_idle() && !jobs_busy())) { return false; }
   motor_stop_all();
   jobs_clear();
   motor_flush();        // the stop-all goes out now, not after some later reply

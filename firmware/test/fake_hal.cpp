@@ -14,6 +14,9 @@ static std::vector<std::string> trace;
 static emu_boards_t emu;
 static bool nack[128];
 static uint32_t writes;
+static bool bus_held;
+static bool stuck_last;
+static uint32_t bus_timeout_ms = 3;
 
 void reset()
 {
@@ -25,6 +28,9 @@ void reset()
   emu_init(&emu);
   for (bool &n : nack) { n = false; }
   writes = 0;
+  bus_held = false;
+  stuck_last = false;
+  bus_timeout_ms = 3;
 }
 
 void set_ms(uint32_t ms) { now_ms = ms; }
@@ -36,6 +42,11 @@ std::vector<std::string> take_events() { std::vector<std::string> e; e.swap(even
 std::vector<std::string> take_trace() { std::vector<std::string> t; t.swap(trace); return t; }
 emu_boards_t &boards() { return emu; }
 void set_nack(uint8_t addr, bool n) { nack[addr & 127] = n; }
+void hold_bus(bool held, uint32_t timeout_ms)
+{
+  bus_held = held;
+  bus_timeout_ms = timeout_ms;
+}
 uint32_t i2c_writes() { return writes; }
 
 Board::Board()
@@ -80,9 +91,17 @@ void hal_serial_write(uint8_t c)
   fake::trace.push_back(std::string("tx ") + (char)c);
 }
 
+bool hal_i2c_stuck(void) { return fake::stuck_last; }
+
 bool hal_i2c_write(uint8_t addr, const uint8_t *buf, uint8_t len)
 {
   fake::writes++;
+  fake::stuck_last = fake::bus_held;
+  if (fake::bus_held) {   // nothing answers: the transfer runs into the timeout
+    fake::now_ms += fake::bus_timeout_ms;
+    fake::trace.push_back("timeout " + std::to_string(addr));
+    return false;
+  }
   if (fake::nack[addr & 127]) { return false; }
   char ev[EMU_EVENT_MAX];
   emu_i2c_write(&fake::emu, addr, buf, len, ev, sizeof ev);
@@ -94,6 +113,12 @@ bool hal_i2c_write(uint8_t addr, const uint8_t *buf, uint8_t len)
 uint8_t hal_i2c_read(uint8_t addr, uint8_t *buf, uint8_t len)
 {
   fake::trace.push_back("read " + std::to_string(addr));
+  fake::stuck_last = fake::bus_held;
+  if (fake::bus_held) {
+    fake::now_ms += fake::bus_timeout_ms;
+    fake::trace.push_back("timeout " + std::to_string(addr));
+    return 0;
+  }
   if (fake::nack[addr & 127]) { return 0; }
   return emu_i2c_read(&fake::emu, addr, buf, len);
 }

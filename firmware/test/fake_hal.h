@@ -24,6 +24,9 @@ std::vector<std::string> take_events();       // one entry per I2C write, as on 
 std::vector<std::string> take_trace();
 emu_boards_t &boards();
 void set_nack(uint8_t addr, bool nack);       // make a device ignore its address
+// Hold the bus low: every transfer then fails after timeout_ms of board time (the clock jumps,
+// as loop() would be held), and hal_i2c_stuck() says so.
+void hold_bus(bool held, uint32_t timeout_ms = 3);
 uint32_t i2c_writes();
 
 // A booted board driven by hand: the tests' and the vectors' view of the firmware.

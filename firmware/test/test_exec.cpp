@@ -1,6 +1,7 @@
 // test_exec.cpp - executor and main loop: seq bookkeeping, bus errors, boot, loop behaviour.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -10,6 +11,7 @@
 #include "fake_hal.h"
 #include "mboard.h"
 #include "motor.h"
+#include "proto_codes.h"
 #include "venus.h"
 #include "wdog.h"
 
@@ -215,8 +217,8 @@ TEST(Loop, SchedulerStopsAreWrittenInTheirOwnPass)
   fake::set_ms(100);
   venus_poll();                                   // M's deadline
   EXPECT_EQ(trace(), (Events{"float 0"}));
-  fake::set_ms(600);
-  venus_poll();                                   // V unfed for 500 ms: the watchdog
+  fake::set_ms(PROTO_WDOG_DEFAULT_MS + 100);
+  venus_poll();                                   // V unfed for the watchdog time
   EXPECT_EQ(trace(), (Events{"stopall"}));
   b.send("J 3 172 0 100 2 70\r");
   EXPECT_EQ(trace(), (Events{"tx D", "motor 2 70"}));   // the job starts in the pass
@@ -254,4 +256,66 @@ TEST(Loop, GarbageNeverMovesAMotor)
     EXPECT_TRUE(e.rfind("motor", 0) == 0 || e.rfind("float", 0) == 0 || e == "stopall" ||
                 e.rfind("i2c 69", 0) == 0) << e;
   }
+}
+
+TEST(Bus, AHeldBusNeverHoldsTheLoopLongerThanOneTimeout)
+{
+  // The issue: encoder reads every 5 ms and A/T before their reply each ran into the 3 ms Wire
+  // timeout on a stuck bus, several a pass, longer than the 128-byte receive buffer (11 ms of
+  // bytes at 115200) lasts. With the bus held, one pass of loop() costs at most one timeout,
+  // at most one in PROTO_BUS_RETRY_MS, and every line still gets its reply.
+  fake::Board b;
+  EXPECT_EQ(b.send("V 0 50 0 50\r"), "D");
+  trace();
+  fake::hold_bus(true, 3);
+  uint32_t worst = 0, timeouts = 0, start = fake::ms();
+  std::string replies;
+  for (int i = 0; i < 400; i++) {
+    if (i % 5 == 0) { fake::feed("A 10\rT 7\rV " + std::to_string(1 + i / 5 % 9) + " 50 0 50\r"); }
+    uint32_t t0 = fake::ms();
+    venus_poll();
+    fake::set_ms(fake::ms() + 1);
+    worst = std::max(worst, fake::ms() - t0 - 1);
+    replies += fake::take_tx();
+  }
+  for (const std::string &e : trace()) { timeouts += e.rfind("timeout", 0) == 0; }
+  EXPECT_LE(worst, 3u);                                   // one timeout a pass, at most
+  EXPECT_LE(timeouts, (fake::ms() - start) / PROTO_BUS_RETRY_MS + 1);
+  EXPECT_EQ(replies.size(), 3u * 80u);                    // every line answered
+  EXPECT_EQ(replies.find_first_not_of("DE"), std::string::npos);
+  fake::hold_bus(false);
+}
+
+TEST(Bus, AStopThatMetAHeldBusGoesOutWhenTheBusIsBack)
+{
+  fake::Board b;
+  EXPECT_EQ(b.send("V 0 50 0 50\r"), "D");
+  trace();
+  fake::hold_bus(true, 3);
+  EXPECT_EQ(b.send("S 1 0\r"), "D");                     // acked: the board knows what it owes
+  b.run_ms(30);
+  for (const std::string &e : trace()) {   // nothing reaches the motor board while the bus is held
+    EXPECT_TRUE(e.rfind("stopall", 0) != 0 && e.rfind("motor", 0) != 0 && e.rfind("float", 0) != 0) << e;
+  }
+  fake::hold_bus(false);
+  b.run_ms(PROTO_BUS_RETRY_MS + 5);
+  Events after = trace();
+  ASSERT_FALSE(after.empty());
+  EXPECT_NE(std::find(after.begin(), after.end(), "stopall"), after.end());
+  b.run_ms(50);
+  for (const std::string &e : trace()) { EXPECT_NE(e, "stopall") << "sent once, not for ever"; }
+}
+
+TEST(Bus, AWatchdogStopDuringAHeldBusIsDeliveredToo)
+{
+  fake::Board b;
+  EXPECT_EQ(b.send("V 0 50 0 50\r"), "D");
+  trace();
+  fake::hold_bus(true, 3);
+  b.run_ms(PROTO_WDOG_DEFAULT_MS + 20);
+  EXPECT_EQ(wdog_trips(), 1u);
+  fake::hold_bus(false);
+  b.run_ms(PROTO_BUS_RETRY_MS + 5);
+  Events after = trace();
+  EXPECT_NE(std::find(after.begin(), after.end(), "stopall"), after.end());
 }

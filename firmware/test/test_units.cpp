@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "bus.h"
 #include "encoder.h"
 #include "fake_hal.h"
 #include "jobs.h"
@@ -15,6 +16,7 @@ using Events = std::vector<std::string>;
 
 TEST(MotorBoard, RunBytes)
 {
+  mboard_set_original(false);                   // CRC mode's bytes
   uint8_t b[2];
   ASSERT_EQ(mboard_encode_run(0, 100, b), 2);
   EXPECT_EQ(b[0], 0 << 5 | 24 | 2 << 1);
@@ -29,9 +31,31 @@ TEST(MotorBoard, RunBytes)
   EXPECT_EQ(b[0], 2 << 5 | 16);                 // power 0 is a float
 }
 
+TEST(MotorBoard, OriginalFormatWritesTheOriginalBytes)
+{
+  // The original firmware (SDPArduino) wrote Wire.write(int(power * 2.55)) with the Uno's
+  // 32-bit double, and ran a motor at 0 rather than floating it. Every power, both signs.
+  mboard_set_original(true);
+  for (int p = -100; p <= 100; p++) {
+    uint8_t b[2];
+    ASSERT_EQ(mboard_encode_run(1, (int8_t)p, b), 2) << p;
+    volatile float scale = 2.55f;                // the AVR's double is this float
+    int mag = p < 0 ? -p : p;
+    EXPECT_EQ(b[1], (uint8_t)(int)((float)mag * scale)) << p;
+    EXPECT_EQ(b[0], 1 << 5 | 24 | (p < 0 ? 3 : 2) << 1) << p;
+  }
+  uint8_t b[2];
+  mboard_encode_run(0, 50, b);
+  EXPECT_EQ(b[1], 127);                         // int(127.5): one below CRC mode's 128
+  mboard_set_original(false);
+  mboard_encode_run(0, 50, b);
+  EXPECT_EQ(b[1], 128);
+}
+
 TEST(MotorBoard, EveryPowerRoundTripsThroughTheDecoder)
 {
   fake::reset();
+  mboard_set_original(false);
   for (int p = -100; p <= 100; p++) {
     mboard_run(1, (int8_t)p);
     Events e = fake::take_events();
@@ -141,6 +165,7 @@ class Sched : public ::testing::Test {
   void SetUp() override
   {
     fake::reset();
+    bus_init();
     motor_init();
     enc_init(0);
     jobs_init();
@@ -187,7 +212,7 @@ TEST_F(Sched, TimedDeadlineAcrossTheClockWrap)
 TEST_F(Sched, RotaryUsesTheMeanOfAbsoluteCounts)
 {
   for (uint8_t m = 0; m < 4; m++) { motor_set(m, (int8_t)(m % 2 ? -60 : 60), MOTOR_ROTARY, 0); }
-  motor_rotary_start(50);
+  motor_rotary_start(50, 0);
   motor_flush();
   fake::take_events();
   fake::boards().enc_pending[0] = 100;        // one wheel alone: mean 25
@@ -203,7 +228,7 @@ TEST_F(Sched, RotaryUsesTheMeanOfAbsoluteCounts)
 TEST_F(Sched, RotaryCancelledWhenItsMotorsAreTakenOver)
 {
   motor_set(0, 60, MOTOR_ROTARY, 0);
-  motor_rotary_start(10);
+  motor_rotary_start(10, 0);
   motor_set(0, 30, MOTOR_FOREVER, 0);
   tick(5);
   fake::boards().enc_pending[0] = 100;
@@ -214,22 +239,74 @@ TEST_F(Sched, RotaryCancelledWhenItsMotorsAreTakenOver)
   EXPECT_EQ(motor_mode(0), MOTOR_FOREVER);
 }
 
-TEST_F(Sched, WatchdogStopsForeverMotorsOnly)
+TEST_F(Sched, WatchdogStopsEveryMotion)
 {
-  motor_set(0, 60, MOTOR_TIMED, 10000);
-  wdog_feed(0);
-  tick(600);
-  EXPECT_EQ(motor_mode(0), MOTOR_TIMED);       // no V motor: nothing to watch
-  motor_set(1, 60, MOTOR_FOREVER, 0);
+  // A timed motor, a V motor, a job: each is stopped when nothing fed the watchdog for its time.
+  const uint8_t modes[3] = {MOTOR_TIMED, MOTOR_FOREVER, MOTOR_ROTARY};
+  uint32_t t = 0;
+  for (uint8_t k = 0; k < 3; k++) {
+    motor_set(k, 60, modes[k], t + 100000);
+    motor_flush();
+    fake::take_events();
+    wdog_feed(t);
+    tick(t + PROTO_WDOG_DEFAULT_MS - 1);
+    EXPECT_EQ(motor_mode(k), modes[k]) << (int)k;
+    tick(t + PROTO_WDOG_DEFAULT_MS);
+    EXPECT_EQ(fake::take_events(), (Events{"stopall"})) << (int)k;
+    EXPECT_TRUE(motor_all_idle());
+    EXPECT_EQ(wdog_trips(), k + 1u);
+    t += 2 * PROTO_WDOG_DEFAULT_MS;
+  }
+  job_t j = {JOB_TIMED, 1u << 3, 60000, {0, 0, 0, 40, 0, 0}};
+  ASSERT_TRUE(jobs_push(&j));
+  wdog_feed(t);
+  tick(t);
+  tick(t + PROTO_WDOG_DEFAULT_MS);
+  EXPECT_FALSE(jobs_busy());
+  EXPECT_TRUE(motor_all_idle());
+  tick(t + 10 * PROTO_WDOG_DEFAULT_MS);         // nothing runs: nothing to stop, no trip
+  EXPECT_EQ(wdog_trips(), 4u);
+}
+
+TEST_F(Sched, RotaryEndsWhenItStallsOrOutlastsItsBound)
+{
+  wdog_set(60000);                             // the watchdog is not what this is about
+  // stall: no progress for PROTO_ROTARY_STALL_MS
+  motor_set(0, 50, MOTOR_ROTARY, 0);
+  motor_rotary_start(100, 0);
   motor_flush();
   fake::take_events();
-  wdog_feed(600);
-  tick(1099);
-  EXPECT_EQ(motor_mode(1), MOTOR_FOREVER);
-  tick(1100);
+  tick(PROTO_ROTARY_STALL_MS - 1);
+  EXPECT_EQ(motor_mode(0), MOTOR_ROTARY);
+  tick(PROTO_ROTARY_STALL_MS);
   EXPECT_EQ(fake::take_events(), (Events{"stopall"}));
-  EXPECT_TRUE(motor_all_idle());
-  EXPECT_EQ(wdog_trips(), 1u);
+  // the time bound: creeping one count at a time, never stalled, never there
+  uint32_t t0 = 1000;
+  motor_set(0, 50, MOTOR_ROTARY, 0);
+  motor_rotary_start(100, t0);
+  motor_flush();
+  fake::take_events();
+  uint32_t bound = PROTO_ROTARY_BOUND_BASE_MS + 100 * PROTO_ROTARY_BOUND_MS_PER_UNIT;
+  uint32_t t = t0;
+  for (; t < t0 + bound; t++) {
+    if ((t - t0) % 100 == 0) { fake::boards().enc_pending[0] += 1; }
+    tick(t);
+    ASSERT_EQ(motor_mode(0), MOTOR_ROTARY) << t - t0;
+  }
+  tick(t);
+  EXPECT_EQ(fake::take_events(), (Events{"stopall"}));
+  EXPECT_EQ(enc_guard_trips(), 2u);
+}
+
+TEST_F(Sched, WatchdogDefaultsFollowTheFormat)
+{
+  EXPECT_EQ(wdog_timeout(), PROTO_WDOG_DEFAULT_MS);
+  wdog_set_default(true);
+  EXPECT_EQ(wdog_timeout(), PROTO_WDOG_CRC_DEFAULT_MS);
+  wdog_set(800);
+  EXPECT_EQ(wdog_timeout(), 800u);
+  wdog_set_default(false);
+  EXPECT_EQ(wdog_timeout(), PROTO_WDOG_DEFAULT_MS);
 }
 
 TEST_F(Sched, WatchdogTimeoutIsSettableAndDropsJobs)
@@ -273,7 +350,7 @@ TEST_F(Sched, EachSchedulerWritesBeforeItReturns)
   fake::take_events();
   motor_tick(10);
   EXPECT_EQ(fake::take_events(), (Events{"float 0"}));
-  EXPECT_TRUE(wdog_tick(600));
+  EXPECT_TRUE(wdog_tick(PROTO_WDOG_DEFAULT_MS));
   EXPECT_EQ(fake::take_events(), (Events{"stopall"}));
   job_t j = {JOB_TIMED, 0x04, 50, {0, 0, 30, 0, 0, 0}};
   ASSERT_TRUE(jobs_push(&j));

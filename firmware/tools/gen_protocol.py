@@ -55,7 +55,12 @@ def header(p):
     w("#define PROTO_PAIRS_MAX %d" % p["pair"]["max"])
     w("#define PROTO_JOB_SLOTS %d" % p["jobs"]["slots"])
     w("#define PROTO_WDOG_DEFAULT_MS %dUL" % p["watchdog"]["default_ms"])
+    w("#define PROTO_WDOG_CRC_DEFAULT_MS %dUL" % p["watchdog"]["crc_default_ms"])
     w("#define PROTO_ENC_POLL_MS %dUL" % p["encoder"]["poll_ms"])
+    w("#define PROTO_ROTARY_STALL_MS %dUL" % p["rotary"]["stall_ms"])
+    w("#define PROTO_ROTARY_BOUND_BASE_MS %dUL" % p["rotary"]["bound_base_ms"])
+    w("#define PROTO_ROTARY_BOUND_MS_PER_UNIT %dUL" % p["rotary"]["bound_ms_per_unit"])
+    w("#define PROTO_BUS_RETRY_MS %dUL" % p["bus"]["retry_ms"])
     for k, v in p["i2c"].items():
         w("#define PROTO_I2C_%s %d" % (k.upper(), v))
     w("")

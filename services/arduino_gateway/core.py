@@ -107,6 +107,7 @@ class Gateway:
         self._ball_pending = False
         self._generation = 0
         self._now = 0.0
+        self._fed = 0.0  # when the core last sent the board a line
 
     # -- input
     def offer(self, cmd: MotionCommand, now: float, arrival: Arrival | None = None) -> str | None:
@@ -205,6 +206,7 @@ class Gateway:
                 self._done_keys.add((s.name, s.cmd.seq))
         self._drive(src.cmd if src else None, now)
         self._poll_ball(now)
+        self._keep_fed(now)
         if len(self._done_keys) > 10_000:
             self._done_keys.clear()
 
@@ -272,7 +274,7 @@ class Gateway:
                     self.powers[m] = 0
 
         self._drive_pending = True
-        self.link.submit(Request("I", on_done=done))
+        self._send(Request("I", on_done=done))
 
     def _poll_ball(self, now: float) -> None:
         if self._ball_pending or now < self._next_ball:
@@ -288,7 +290,20 @@ class Gateway:
                 self.ball_fresh = True
 
         self._ball_pending = True
-        self.link.submit(Request("A", (self.cal.ball_threshold,), on_done=done))
+        self._send(Request("A", (self.cal.ball_threshold,), on_done=done))
+
+    def _send(self, req: Request) -> None:
+        """Every line the core sends is one the board accepts, and feeds its watchdog."""
+        self.link.submit(req)
+        self._fed = self._now
+
+    def _keep_fed(self, now: float) -> None:
+        """While a motor may run (a timed grabber move, say, with nothing else to send), a
+        query at least every refresh_s keeps the board's watchdog fed: the board then stops by
+        itself within watchdog_ms of the gateway going away, and not before."""
+        if (self.link.detected == "venus" and any(self.powers) and not self.link.busy
+                and now - self._fed >= self.cal.refresh_s):
+            self._send(Request("I"))
 
     def _submit(self, cmds: list[prim.Cmd], drive: bool) -> None:
         for i, (letter, params) in enumerate(cmds):
@@ -305,7 +320,7 @@ class Gateway:
                     self._drive_pending = False
 
             try:
-                self.link.submit(Request(letter, params, on_done=done))
+                self._send(Request(letter, params, on_done=done))
             except ProtocolError as exc:  # a calibration that asks for what the board refuses
                 self.send_errors += 1
                 log.warning(f"refused:{letter}", "not sent to the board: %s", exc)
@@ -330,7 +345,7 @@ class Gateway:
         self.powers = [0] * len(self.powers)  # a fresh or reset board has every motor stopped
         self._drive_pending = self._ball_pending = False
         if self.cal.watchdog_ms and self.link.detected == "venus":
-            self.link.submit(Request("W", (self.cal.watchdog_ms,)))
+            self._send(Request("W", (self.cal.watchdog_ms,)))
         if self._mode == "velocity":
             self._mode, self._sent_powers = "unknown", None  # restore the commanded state
         elif self._mode == "primitive":

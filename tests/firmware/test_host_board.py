@@ -103,13 +103,13 @@ def test_speed_runs_the_board_clock_faster():
         board.wait_event("stopall")
         mark = board.mark()
         t0 = time.monotonic()
-        port.write(b"M 1 2050 2000 0 50\r")
+        port.write(b"M 1 1250 1200 0 50\r")                 # within the 1.5 s watchdog
         assert port.read(1) == b"D"
         start = board.wait_event("motor", since=mark)
         end = board.wait_event("float", since=mark, timeout_s=2)
         real = time.monotonic() - t0
-        assert 1_990_000 <= end.us - start.us <= 2_100_000   # 2 s of board time
-        assert real < 1.0                                    # in about 0.2 s of ours
+        assert 1_190_000 <= end.us - start.us <= 1_300_000   # 1.2 s of board time
+        assert real < 0.8                                    # in about 0.12 s of ours
 
 
 def test_reset_order_reboots_and_quit_ends_cleanly():

@@ -64,27 +64,33 @@ class OriginalPc:
 
 
 def test_the_original_pc_software_drives_it_unchanged(robot):
+    """What the original PC relied on (issue #12 item 7): its wait for a move's end (it resends I
+    every 0.3 s until a D comes: the board stays silent while a motor runs, and each I feeds the
+    watchdog), S, power 0 written as a run at 0, queries."""
     pc = OriginalPc(robot.port)
     mark = robot.mark()
     assert pc.query("H") == "D"
-    assert pc.command("M", 300, 0, 50, 1, 50) == "D"
-    assert pc.query("I") == "N"
-    robot.wait_event("float", lambda e: e.args == ["1"], since=mark)
-    assert pc.query("I") == "D"
+    assert pc.command("M", 1000, 0, 50, 1, 50) == "D"
+    t0 = time.monotonic()
+    assert pc.query("I") == "D"          # blocks until the move has ended, as on the original
+    assert time.monotonic() - t0 >= 0.9 and pc.writes >= 2 + 3
+    floats = robot.since(mark, {"float"})
+    assert [e.args for e in floats] == [["0"], ["1"]]
+    writes = pc.writes
     assert pc.command("T", 42) == "D"
     robot.send("light 90")
     time.sleep(0.05)   # stdin and the pty are two channels: let the order settle
     assert pc.query("A", 50) == "D"
     assert pc.query("A", 95) == "N"
-    assert pc.command("V", 2, 30) == "D"
-    assert pc.query("Y", 2) == "N"
+    assert pc.command("V", 2, 30, 3, 0) == "D"
+    assert pc.query("Y", 3) == "D"       # power 0: stopped
     assert pc.command("S") == "D"
     assert pc.query("Y", 2) == "D"
     robot.wait_event("stopall", since=mark)   # the reply comes first, the motor order right after
     texts = [e.text for e in robot.since(mark, {"motor", "float", "stopall", "i2c"})]
     assert texts == ["motor 0 50", "motor 1 50", "float 0", "float 1", "i2c 69 2a",
-                     "motor 2 30", "stopall"]
-    assert pc.writes == 11   # one write per exchange: nothing was resent
+                     "motor 2 30", "motor 3 0", "stopall"]
+    assert pc.writes - writes == 7   # one write per exchange once nothing runs: nothing was resent
 
 
 def test_lost_replies_make_the_original_pc_resend_and_each_command_runs_once(robot):

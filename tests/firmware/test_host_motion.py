@@ -26,7 +26,14 @@ def robot():
     board = HostBoard().start()
     port = board.open_serial(timeout_s=1.0)
     board.wait_event("i2c", lambda e: e.args[0] == "57")
-    board.ask = lambda text: (port.write(text.encode() + b"\r"), port.read(1).decode())[1]
+
+    def ask(text: str, timeout_s: float = 1.0) -> str:
+        """Write a line, read its reply byte ("" after timeout_s: a silent query)."""
+        port.timeout = timeout_s
+        port.write(text.encode() + b"\r")
+        return port.read(1).decode()
+
+    board.ask = ask
     yield board
     board.stop()
 
@@ -66,18 +73,25 @@ def test_r_ignores_the_grabber_channel_and_counts_absolute_values(robot):
     robot.send("enc -60 -60 -60 -60 0")
     time.sleep(0.1)
     assert not robot.since(mark, {"stopall"})
-    assert robot.ask("I") == "N"
+    assert robot.ask("I", 0.2) == ""   # the original format: no reply while a motor runs
     robot.send("enc -40 -40 -40 -40 0")
     robot.wait_event("stopall", since=mark)
 
 
-def test_v_watchdog_stops_the_motors_after_500_ms(robot):
+def test_v_watchdog_stops_the_motors_after_its_default(robot):
+    """1.5 s in the original format (the original PC's timed sequences), 250 ms in CRC mode."""
     mark = robot.mark()
     assert robot.ask(protocol.line("V", 1, 0, 50, 1, 50)) == "D"
     start = robot.wait_event("motor", since=mark)
-    stop = robot.wait_event("stopall", since=mark, timeout_s=2)
-    assert 495_000 <= stop.us - start.us <= 560_000
+    stop = robot.wait_event("stopall", since=mark, timeout_s=3)
+    assert 1_495_000 <= stop.us - start.us <= 1_560_000
     assert robot.ask("I") == "D"
+    assert robot.ask(protocol.line("H", None, 1, crc=True)) == "D"
+    mark = robot.mark()
+    assert robot.ask(protocol.line("V", 2, 0, 50, crc=True)) == "D"
+    start = robot.wait_event("motor", since=mark)
+    stop = robot.wait_event("stopall", since=mark, timeout_s=2)
+    assert 245_000 <= stop.us - start.us <= 310_000
 
 
 def test_v_refreshed_in_time_keeps_running(robot):
@@ -89,7 +103,7 @@ def test_v_refreshed_in_time_keeps_running(robot):
         assert robot.ask(protocol.line("V", seq, 0, 50 + seq % 2)) == "D"
         time.sleep(0.15)
     assert not robot.since(mark, {"stopall"})
-    assert robot.ask("I") == "N"
+    assert robot.ask("I", 0.2) == ""
 
 
 def test_w_sets_the_watchdog_time(robot):
@@ -101,17 +115,27 @@ def test_w_sets_the_watchdog_time(robot):
     assert 1_195_000 <= stop.us - start.us <= 1_300_000
 
 
-def test_queries_do_not_feed_the_watchdog(robot):
+def test_queries_feed_the_watchdog_and_duplicates_do_not(robot):
+    """The original PC waits for a move's end by resending I: that keeps the move going; a host
+    stuck resending one line does not."""
     mark = robot.mark()
-    assert robot.ask(protocol.line("V", 1, 0, 50)) == "D"
+    assert robot.ask(protocol.line("M", 1, 3000, 0, 50)) == "D"
     start = robot.wait_event("motor", since=mark)
-    t_end = time.monotonic() + 0.8
-    while time.monotonic() < t_end and not robot.since(mark, {"stopall"}):
-        assert robot.ask("I") in ("N", "D")
-        assert robot.ask(protocol.line("V", 1, 0, 50)) == "D"   # a duplicate: not fed either
-        time.sleep(0.02)
+    t_end = time.monotonic() + 2.0
+    while time.monotonic() < t_end:
+        assert robot.ask("I", 0.05) == ""
+        time.sleep(0.25)
+    assert not robot.since(mark, {"stopall", "float"})
+    fed = robot.wait_event("float", since=mark, timeout_s=3)   # M ends on its own
+    assert 2_990_000 <= fed.us - start.us <= 3_100_000
+    mark = robot.mark()
+    assert robot.ask(protocol.line("V", 2, 0, 50)) == "D"
+    start = robot.wait_event("motor", since=mark)
+    while not robot.since(mark, {"stopall"}):
+        assert robot.ask(protocol.line("V", 2, 0, 50)) == "D"   # a duplicate: not fed
+        time.sleep(0.05)
     stop = robot.wait_event("stopall", since=mark)
-    assert stop.us - start.us <= 560_000
+    assert stop.us - start.us <= 1_560_000
 
 
 def test_job_buffer_runs_a_path_then_takes_twenty_then_says_full(robot):

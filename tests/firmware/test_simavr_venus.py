@@ -131,8 +131,8 @@ def test_m_stops_on_time(robot):
 def test_v_watchdog_stops_within_its_time(robot):
     assert robot.ask("V 1 50 0 50") == "D"
     start = robot.board.wait_event("motor", since=robot.mark)
-    stop = robot.board.wait_event("stopall", since=robot.mark, timeout_s=2)
-    assert 495_000 <= stop.us - start.us <= 530_000
+    stop = robot.board.wait_event("stopall", since=robot.mark, timeout_s=3)
+    assert 1_495_000 <= stop.us - start.us <= 1_530_000   # the original format's 1.5 s
     assert robot.ask("I") == "D"
 
 
@@ -144,7 +144,7 @@ def test_v_refreshed_keeps_running(robot):
         assert robot.ask(f"V {seq} {50 + seq % 2} 0 {50 + seq % 2}") == "D"
         time.sleep(0.2)
     assert robot.bus_events().count("stopall") == 0
-    assert robot.ask("I") == "N"
+    assert robot.ask("S 1 0") == "D"
 
 
 def test_r_stops_on_counts_streamed_like_a_turning_wheel(robot):

@@ -5,8 +5,12 @@
 
 # Velocity commands (MotionCommand.speed in m/s, .turn_rate in rad/s) are mixed through the
 # robot's drive description (venus/robots/<robot>.yaml: wheel geometry, top speed, dead band).
-refresh_s: 0.15           # a running V is sent again this often (the firmware's watchdog)
-watchdog_ms: 400          # V watchdog set at each handshake (W); 0 keeps the firmware default
+refresh_s: 0.1            # a running V is sent again this often, and while any motor runs a line
+                          # goes at least this often (the firmware's watchdog)
+watchdog_ms: 250          # the board's watchdog, set at each handshake (W): with nothing from the
+                          # gateway for this long, every motion stops (V, M, R, jobs); 0 keeps
+                          # the firmware's default (250 ms in CRC mode, 1500 ms in the original
+                          # format). Motors stop within 300 ms of the last line whatever dies.
 
 # Primitive moves (the Milestone Venus calibration): encoder units = per * amount + offset,
 # fitted from measured points (forward/back N cm, rotate N degrees). Left out, the units per cm

@@ -43,7 +43,7 @@ class Event:
         return [int(a) for a in self.args]
 
 
-EVENT_WORDS = frozenset({"ready", "open", "close", "reset"}) | BUS_WORDS
+EVENT_WORDS = frozenset({"ready", "open", "close", "reset", "rx"}) | BUS_WORDS
 
 
 def check_event(line: str, wall: float = 0.0) -> Event:
@@ -176,7 +176,7 @@ class BoardProcess:
                 self._cond.notify_all()
 
     def send(self, order: str) -> None:
-        """One order on the side channel (enc, light, reset, quit)."""
+        """One order on the side channel (enc, light, reset, quit; simavr also: fault, trace)."""
         assert self.proc and self.proc.stdin
         self.proc.stdin.write(order + "\n")
         self.proc.stdin.flush()

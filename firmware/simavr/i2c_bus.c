@@ -27,6 +27,8 @@ static struct {
 
 static long enc_pending[I2C_ENCODERS];
 static uint8_t light_value;
+static int faults;           /* I2C_FAULT_* bits */
+static avr_twi_t *twi;       /* simavr's TWI, to keep it from completing while the bus is held */
 
 void i2c_bus_add_counts(const long delta[I2C_ENCODERS])
 {
@@ -37,6 +39,29 @@ void i2c_bus_add_counts(const long delta[I2C_ENCODERS])
 void i2c_bus_set_light(uint8_t value) { light_value = value; }
 
 void i2c_bus_on_reset(void) { memset(&xfer, 0, sizeof xfer); }
+
+void i2c_bus_set_fault(int fault, int on)
+{
+	faults = on ? (faults | fault) : (faults & ~fault);
+}
+
+/* A held bus: whatever the firmware asks of the TWI (a START, a byte), simavr's TWI would
+ * complete it a few bus clocks later by a cycle timer; drop those timers, so TWINT never comes.
+ * Run after simavr's own TWCR handler (avr_register_io_write chains). */
+static void hold_twi(struct avr_t *a, avr_io_addr_t addr, uint8_t v, void *param)
+{
+	(void)addr; (void)v; (void)param;
+	if (!(faults & I2C_FAULT_BUS_HELD) || !twi)
+		return;
+	for (int pass = 0; pass < MAX_CYCLE_TIMERS; pass++) {
+		avr_cycle_timer_slot_p s = a->cycle_timers.timer;
+		while (s && s->param != twi)
+			s = s->next;
+		if (!s)
+			break;
+		avr_cycle_timer_cancel(a, s->timer, s->param);
+	}
+}
 
 static void answer(uint8_t msg, uint8_t addr_byte, uint8_t data)
 {
@@ -122,6 +147,10 @@ static void on_bus(struct avr_irq_t *irq, uint32_t value, void *param)
 		finish();
 		return;
 	}
+	if (faults & I2C_FAULT_BUS_HELD) {
+		memset(&xfer, 0, sizeof xfer); /* nothing gets through a held bus */
+		return;
+	}
 	if (msg & TWI_COND_START) {
 		finish(); /* a repeated START ends the previous transfer too */
 		uint8_t addr = addr_byte >> 1;
@@ -129,6 +158,8 @@ static void on_bus(struct avr_irq_t *irq, uint32_t value, void *param)
 		/* writes go to every address (they are all reported); only 5 and 57 can be read */
 		if (reading && addr != I2C_ENCODER_BOARD && addr != I2C_LIGHT_SENSOR)
 			return; /* no ACK: the master sees a NACK */
+		if (addr == I2C_ENCODER_BOARD && (faults & I2C_FAULT_ENC_DEAD))
+			return; /* a dead encoder board acks nothing */
 		xfer.active = 1;
 		xfer.addr = addr;
 		xfer.reading = reading;
@@ -158,6 +189,13 @@ static void on_bus(struct avr_irq_t *irq, uint32_t value, void *param)
 
 void i2c_bus_attach(avr_t *avr)
 {
+	for (avr_io_t *io = avr->io_port; io; io = io->next)
+		if (io->kind && !strcmp(io->kind, "twi"))
+			twi = (avr_twi_t *)io;
+	if (twi)
+		avr_register_io_write(avr, twi->r_twcr, hold_twi, NULL);
+	else
+		fprintf(stderr, "venus_simavr: no TWI found; `fault bus hold` will not hold it\n");
 	bus_irq = avr_alloc_irq(&avr->irq_pool, 0, BUS_IRQS, bus_irq_names);
 	avr_irq_register_notify(bus_irq + BUS_FROM_AVR, on_bus, NULL);
 	avr_connect_irq(avr_io_getirq(avr, AVR_IOCTL_TWI_GETIRQ(0), TWI_IRQ_OUTPUT),

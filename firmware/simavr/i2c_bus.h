@@ -31,4 +31,12 @@ void i2c_bus_add_counts(const long delta[I2C_ENCODERS]);
 /* `light V` */
 void i2c_bus_set_light(uint8_t value);
 
+/* Faults, for the firmware's fail-safe tests (`fault enc dead|ok`, `fault bus hold|release`):
+ *   ENC_DEAD  the encoder board is gone: its address is not acked (the master sees a NACK);
+ *   BUS_HELD  the bus is held low: nothing on it answers and the TWI never completes a START
+ *             or a byte (TWINT never comes), so the firmware's transfers run into Wire's
+ *             timeout, as with a crushed wire or a board holding SDA. Released, the TWI is free. */
+enum { I2C_FAULT_ENC_DEAD = 1, I2C_FAULT_BUS_HELD = 2 };
+void i2c_bus_set_fault(int fault, int on);
+
 #endif

@@ -160,6 +160,12 @@ static void on_order(char *line)
 	} else if (!strncmp(line, "light ", 6) && parse_longs(line + 6, v, 1) == 0 &&
 			v[0] >= 0 && v[0] <= 255) {
 		i2c_bus_set_light((uint8_t)v[0]);
+	} else if (!strcmp(line, "fault enc dead") || !strcmp(line, "fault enc ok")) {
+		i2c_bus_set_fault(I2C_FAULT_ENC_DEAD, line[10] == 'd');
+	} else if (!strcmp(line, "fault bus hold") || !strcmp(line, "fault bus release")) {
+		i2c_bus_set_fault(I2C_FAULT_BUS_HELD, line[10] == 'h');
+	} else if (!strcmp(line, "trace rx on") || !strcmp(line, "trace rx off")) {
+		uart_bridge_trace_rx(line[10] == 'n');
 	} else if (!strcmp(line, "reset")) {
 		board_reset(); /* a power cycle: the board runs from now on, held or not (as venus_host) */
 	} else if (!strcmp(line, "quit")) {

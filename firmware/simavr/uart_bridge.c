@@ -1,5 +1,6 @@
 /* uart_bridge.c - pty <-> USART0 at wire pace (see uart_bridge.h) */
 #include "uart_bridge.h"
+#include "side_channel.h"
 #include "board.h"
 
 #include <errno.h>
@@ -40,6 +41,9 @@ static int feeding; /* the feed timer is registered */
 static avr_cycle_count_t last_feed;
 static int fed_since_reset;
 
+static int trace_rx;
+
+void uart_bridge_trace_rx(int on) { trace_rx = on; }
 size_t uart_bridge_room(void) { return QUEUE_SIZE - q_len; }
 size_t uart_bridge_pending(void) { return q_len; }
 void uart_bridge_set_sink(int fd) { sink_fd = fd; }
@@ -61,6 +65,8 @@ static avr_cycle_count_t feed(struct avr_t *a, avr_cycle_count_t when, void *par
 	last_feed = when;
 	fed_since_reset = 1;
 	avr_raise_irq(uart_input, b); /* may call xoff_in() before returning */
+	if (trace_rx && (b == '\r' || b == '\n'))
+		side_event("rx"); /* a line's end reached the board: its clock now */
 	if (!q_len) {
 		feeding = 0;
 		return 0;

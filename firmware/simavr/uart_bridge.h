@@ -33,4 +33,8 @@ void uart_bridge_on_reset(void);
 /* bytes waiting to enter the AVR */
 size_t uart_bridge_pending(void);
 
+/* `trace rx on|off`: report each line terminator (\r or \n) as it enters the UART, as an
+ * `rx` event with the board's clock: "the last line the board got" for the watchdog's tests */
+void uart_bridge_trace_rx(int on);
+
 #endif

@@ -9,6 +9,11 @@
 2. Through the fault relay (5 % of bytes dropped, 1 % corrupted, both ways) on the host build:
    >= 10,000 distinct commands in CRC mode, and a shorter run in the original format to show
    that its checksum alone lets corrupted commands run. Counted from the board's side channel.
+3. The shipped defaults: the service's own link (`python -m services.arduino_gateway` with no
+   flags: firmware auto, 20 ms ack margin, --retries 30, the reset probe, confirm noisy) against
+   the AVR image in simavr through the fault relay, 5 % drops, 1 % corruption, 1 % duplicates
+   and up to 1 ms of delay on every byte, both ways: 10,000 commands, each executed exactly
+   once, none corrupted executed, none lost (BENCH_GATEWAY_SHIPPED for fewer).
 Peak RSS of the processes involved. The last line is one JSON object.
 """
 from __future__ import annotations
@@ -35,6 +40,7 @@ from services.arduino_gateway.serial_link import SerialDriver  # noqa: E402
 N_WIRE = int(os.environ.get("BENCH_GATEWAY_WIRE", "3000"))
 N_FAULT = int(os.environ.get("BENCH_GATEWAY_FAULTS", "10000"))
 N_LEGACY = int(os.environ.get("BENCH_GATEWAY_LEGACY", "2000"))
+N_SHIPPED = int(os.environ.get("BENCH_GATEWAY_SHIPPED", "10000"))
 
 
 def available(kind: str) -> bool:
@@ -170,15 +176,25 @@ def main() -> int:
               f"once {r.executed_exactly_once}, twice+ {r.executed_twice_or_more}, never {r.never_executed}, "
               f"corrupted executed {r.corrupted_executed}; link {r.link}", flush=True)
         out[f"faults_{name}"] = vars(r)
+    s = faults.run(N_SHIPPED, drop=0.05, corrupt=0.01, dup=0.01, delay_ms=1.0, kind=kind, shipped=True, seed=7,
+                   timeout_s=4 * 3600)
+    print(f"[faults 5% drop 1% corrupt 1% dup 1 ms delay, shipped defaults, {kind}] {s.commands} commands in "
+          f"{s.seconds:.0f} s: executed exactly once {s.executed_exactly_once}, twice+ {s.executed_twice_or_more}, "
+          f"never {s.never_executed}, corrupted executed {s.corrupted_executed}, failed {s.failed}; link {s.link}",
+          flush=True)
+    out["faults_shipped"] = vars(s)
     out["gateway_peak_rss_kb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     crc = runs["venus_crc"]
     out["summary"] = {"cmds_per_s": round(w["cmds_per_s"], 1), "wire_fraction": round(w["wire_fraction"], 4),
                       "floor_wire_fraction": round(f["wire_fraction"], 4), "of_floor": round(w["of_floor"], 4),
                       "fault_commands": crc.commands, "executed_exactly_once": crc.executed_exactly_once,
-                      "corrupted_executed": crc.corrupted_executed}
+                      "corrupted_executed": crc.corrupted_executed,
+                      "shipped_fault_commands": s.commands, "shipped_executed_exactly_once": s.executed_exactly_once,
+                      "shipped_corrupted_executed": s.corrupted_executed, "shipped_lost": s.never_executed}
     Path(ROOT / "out").mkdir(exist_ok=True)
     (ROOT / "out" / "bench_gateway.json").write_text(json.dumps(out, indent=1))
-    targets = w["wire_fraction"] >= 0.85 and crc.executed_exactly_once == crc.commands and crc.corrupted_executed == 0
+    targets = (w["wire_fraction"] >= 0.85 and crc.executed_exactly_once == crc.commands and crc.corrupted_executed == 0
+               and s.executed_exactly_once == s.commands and s.corrupted_executed == 0 and s.never_executed == 0)
     print("targets met" if targets else "TARGETS NOT MET", flush=True)
     print(json.dumps(out["summary"]))
     return 0

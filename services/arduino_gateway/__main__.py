@@ -45,7 +45,9 @@ def build_parser() -> argparse.ArgumentParser:
                                    "else venus/robots/default.yaml): wheel geometry, motor top speed, dead band")
     p.add_argument("--ack-margin-ms", type=float, default=20.0,
                    help="ack timeout = the line's wire time + this (default: 20)")
-    p.add_argument("--retries", type=int, default=30, help="copies of a line before it fails (default: 30)")
+    p.add_argument("--retries", type=int, default=30,
+                   help="a line fails after this many copies in a row got no reply at all; a board that "
+                        "answers (if only to say a copy arrived damaged) gets the line again (default: 30)")
     p.add_argument("--confirm", choices=("never", "noisy", "always"), default="noisy",
                    help="confirm acks by a duplicate copy: on a noisy link (default), always or never")
     p.add_argument("--deadman-ms", type=float, default=250.0,
@@ -58,6 +60,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--log-level", default=None, help="DEBUG, INFO (default), WARNING")
     bus.add_session_arguments(p)
     return p
+
+
+def make_link(args: argparse.Namespace) -> Link:
+    """The link as the flags say: bench/gateway.py's shipped-defaults phase builds it here too."""
+    link = Link(firmware=args.firmware, margin_s=args.ack_margin_ms / 1000.0, retries=args.retries,
+                confirm=args.confirm)
+    if args.baud:
+        link.byte_s = link.spec.bits_per_byte / args.baud  # ack timeouts at the rate in use
+    return link
 
 
 SIM_PORT = "sim"
@@ -81,10 +92,7 @@ def main(argv: list[str] | None = None) -> int:
     sys.setswitchinterval(0.0005)  # measured-notes: callbacks wait a GIL switch otherwise
     keys.check_segment(args.robot, "robot")
     cal, cal_path = Calibration.for_robot(args.robot, args.calibration)
-    link = Link(firmware=args.firmware, margin_s=args.ack_margin_ms / 1000.0, retries=args.retries,
-                confirm=args.confirm)
-    if args.baud:
-        link.byte_s = link.spec.bits_per_byte / args.baud  # ack timeouts at the rate in use
+    link = make_link(args)
     drive = DriveSpec.for_robot(args.robot, args.drive)
     gateway = Gateway(args.robot, cal, link, deadman_s=args.deadman_ms / 1000.0, drive=drive,
                       max_age_s=args.max_age_ms / 1000.0)

@@ -7,11 +7,16 @@ Rules (measured-notes: the Uno's 64-byte receive buffer loses bytes of lines sen
 - never more than one line in flight; the next one goes when the reply has come;
 - the ack timeout is the line's time on the wire plus the reply byte plus a margin;
 - no reply, or a reply that says the line arrived damaged (C, B, K, L, U, O): send the very
-  same bytes again (same seq: the board acks a duplicate without running it again), up to
-  `retries` times; then the request fails and the link handshakes afresh;
+  same bytes again (same seq: the board acks a duplicate without running it again). A board
+  that answers at all, if only to say a copy arrived damaged, is there: its line goes again
+  however noisy the wire (up to MAX_SENDS copies). Only `retries` copies in a row that get no
+  reply byte whatever make the request fail; the link then handshakes afresh. (With 5 % of the
+  bytes lost a 35-byte CRC line gets through one time in eight: a fixed count of copies lost
+  commands that a live board would have taken.);
 - replies carry no seq, so a late reply to an earlier copy could be taken for the answer to the
   next line. After any request that needed more than one copy, or saw a stray byte, the link
-  waits until the last copy's timeout has run out ("settle") and throws away what arrives;
+  waits until the last copy's timeout has run out ("settle") and throws away what arrives; after
+  every reply it waits two byte times, so a reply byte the radio doubled is not the next line's;
 - on a noisy link a single `C` can be corrupted into `D`. With `confirm="noisy"` an ack that
   comes while the link has shown corruption (a damaged-line reply, a byte that is no possible
   answer) in the last `noisy_window_s` is confirmed by sending the line once more and getting a
@@ -35,6 +40,7 @@ from typing import Callable
 from services.arduino_gateway.protocol import Codec, Line, ProtocolError, reply_name
 
 RTT_WINDOW = 16  # acks in the median that RobotStatus.rtt_s shows
+MAX_SENDS = 2000  # copies of one line to a board that keeps answering, at most
 DAMAGED = {"checksum", "unknown", "bad_token", "count", "too_long", "range"}
 # The answers each command can give when its line arrived whole; any other byte is noise.
 OUTCOMES = {"I": {"done", "no"}, "Y": {"done", "no"}, "A": {"done", "no", "bus"}, "T": {"done", "bus"},
@@ -57,6 +63,8 @@ class Request:
     line: Line | None = None
     sends: int = 0
     result: str | None = None
+    heard: bool = False  # a reply byte arrived since the last copy went
+    silent: int = 0  # copies in a row that got no reply byte at all
 
 
 @dataclass
@@ -116,6 +124,7 @@ class Link:
         self._seq = 0
         self._stage = ""  # handshake stage: "h" then "probe"
         self._h_token = False  # original firmware: the bare H was refused with C, send H *HH
+        self._probed_plain = False  # auto: one probe answered D/N already (a second must agree)
         self._why = ""  # why the in-flight line goes again at the next poll: damaged, confirm
         self._prepared: tuple | None = None  # (request, seq, crc mode, Line) encoded ahead
 
@@ -175,6 +184,8 @@ class Link:
                     return None
                 self.stats.timeouts += 1  # lost bytes or a slow board: no sign of corruption
                 self._timed_out = True
+                req = self._inflight
+                req.silent = 0 if req.heard else req.silent + 1
             return self._resend(now)
         if self._settle_until:
             if now < self._settle_until:
@@ -234,6 +245,7 @@ class Link:
     def _start_handshake(self, now: float) -> None:
         self.state = "handshake"
         self._stage = "h"
+        self._probed_plain = False
         self.codec.crc = False
         self._inflight = None
         self._why = ""
@@ -258,7 +270,7 @@ class Link:
 
     def _resend(self, now: float) -> bytes | None:
         req = self._inflight
-        if req.sends > self.retries:
+        if req.silent >= self.retries or req.sends >= MAX_SENDS:
             self.stats.failures += 1
             self._inflight = None
             if req.tag in ("handshake", "probe"):
@@ -283,6 +295,7 @@ class Link:
     def _arm(self, now: float) -> None:
         self._last_tx = now
         self._deadline = now + self._timeout(self._inflight.line)
+        self._inflight.heard = False
 
     def _mark_noisy(self, now: float) -> None:
         self._noisy_until = now + self.noisy_window_s
@@ -290,6 +303,8 @@ class Link:
     def _on_byte(self, b: int, now: float) -> None:
         req = self._inflight
         name = reply_name(self.spec, b)
+        if req is not None and name is not None:
+            req.heard = True
         if req is None:
             if self._settle_until:
                 self._settle_until = max(self._settle_until, now + 3 * self.byte_s)
@@ -338,8 +353,9 @@ class Link:
 
     def _complete(self, req: Request, name: str, now: float) -> None:
         self._inflight = None
+        self._settle_until = now + 2 * self.byte_s  # a doubled reply byte is not the next line's
         if req.sends > 1 or self._confirming:
-            self._settle_until = self._last_tx + self._timeout(req.line)
+            self._settle_until = max(self._settle_until, self._last_tx + self._timeout(req.line))
         if self.firmware == "original" or self.detected == "original":
             # the original repeats its reply (ten D): let the burst pass
             self._settle_until = max(self._settle_until, now + 12 * self.byte_s)
@@ -368,6 +384,11 @@ class Link:
             return
         if name == "checksum":
             self._link_up("venus", crc=True, now=now)
+        elif self.firmware == "auto" and not self._probed_plain:
+            # D or N: the original firmware, or a stray byte (a late copy of H's D, the original's
+            # ten Ds): ask once more after a settle before concluding
+            self._probed_plain = True
+            self._settle_until = max(self._settle_until, now + self._timeout(req.line))
         elif self.firmware == "auto":
             self._link_up("original", crc=False, now=now)
         else:  # a Venus board that did not take `H 1`: say so and try again

@@ -76,9 +76,17 @@ def match(board: Board, n: int) -> tuple[Counter, int, bool]:
     return runs, corrupted, order_ok
 
 
+def shipped_link() -> Link:
+    """The link exactly as `python -m services.arduino_gateway` builds it with no flags."""
+    from services.arduino_gateway.__main__ import build_parser, make_link
+    return make_link(build_parser().parse_args([]))
+
+
 def run(n: int, drop: float, corrupt: float, dup: float = 0.0, delay_ms: float = 0.0, firmware: str = "venus",
         kind: str = "host", margin_s: float = 0.003, seed: int = 1, timeout_s: float = 600.0,
-        confirm: str = "noisy") -> FaultResult:
+        confirm: str = "noisy", shipped: bool = False) -> FaultResult:
+    """`shipped`: the gateway's own link on its defaults (firmware auto, ack margin, retries,
+    confirm, the reset probe), instead of the tuned one the other arguments describe."""
     board = Board(kind)
     relay = subprocess.Popen([sys.executable, "-m", "services.arduino_gateway.fault_relay", "--board", board.pty,
                               "--drop", str(drop), "--corrupt", str(corrupt), "--dup", str(dup),
@@ -86,8 +94,12 @@ def run(n: int, drop: float, corrupt: float, dup: float = 0.0, delay_ms: float =
                              cwd=ROOT, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:
         pty = relay.stdout.readline().split("=", 1)[1].strip()
-        link = Link(firmware=firmware, margin_s=margin_s, retries=500, confirm=confirm, probe_period_s=0)
-        driver = SerialDriver(link, pty, tick=lambda now: None, stuck_s=30.0)
+        if shipped:
+            link = shipped_link()
+            driver = SerialDriver(link, pty, tick=lambda now: None)
+        else:
+            link = Link(firmware=firmware, margin_s=margin_s, retries=500, confirm=confirm, probe_period_s=0)
+            driver = SerialDriver(link, pty, tick=lambda now: None, stuck_s=30.0)
         results: list[str | None] = []
         t0 = time.monotonic()
         while not link.up and time.monotonic() - t0 < 30:

@@ -189,6 +189,19 @@ def test_fault_relay_every_command_once_and_no_corrupted_one():
     assert r.link["checksum_errors"] > 100 and r.link["retries"] > 1000  # the faults did happen
 
 
+def test_shipped_defaults_lose_nothing_on_a_noisy_wire():
+    """Issue #12 item 3: the link exactly as the service ships it (firmware auto, 20 ms ack
+    margin, the reset probe every 0.25 s, --retries 30) under the benchmark's faults. A fixed
+    count of copies lost about one command in nine to exhausted retries and re-handshakes, and a
+    doubled D after H made auto-detection decide "original"; now a board that answers gets its
+    line again, and two probes must agree."""
+    from faults import run
+    r = run(80, drop=0.05, corrupt=0.01, dup=0.01, delay_ms=1.0, shipped=True, seed=12)
+    assert r.executed_exactly_once == r.commands and r.never_executed == 0, vars(r)
+    assert r.corrupted_executed == 0 and r.failed == 0 and r.in_order, vars(r)
+    assert r.link["handshakes"] == 1 and r.link["retries"] > 200, vars(r)
+
+
 @pytest.mark.parametrize("kind", KINDS)
 def test_no_single_bit_flip_of_the_probe_leaves_crc_mode(kind, boards):
     """The link's bare probe `I` with each of its 16 bits flipped on the way to the real board:

@@ -19,7 +19,9 @@ What it guarantees:
 - "latest only" subscriptions for state (a ring channel of one), freshness from the registry;
 - one liveliness token per running instance, and a heartbeat with the counters, both in the
   subtree of the team the session logged in as (`team/<user>/...`, `team/lab/...` without a
-  login: see schemas/keys.py);
+  login: see schemas/keys.py); the heartbeat is also answered on request, with the keys the
+  instance publishes on (`venus topic list`), and `unique=True` refuses to start a second
+  instance of the same name in the namespace (a robot's gateway, the simulator);
 - every session stamps what it publishes (Zenoh timestamping on), and every put carries the
   sender's liveliness key as its attachment, so a receiver can judge a sample's age and tell
   when its sender has gone (`subscribe(..., with_info=True)`);
@@ -372,8 +374,12 @@ class Node:
     """One running service instance: its session, liveliness token, heartbeat and counters."""
 
     def __init__(self, service: str, options: SessionOptions | None = None, instance: str | None = None,
-                 heartbeat: bool = True, handle_signals: bool = True, switch_interval_s: float | None = 0.0005) -> None:
+                 heartbeat: bool = True, handle_signals: bool = True, switch_interval_s: float | None = 0.0005,
+                 unique: bool = False) -> None:
         self.service = keys.check_segment(service, "service")
+        # unique: only one such instance in the namespace (a robot's gateway, the simulator);
+        # joining refuses when another one holds the same liveliness token
+        self._unique = unique
         self.instance = keys.check_segment(instance or f"{socket.gethostname().lower()}-{os.getpid()}", "instance")
         self.options = options or SessionOptions()
         self.namespace = keys.check_namespace(self.options.namespace)
@@ -407,10 +413,18 @@ class Node:
         except (zenoh.ZError, ValueError, OSError) as exc:
             self.close()
             raise SystemExit(f"{self.service}: cannot join the bus: {exc}") from None
+        if self._unique:
+            other = self._other_instance()
+            if other is not None:
+                self.close()
+                raise SystemExit(f"{self.service}: {other} already runs in namespace {self.namespace}: "
+                                 f"stop it, or run this one in another --namespace")
         self._token = self.session.liveliness().declare_token(self.alive_key)
         if self._heartbeat_enabled:
             self._heartbeat_pub = self.publisher(keys.HEARTBEAT, team=self.team, service=self.service,
                                                  instance=self.instance)
+            # the same heartbeat on request, so a tool (venus topic list) need not wait a period
+            self._declared.append(self.session.declare_queryable(self._heartbeat_pub.key, self._on_heartbeat_query))
             self.spawn(self._heartbeat_loop, name="heartbeat")
         return self
 
@@ -499,13 +513,40 @@ class Node:
         self._declared.append(sub)
         return sub
 
+    def _other_instance(self, timeout_s: float = 1.0) -> str | None:
+        """Another live holder of this node's liveliness token, in words (with its host and pid
+        from its heartbeat, when it answers), or None."""
+        deadline = time.monotonic() + 2.0  # first be connected to someone who would know
+        while not (self.session.info.routers_zid() or self.session.info.peers_zid()) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        replies = self.session.liveliness().get(self.alive_key, timeout=timeout_s)
+        if not any(r.ok is not None for r in replies):
+            return None
+        who = f"{self.service} {self.instance}"
+        key = keys.HEARTBEAT.key(self.namespace, team=self.team, service=self.service, instance=self.instance)
+        for reply in self.session.get(key, timeout=timeout_s):
+            if reply.ok is not None:
+                try:
+                    hb = codec.decode(reply.ok.payload.to_bytes(), Heartbeat)
+                except codec.DecodeError:
+                    continue
+                return f"{who} (pid {hb.pid} on {hb.host})"
+        return who
+
     # -- heartbeat
     def heartbeat(self) -> Heartbeat:
         counters = self.counters.snapshot()
         counters.update(self.counters.totals())
         return Heartbeat(stamp_ns=now_ns(), service=self.service, instance=self.instance,
                          host=socket.gethostname(), pid=os.getpid(),
-                         uptime_s=time.monotonic() - self._started, counters=counters)
+                         uptime_s=time.monotonic() - self._started, counters=counters,
+                         publishes=sorted({p.key for p in self._declared if isinstance(p, Publisher)}))
+
+    def _on_heartbeat_query(self, query: zenoh.Query) -> None:
+        try:
+            query.reply(self._heartbeat_pub.key, codec.encode(self.heartbeat()))
+        except Exception as exc:  # the session may be closing under us
+            self.ratelog.warning("heartbeat-query", "heartbeat query not answered: %r", exc)
 
     def _heartbeat_loop(self) -> None:
         while self.running:

@@ -52,6 +52,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="confirm acks by a duplicate copy: on a noisy link (default), always or never")
     p.add_argument("--deadman-ms", type=float, default=250.0,
                    help="a velocity command counts for at most this long (default: 250)")
+    p.add_argument("--reopen-after-s", type=float, default=5.0,
+                   help="an open port with no handshake for this long is closed and looked for again "
+                        "(never while motors may run on a board without a watchdog: the original firmware; "
+                        "default: 5)")
     p.add_argument("--max-age-ms", type=float, default=100.0,
                    help="commands older than this by their stamp_ns (on the lab's NTP-kept wall clocks) are "
                         "refused, as are those marked valid: false (default: 100)")
@@ -157,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
             gateway.port = path
 
         driver = SerialDriver(link, "" if sim_board is not None else args.port, tick, baud=args.baud,
-                              on_open=on_open)
+                              on_open=on_open, may_reopen=gateway.may_reopen, stuck_s=args.reopen_after_s)
         node.spawn(lambda: driver.run(lambda: node.running), name="serial")
         node.wait()
     log.info("stopped")

@@ -108,6 +108,7 @@ class Gateway:
         self._generation = 0
         self._now = 0.0
         self._fed = 0.0  # when the core last sent the board a line
+        self._estops_done: set[tuple[str, int]] = set()  # e-stops (source, seq) the board acked
 
     # -- input
     def offer(self, cmd: MotionCommand, now: float, arrival: Arrival | None = None) -> str | None:
@@ -189,7 +190,11 @@ class Gateway:
         if not self.link.up:
             self._drive_pending = False
             self._ball_pending = False
-            self.powers = [0] * len(self.powers)  # unknown: the board is out of reach
+            if self.link.detected != "original":
+                # Venus firmware: out of reach, its own watchdog stops every motion
+                self.powers = [0] * len(self.powers)
+            # the original firmware has no watchdog: the powers stay what the board was last
+            # told (the status says so, with link_up false) until a line reaches it again
             return
         if self.link.generation != self._generation:
             self._link_came_up()
@@ -211,6 +216,9 @@ class Gateway:
             self._done_keys.clear()
 
     def _drive(self, cmd: MotionCommand | None, now: float) -> None:
+        if cmd is not None and cmd.stop and cmd.priority >= PRIORITY_ESTOP:
+            self.mix = None
+            return self._estop(cmd)
         if cmd is None or cmd.stop:
             self.mix = None
             return self._want_stop()
@@ -225,6 +233,29 @@ class Gateway:
         if self._mode == "primitive" and self._prim_owner == cmd.source:
             return self._poll_idle(now)
         self._want_stop()
+
+    def _estop(self, cmd: MotionCommand) -> None:
+        """An e-stop always writes S to the board, whatever the core believes is running (a
+        board it lost track of, an original firmware reset with its motors on), once per e-stop
+        command and again until the board has acked it."""
+        key = (cmd.source, cmd.seq)
+        if key in self._estops_done or self._drive_pending:
+            return
+        self._mode = "stopped"
+        self._sent_powers = None
+
+        def done(result: str | None) -> None:
+            if result == "done":
+                self._estops_done.add(key)
+                if len(self._estops_done) > 1000:
+                    self._estops_done = {key}
+
+        self._submit(prim.stop(), drive=True, then=done)
+
+    def may_reopen(self) -> bool:
+        """May the driver close and reopen the port (which resets an Uno)? Not while motors may
+        run on a board that nothing else would stop (the original firmware has no watchdog)."""
+        return not (self.link.detected == "original" and any(self.powers))
 
     def _want_stop(self) -> None:
         if self._mode != "stopped" and not self._drive_pending:
@@ -305,7 +336,7 @@ class Gateway:
                 and now - self._fed >= self.cal.refresh_s):
             self._send(Request("I"))
 
-    def _submit(self, cmds: list[prim.Cmd], drive: bool) -> None:
+    def _submit(self, cmds: list[prim.Cmd], drive: bool, then=None) -> None:
         for i, (letter, params) in enumerate(cmds):
             last = i == len(cmds) - 1
 
@@ -318,6 +349,8 @@ class Gateway:
                         self._mode, self._sent_powers = "unknown", None  # send the wish again
                 if drive and last:
                     self._drive_pending = False
+                if last and then is not None:
+                    then(result)
 
             try:
                 self._send(Request(letter, params, on_done=done))
@@ -342,7 +375,13 @@ class Gateway:
 
     def _link_came_up(self) -> None:
         self._generation = self.link.generation
-        self.powers = [0] * len(self.powers)  # a fresh or reset board has every motor stopped
+        if self.link.detected == "original":
+            # the original firmware may not stop its motors at a reset: what it was last told
+            # may still run; whatever is wished now (a stop, a velocity) is sent again
+            if any(self.powers):
+                self._mode, self._sent_powers = "unknown", None
+        else:
+            self.powers = [0] * len(self.powers)  # Venus firmware boots with every motor stopped
         self._drive_pending = self._ball_pending = False
         if self.cal.watchdog_ms and self.link.detected == "venus":
             self._send(Request("W", (self.cal.watchdog_ms,)))

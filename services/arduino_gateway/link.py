@@ -28,7 +28,12 @@ Rules (measured-notes: the Uno's 64-byte receive buffer loses bytes of lines sen
   (or left CRC mode), so it handshakes again and tells its owner the link came back
   (`generation`). No single-bit corruption of the probe can change the board's state.
 - `firmware="original"`: a bare `H`, as the original PC software sent; if that is refused with
-  `C` (a Venus board left in CRC mode), the same handshake goes again with its token.
+  `C` (a Venus board left in CRC mode), the same handshake goes again with its token. The
+  original firmware answers every line ten times (`DDDDDDDDDD`): after a reply the link drains
+  the nine copies by count (the next line waits until they are in, or until they cannot come
+  any more), so a late copy is never taken for the next line's answer. And it says nothing to
+  `I`/`Y` while a motor runs: with the original, an unanswered `I`/`Y` is "busy", not a lost
+  line, and never counts against the link.
 """
 from __future__ import annotations
 
@@ -41,6 +46,7 @@ from services.arduino_gateway.protocol import Codec, Line, ProtocolError, reply_
 
 RTT_WINDOW = 16  # acks in the median that RobotStatus.rtt_s shows
 MAX_SENDS = 2000  # copies of one line to a board that keeps answering, at most
+ORIGINAL_REPEAT = 10  # the original firmware sends each reply byte this many times
 DAMAGED = {"checksum", "unknown", "bad_token", "count", "too_long", "range"}
 # The answers each command can give when its line arrived whole; any other byte is noise.
 OUTCOMES = {"I": {"done", "no"}, "Y": {"done", "no"}, "A": {"done", "no", "bus"}, "T": {"done", "bus"},
@@ -78,6 +84,8 @@ class LinkStats:
     failures: int = 0
     confirms: int = 0
     resets_detected: int = 0
+    busy_silences: int = 0  # the original's unanswered I/Y: a motor runs
+    drained: int = 0  # copies of the original's repeated replies let pass
     handshakes: int = 0
     handshake_failures: int = 0
     # ack round trip of the state-changing lines (first byte written -> reply byte read): the
@@ -125,6 +133,9 @@ class Link:
         self._stage = ""  # handshake stage: "h" then "probe"
         self._h_token = False  # original firmware: the bare H was refused with C, send H *HH
         self._probed_plain = False  # auto: one probe answered D/N already (a second must agree)
+        self._drain_byte = 0  # the original's repeated reply byte being let pass
+        self._drain_left = 0
+        self._drain_until = 0.0
         self._why = ""  # why the in-flight line goes again at the next poll: damaged, confirm
         self._prepared: tuple | None = None  # (request, seq, crc mode, Line) encoded ahead
 
@@ -162,6 +173,8 @@ class Link:
     def next_deadline(self) -> float | None:
         if self.state == "down":
             return None
+        if self._drain_left:
+            return self._drain_until
         if self._inflight is not None:
             return self._deadline
         if self._settle_until:
@@ -174,6 +187,10 @@ class Link:
         """Bytes to write now, or None."""
         if self.state == "down":
             return None
+        if self._drain_left:
+            if now < self._drain_until:
+                return None  # the original's copies of its last reply are still coming
+            self._drain_left = 0  # the rest were lost: none is left to wait for
         if self._inflight is not None:
             why, self._why = self._why, ""
             if why == "confirm":
@@ -182,9 +199,13 @@ class Link:
             if not why:
                 if now < self._deadline:
                     return None
+                req = self._inflight
+                if self._silence_means_busy(req):
+                    self.stats.busy_silences += 1
+                    self._complete(req, "no", now)  # the original's silence: a motor runs
+                    return None
                 self.stats.timeouts += 1  # lost bytes or a slow board: no sign of corruption
                 self._timed_out = True
-                req = self._inflight
                 req.silent = 0 if req.heard else req.silent + 1
             return self._resend(now)
         if self._settle_until:
@@ -236,6 +257,10 @@ class Link:
             self._on_byte(b, now)
 
     # -- internals
+    def _silence_means_busy(self, req: Request) -> bool:
+        return (self.detected == "original" and self.state == "up" and req.tag is None
+                and req.letter in ("I", "Y") and not req.heard)
+
     def _probing(self) -> bool:
         return self.state == "up" and self.codec.crc and self.probe_period_s > 0
 
@@ -303,6 +328,10 @@ class Link:
     def _on_byte(self, b: int, now: float) -> None:
         req = self._inflight
         name = reply_name(self.spec, b)
+        if self._drain_left and b == self._drain_byte:
+            self._drain_left -= 1  # one more copy of the original's repeated reply
+            self.stats.drained += 1
+            return
         if req is not None and name is not None:
             req.heard = True
         if req is None:
@@ -331,6 +360,12 @@ class Link:
             self._deadline = now
             return
         self._rtt(req, now)
+        if self.firmware == "original" or self.detected == "original":
+            # the original sends each reply ten times: whatever goes next (the next line, a
+            # confirming copy) waits for the nine copies, counted, or for as long as they take
+            self._drain_byte = b
+            self._drain_left = ORIGINAL_REPEAT - 1
+            self._drain_until = now + (ORIGINAL_REPEAT + 2) * self.byte_s + self.margin_s
         if req.line.state_changing and name == "done":
             self.stats.acks += 1
             if not self._confirming and (self.confirm == "always" or
@@ -356,9 +391,6 @@ class Link:
         self._settle_until = now + 2 * self.byte_s  # a doubled reply byte is not the next line's
         if req.sends > 1 or self._confirming:
             self._settle_until = max(self._settle_until, self._last_tx + self._timeout(req.line))
-        if self.firmware == "original" or self.detected == "original":
-            # the original repeats its reply (ten D): let the burst pass
-            self._settle_until = max(self._settle_until, now + 12 * self.byte_s)
         if self.state == "handshake":
             self._handshake_step(req, name, now)
             return

@@ -25,8 +25,8 @@ Cmd = tuple[str, tuple[int, ...]]
 class Calibration:
     """See robots/default.yaml for what each value means and its unit."""
 
-    refresh_s: float = 0.1
-    watchdog_ms: int = 250
+    refresh_s: float = 0.08
+    watchdog_ms: int = 200
     units_per_cm: float | None = None  # None: from the drive description (for_drive)
     units_offset_cm: float = -38.0
     units_per_deg: float | None = None

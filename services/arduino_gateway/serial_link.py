@@ -42,7 +42,8 @@ class SerialDriver:
 
     def __init__(self, link: Link, port_spec: str, tick: Callable[[float], None], baud: int | None = None,
                  tick_s: float = 0.005, reopen_s: float = 0.1, stuck_s: float = 5.0,
-                 on_open: Callable[[str], None] | None = None) -> None:
+                 on_open: Callable[[str], None] | None = None,
+                 may_reopen: Callable[[], bool] | None = None) -> None:
         self.link = link
         self.port_spec = port_spec
         self.tick = tick
@@ -51,6 +52,10 @@ class SerialDriver:
         self.reopen_s = reopen_s
         self.stuck_s = stuck_s  # no link this long after opening: close and look again
         self.on_open = on_open
+        # asked before a stuck port is closed and opened again (which resets an Uno): the core
+        # says no while motors may run that nothing else would stop (the original firmware)
+        self.may_reopen = may_reopen
+        self.held_open = 0  # times a stuck port was kept open for that reason
         self.port: serial.Serial | None = None
         self.path = ""
         self.opens = 0
@@ -128,8 +133,13 @@ class SerialDriver:
                 time.sleep(self.tick_s)
             return
         if not self.link.up and now - self._opened_at > self.stuck_s:
-            self.close(now, f"no handshake in {self.stuck_s:g} s")
-            return
+            if self.may_reopen is None or self.may_reopen():
+                self.close(now, f"no handshake in {self.stuck_s:g} s")
+                return
+            self.held_open += 1
+            self._opened_at = now  # keep handshaking on this port; ask again in stuck_s
+            log.warning("no handshake in %g s, but motors may run on a board with no watchdog: "
+                        "not reopening the port (that would reset it); still trying", self.stuck_s)
         fd = self.port.fd
         try:
             self._send(now)

@@ -5,9 +5,9 @@
 
 # Velocity commands (MotionCommand.speed in m/s, .turn_rate in rad/s) are mixed through the
 # robot's drive description (venus/robots/<robot>.yaml: wheel geometry, top speed, dead band).
-refresh_s: 0.1            # a running V is sent again this often, and while any motor runs a line
+refresh_s: 0.08           # a running V is sent again this often, and while any motor runs a line
                           # goes at least this often (the firmware's watchdog)
-watchdog_ms: 250          # the board's watchdog, set at each handshake (W): with nothing from the
+watchdog_ms: 200          # the board's watchdog, set at each handshake (W): with nothing from the
                           # gateway for this long, every motion stops (V, M, R, jobs); 0 keeps
                           # the firmware's default (250 ms in CRC mode, 1500 ms in the original
                           # format). Motors stop within 300 ms of the last line whatever dies.

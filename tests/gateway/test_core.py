@@ -141,7 +141,7 @@ def test_velocity_is_refreshed_for_the_watchdog_and_restored_after_a_reset():
     feed = lambda now: gw.offer(MotionCommand(source="s", speed=0.3, turn_rate=0.8), now)
     run(gw, w, 0.5, feed)
     n = len(lines(w, "V"))
-    assert 3 <= n <= 5  # once, then every refresh_s (0.15 s)
+    assert 5 <= n <= 8  # once, then every refresh_s (0.08 s)
     w.board.reset()
     run(gw, w, 0.2, feed)
     assert w.link.stats.resets_detected == 1 and w.board.crc

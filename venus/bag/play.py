@@ -296,8 +296,12 @@ def cmd_play(args: argparse.Namespace) -> int:
         line.note(f"venus play: {args.file} has no summary (recording cut short): playing its whole chunks")
     held = sorted({c.topic.name for c in bag.channels.values() if c.topic in COMMANDS} -
                   {c.topic.name for c in channels.values()})
+    unknown_keys = sorted(c.channel.topic for c in bag.channels.values() if c.topic is None)
     line.note(f"playing {args.file} ({progress.clock(bag.duration_s)}, {len(channels)} keys) into {target_ns}"
               + (f"; not replayed: {', '.join(held)} (--commands)" if held else ""))
+    if unknown_keys:
+        line.note(f"venus play: {len(unknown_keys)} recorded keys are not in the registry (another version's keys, "
+                  f"or views of the bridge) and are not replayed, e.g. {unknown_keys[0]}")
     stats = PlayStats(late_ms=[])
     kb = Keys(enabled=line.tty)
     try:

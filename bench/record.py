@@ -11,7 +11,9 @@ dropped (a witness process subscribed to the same keys: every (key, stamp) it sa
 recording's window must be in the file), the recorder's CPU share of one core and peak resident
 memory (VmHWM), MB per minute. Then the match is stopped and phase A's file is played into a
 fresh namespace at --rate 1: the error of each gap between two messages of a key, |replayed gap
-- recorded gap|, median and p99. Last, the chunk compression measured per channel type on the
+- recorded gap|, median and p99, beside a baseline run at the same time in its own process: a
+bare sleep loop keeping the same schedule (what the OS's wake-ups alone cost on this machine at
+that moment). Last, the chunk compression measured per channel type on the
 phase B file (zstd, lz4, none: ratio, MB/s, ms a 1 MB chunk).
 
 Targets (issue 16): 0 dropped at the match's rate; recorder <= 15 % of a core without raw
@@ -224,12 +226,13 @@ def record_phase(name: str, args, base: bus.SessionOptions, tmp: Path, extra: li
     return out
 
 
-def play_phase(path: Path, router_endpoint: str, namespace: str) -> dict:
+def play_phase(path: Path, router_endpoint: str, namespace: str) -> tuple[dict, dict]:
     ns = f"{namespace}/replay"
     opts = bus.SessionOptions(mode="peer", connect=[router_endpoint], namespace=ns)
     got: list[tuple[str, float]] = []
     with bus.Node("bench-receiver", opts, heartbeat=False, handle_signals=False) as node:
         sub = node.session.declare_subscriber(f"{ns}/**", lambda s: got.append((str(s.key_expr), time.monotonic())))
+        baseline = start_baseline(path)
         out = subprocess.run([PY, "-m", "venus", "play", str(path), *opts.to_argv()], cwd=ROOT, capture_output=True,
                              text=True, timeout=3600)
         time.sleep(0.5)
@@ -263,6 +266,49 @@ def play_phase(path: Path, router_endpoint: str, namespace: str) -> dict:
     print(f"play: {len(errs)} gaps, |replayed - recorded| median {r['p50']:.3f} ms, p99 {r['p99']:.3f} ms, "
           f"max {r['max']:.1f} ms; {lost} not received", flush=True)
     print(f"  player: {r['player']}", flush=True)
+    return r, baseline_result(baseline)
+
+
+def sleep_baseline(path: Path, seconds: float | None = None) -> dict:
+    """The same schedule kept by a bare sleep loop (no decoding, no Zenoh, no receiver), on the
+    same machine at the same moment: what the OS's wake-ups alone cost. Same metric: per key,
+    |(wake_i - wake_i-1) - (log_i - log_i-1)|."""
+    from venus.bag.reader import open_bag
+    bag = open_bag(path)
+    sched = [(ch.channel.topic, m.log_time) for ch, m in bag.messages()
+             if ch.topic is not None and ch.topic not in (keys.ROBOT_CMD, keys.SIM_CONTROL, keys.VISION_CONTROL)]
+    if seconds is not None:
+        sched = [x for x in sched if x[1] - sched[0][1] <= seconds * 1e9]
+    t0 = time.monotonic()
+    woke: list[float] = []
+    for _, log in sched:
+        due = t0 + (log - sched[0][1]) / 1e9
+        while True:
+            wait = due - time.monotonic()
+            if wait <= 0:
+                break
+            time.sleep(min(wait, 0.05))
+        woke.append(time.monotonic())
+    last: dict[str, tuple[int, float]] = {}
+    errs = []
+    for (k, log), t in zip(sched, woke):
+        if k in last:
+            errs.append(abs((t - last[k][1]) - (log - last[k][0]) / 1e9) * 1e3)
+        last[k] = (log, t)
+    return {"p50": pct(errs, 50), "p99": pct(errs, 99)}
+
+
+def start_baseline(path: Path) -> subprocess.Popen:
+    """sleep_baseline in its own process, to run beside venus play (same machine, same moment)."""
+    return subprocess.Popen([PY, str(Path(__file__).resolve()), "--sleep-baseline", str(path)], cwd=ROOT,
+                            stdout=subprocess.PIPE, text=True)
+
+
+def baseline_result(proc: subprocess.Popen) -> dict:
+    out, _ = proc.communicate(timeout=3600)
+    r = json.loads(out.strip().splitlines()[-1])
+    print(f"baseline beside it (a bare sleep loop on the same schedule in its own process, no Zenoh): "
+          f"gap error median {r['p50']:.3f} ms, p99 {r['p99']:.3f} ms", flush=True)
     return r
 
 
@@ -304,7 +350,11 @@ def main() -> int:
     p.add_argument("--quick", action="store_true", help="10 s recordings")
     p.add_argument("--keep", metavar="DIR", help="copy the two recordings into DIR (a.mcap, b.mcap)")
     p.add_argument("--play-only", metavar="FILE", help="only measure venus play on this recording (no JSON line)")
+    p.add_argument("--sleep-baseline", metavar="FILE", help=argparse.SUPPRESS)
     args = p.parse_args()
+    if args.sleep_baseline:
+        print(json.dumps(sleep_baseline(Path(args.sleep_baseline))))
+        return 0
     if args.play_only:
         from venus.bag.reader import open_bag
         port = free_port()
@@ -357,7 +407,7 @@ def main() -> int:
         procs.start("-m", "services.router", "--listen", endpoint, "--namespace", ns)
         wait_port(port)
         try:
-            play = play_phase(a["file"], endpoint, ns)
+            play, base_play = play_phase(a["file"], endpoint, ns)
         finally:
             procs.stop()
         compression_table(b["file"])
@@ -380,6 +430,8 @@ def main() -> int:
         "record_all_mb_per_min": round(b["mb_per_min"], 2),
         "record_all_peak_rss_mb": round(b["peak_rss_mb"], 1),
         "play_gap_err_ms_max": round(play["max"], 2),
+        "baseline_sleep_gap_err_ms_p50": round(base_play["p50"], 3),
+        "baseline_sleep_gap_err_ms_p99": round(base_play["p99"], 3),
         "play_not_received": play["lost"],
         "seconds": args.seconds,
         "firmware": args.firmware,

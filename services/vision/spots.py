@@ -130,10 +130,12 @@ class SpotFinder:
         self.lut = BoxLut(self.thresholds)
         self._np_boxes = {k: [(np.array(lo, np.uint8), np.array(hi, np.uint8)) for lo, hi in v]
                           for k, v in self.thresholds.items()}
-        # the plates' colours loosened, for pixels brighter than what is around them
+        # the plates' colours loosened, for pixels brighter than what is around them; their
+        # lookup has the same bit for the same box (red's boxes empty), so the two OR together
         self.relaxed = {k: [((lo[0], max(RELAX_S_FLOOR, int(lo[1] * RELAX_S)), min(lo[2], RELAX_V_FLOOR)), hi)
                             for lo, hi in v] for k, v in self.thresholds.items() if k in PLATE_COLOURS}
-        self.lut_relaxed = BoxLut(self.relaxed) if self.contrast else None
+        aligned = {k: self.relaxed.get(k, [((1, 1, 1), (0, 0, 0))] * len(v)) for k, v in self.thresholds.items()}
+        self.lut_relaxed = BoxLut(aligned) if self.contrast and self.relaxed else None
         self._np_relaxed = {k: [(np.array(lo, np.uint8), np.array(hi, np.uint8)) for lo, hi in v]
                             for k, v in self.relaxed.items()}
 
@@ -149,11 +151,8 @@ class SpotFinder:
         # s-th pixel of those: the blobs are found on this, their spots measured at full resolution
         small = cv2.resize(frame_bgr[::s], (w // s, h // s), interpolation=cv2.INTER_NEAREST)
         planes = cv2.split(cv2.cvtColor(small, cv2.COLOR_BGR2HSV))
-        bits = self.lut.classify_planes(*planes)
-        loose = None
-        if self.lut_relaxed is not None and self.lut_relaxed.bits:
-            loose = cv2.bitwise_and(self.lut_relaxed.classify_planes(*planes),
-                                    _brighter(planes[2], CONTRAST_RING_PX * np.sqrt(area_k) / s))
+        bits = self._classify(planes, CONTRAST_RING_PX * np.sqrt(area_k) / s, region, s)
+        loose = self.lut_relaxed
         rois: list[list[int]] = []
         present: list[set[str]] = []
         pad = int(3 * np.sqrt(area_k)) + s
@@ -164,10 +163,6 @@ class SpotFinder:
             lo_a = self.min_area[name] * area_k / (s * s)
             hi_a = lo_a * MAX_AREA_FACTOR * 4
             mask = cv2.bitwise_and(bits, b)
-            if loose is not None and name in self.lut_relaxed.bits:
-                cv2.bitwise_or(mask, cv2.bitwise_and(loose, self.lut_relaxed.bits[name]), dst=mask)
-            if region is not None and name != "red":
-                cv2.bitwise_and(mask, region.small(name, s, mask.shape), dst=mask)
             contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
             for c in contours:
                 if len(c) < 3 and lo_a > 2:
@@ -191,15 +186,23 @@ class SpotFinder:
                 self._measure(hsv, name, x0, y0, area_k, cols, xs, ys, areas, bright)
         return _found(cols, xs, ys, areas, region, self.max_per_colour)
 
+    def _classify(self, planes, ring: float, region: "Region | None", s: int) -> np.ndarray:
+        """Each pixel's box bits: inside a box, or inside a looser box of a plate colour and
+        brighter than the ring around it; plate colours' bits cleared off the plates' region."""
+        bits = self.lut.classify_planes(*planes)
+        if self.lut_relaxed is not None:
+            loose = cv2.bitwise_and(self.lut_relaxed.classify_planes(*planes), _brighter(planes[2], ring))
+            cv2.bitwise_or(bits, loose, dst=bits)
+        if region is not None:  # 255 on the plates' region; elsewhere only red's bits are kept
+            keep = cv2.bitwise_or(region.small("plates", s, bits.shape), self.lut.bits.get("red", 0))
+            cv2.bitwise_and(bits, keep, dst=bits)
+        return bits
+
     def _find_whole(self, frame_bgr: np.ndarray, region: "Region | None", area_k: float) -> Spots:
         """Small frames (a JPEG decoded at half size, say): one pass at full resolution, the
         blobs measured where they are found."""
         planes = cv2.split(cv2.cvtColor(cv2.GaussianBlur(frame_bgr, (3, 3), 0), cv2.COLOR_BGR2HSV))
-        bits = self.lut.classify_planes(*planes)
-        loose = None
-        if self.lut_relaxed is not None and self.lut_relaxed.bits:
-            loose = cv2.bitwise_and(self.lut_relaxed.classify_planes(*planes),
-                                    _brighter(planes[2], CONTRAST_RING_PX * np.sqrt(area_k)))
+        bits = self._classify(planes, CONTRAST_RING_PX * np.sqrt(area_k), region, 1)
         cols: list = []
         xs: list = []
         ys: list = []
@@ -209,10 +212,6 @@ class SpotFinder:
             if not b:
                 continue
             mask = cv2.bitwise_and(bits, b)
-            if loose is not None and name in self.lut_relaxed.bits:
-                cv2.bitwise_or(mask, cv2.bitwise_and(loose, self.lut_relaxed.bits[name]), dst=mask)
-            if region is not None and name != "red":
-                cv2.bitwise_and(mask, region.small(name, 1, mask.shape), dst=mask)
             lo_a = self.min_area[name] * area_k
             _contour_blobs(mask, lo_a, lo_a * MAX_AREA_FACTOR, COLOUR_INDEX[name], 0, 0, cols, xs, ys, areas)
         return _found(cols, xs, ys, areas, region, self.max_per_colour)

@@ -332,7 +332,7 @@ class Gateway:
         """While a motor may run (a timed grabber move, say, with nothing else to send), a
         query at least every refresh_s keeps the board's watchdog fed: the board then stops by
         itself within watchdog_ms of the gateway going away, and not before."""
-        if (self.link.detected == "venus" and any(self.powers) and not self.link.busy
+        if (self.link.detected == "venus" and any(self.powers) and not self._drive_pending
                 and now - self._fed >= self.cal.refresh_s):
             self._send(Request("I"))
 

@@ -44,6 +44,7 @@ def test_paused_start_step_and_resume_from_the_keyboard(router, tmp_path):
             t.keys("Right")
             wait_for(lambda: len(got) == 2, 10)
             assert got == [0.0, 0.1]
+            t.wait_for("match 00:00.1 play yellow 0-0 blue", 10)  # the bar shows the match time
             t.keys("Up")
             t.wait_for("x1.10", 10)
             t.keys("Space")

@@ -18,7 +18,7 @@ import select
 import sys
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import zenoh
 
@@ -265,7 +265,8 @@ class Keys:
 @dataclass
 class PlayStats:
     published: int = 0
-    late_ms: list[float] | None = None
+    # how late each message went out (the last 200 000: a --loop may run for hours)
+    late_ms: collections.deque = field(default_factory=lambda: collections.deque(maxlen=200_000))
     passes: int = 0
 
 
@@ -302,7 +303,7 @@ def cmd_play(args: argparse.Namespace) -> int:
     if unknown_keys:
         line.note(f"venus play: {len(unknown_keys)} recorded keys are not in the registry (another version's keys, "
                   f"or views of the bridge) and are not replayed, e.g. {unknown_keys[0]}")
-    stats = PlayStats(late_ms=[])
+    stats = PlayStats()
     kb = Keys(enabled=line.tty)
     try:
         with bus.Node("venus-play", bus.SessionOptions.from_args(args), heartbeat=False) as node:

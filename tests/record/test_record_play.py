@@ -269,6 +269,10 @@ def test_clear_errors_for_an_existing_file_and_an_unknown_topic(match, tmp_path)
     assert out.returncode == 2 and "unknown topic 'nothing'" in out.stderr
     out = subprocess.run([PY, "-m", "venus", "info", str(existing)], capture_output=True, text=True, timeout=30)
     assert out.returncode == 1 and "not an MCAP file" in out.stderr
+    # a namespace where nothing publishes: the recorder says so, and records on
+    out = subprocess.run([PY, "-m", "venus", "record", "-o", str(tmp_path / "quiet.mcap"), "--duration", "4",
+                          *match.argv(f"{match.namespace}/nobody")], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0 and "nothing from the bus after 3 s" in out.stderr
 
 
 def test_info_figures_match_the_recording(match):

@@ -25,6 +25,7 @@ from venus.bag.topics import NOT_BY_DEFAULT, TopicError, resolve_subscriptions
 from venus.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_BYTES, DEFAULT_CHUNK_S, BagWriter, RecordError
 
 TICK_S = 0.2  # how often the writer thread closes an old chunk and flushes
+QUIET_HINT_S = 3.0  # say so when nothing but our own messages has come in by then
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -199,9 +200,18 @@ def cmd_record(args: argparse.Namespace) -> int:
         try:
             names = sorted({t.name for t, _ in subscriptions})
             line.note(f"recording {', '.join(names)} from {ns} into {path} (Ctrl-C to stop)")
+            own = {node.key(keys.HEARTBEAT, team=node.team, service=node.service, instance=node.instance),
+                   node.key(keys.VISION_CONTROL)}
+            hinted = False
             while node.running and not recorder.failed:
-                if args.duration is not None and time.monotonic() - started >= args.duration:
+                elapsed = time.monotonic() - started
+                if args.duration is not None and elapsed >= args.duration:
                     break
+                if not hinted and elapsed >= QUIET_HINT_S and all(c.key in own for c in writer.channels):
+                    hinted = True
+                    where = ", ".join(node.options.connect) or "the default router"
+                    line.note(f"venus record: nothing from the bus after {QUIET_HINT_S:g} s: is the router up "
+                              f"({where}), and is anything publishing in {ns}? (still recording)")
                 node.sleep(0.25)
                 line.update(_status(recorder, started))
         finally:

@@ -403,7 +403,8 @@ def main() -> int:
         finally:
             stop.set()
             procs.stop()
-        print(f"load before play: {os.getloadavg()[0]:.2f}", flush=True)
+        time.sleep(5.0)  # the match's processes gone, before timing a replay
+        print(f"load before play: {os.getloadavg()[0]:.2f} (a one-minute average: the match was part of it)", flush=True)
         procs.start("-m", "services.router", "--listen", endpoint, "--namespace", ns)
         wait_port(port)
         try:

@@ -519,8 +519,13 @@ class Node:
         deadline = time.monotonic() + 2.0  # first be connected to someone who would know
         while not (self.session.info.routers_zid() or self.session.info.peers_zid()) and time.monotonic() < deadline:
             time.sleep(0.02)
-        replies = self.session.liveliness().get(self.alive_key, timeout=timeout_s)
-        if not any(r.ok is not None for r in replies):
+        # A peer that has just connected misses tokens about 1 time in 5 (its routes to the other
+        # peers are still settling; measured: none missed in 20 after 0.2 s): wait, ask twice.
+        for pause_s in (0.25, 0.25):
+            time.sleep(pause_s)
+            if any(r.ok is not None for r in self.session.liveliness().get(self.alive_key, timeout=timeout_s)):
+                break
+        else:
             return None
         who = f"{self.service} {self.instance}"
         key = keys.HEARTBEAT.key(self.namespace, team=self.team, service=self.service, instance=self.instance)

@@ -230,8 +230,8 @@ class Vision:
             pix = pitch.pitch_to_pixel([[fits[k].x, fits[k].y] for k in order], cfg.plate_height_m)
             pix_of = {k: pix[j] for j, k in enumerate(order)}
         half_l, half_w = pitch.length_m / 2 + 0.15, pitch.width_m / 2 + 0.15
-        sample = self.seq % LOOK_EVERY == 0
         for ident, f in fits.items():
+            sample = (self.seq + IDENTITIES.index(ident)) % LOOK_EVERY == 0  # (one robot or two a frame)
             r = self.robots[ident]
             tr = self.tracks[ident]
             if not f.told and len(f.spots) < 2:  # one spot: the heading it had

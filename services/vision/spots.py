@@ -151,8 +151,7 @@ class SpotFinder:
         # s-th pixel of those: the blobs are found on this, their spots measured at full resolution
         small = cv2.resize(frame_bgr[::s], (w // s, h // s), interpolation=cv2.INTER_NEAREST)
         planes = cv2.split(cv2.cvtColor(small, cv2.COLOR_BGR2HSV))
-        bits = self._classify(planes, CONTRAST_RING_PX * np.sqrt(area_k) / s, region, s)
-        loose = self.lut_relaxed
+        bits, loose = self._classify(planes, CONTRAST_RING_PX * np.sqrt(area_k) / s, region, s)
         rois: list[list[int]] = []
         present: list[set[str]] = []
         pad = int(3 * np.sqrt(area_k)) + s
@@ -180,29 +179,34 @@ class SpotFinder:
             if x1 - x0 < 3 or y1 - y0 < 3:
                 continue
             hsv = cv2.cvtColor(cv2.GaussianBlur(frame_bgr[y0:y1, x0:x1], (3, 3), 0), cv2.COLOR_BGR2HSV)
+            # the looser boxes only where the detection pass needed them
             bright = (_brighter(hsv[..., 2], CONTRAST_RING_PX * np.sqrt(area_k))
-                      if loose is not None and names & self.relaxed.keys() else None)
+                      if loose is not None and names & self.relaxed.keys()
+                      and cv2.countNonZero(loose[y0 // s:-(-y1 // s), x0 // s:-(-x1 // s)]) else None)
             for name in names:
                 self._measure(hsv, name, x0, y0, area_k, cols, xs, ys, areas, bright)
         return _found(cols, xs, ys, areas, region, self.max_per_colour)
 
-    def _classify(self, planes, ring: float, region: "Region | None", s: int) -> np.ndarray:
-        """Each pixel's box bits: inside a box, or inside a looser box of a plate colour and
-        brighter than the ring around it; plate colours' bits cleared off the plates' region."""
+    def _classify(self, planes, ring: float, region: "Region | None", s: int):
+        """(each pixel's box bits, those only the looser boxes gave or None): inside a box,
+        or inside a looser box of a plate colour and brighter than the ring around it; plate
+        colours' bits cleared off the plates' region."""
         bits = self.lut.classify_planes(*planes)
+        loose = None
         if self.lut_relaxed is not None:
             loose = cv2.bitwise_and(self.lut_relaxed.classify_planes(*planes), _brighter(planes[2], ring))
+            cv2.bitwise_and(loose, cv2.bitwise_not(bits), dst=loose)  # (what the boxes alone do not have)
             cv2.bitwise_or(bits, loose, dst=bits)
         if region is not None:  # 255 on the plates' region; elsewhere only red's bits are kept
             keep = cv2.bitwise_or(region.small("plates", s, bits.shape), self.lut.bits.get("red", 0))
             cv2.bitwise_and(bits, keep, dst=bits)
-        return bits
+        return bits, loose
 
     def _find_whole(self, frame_bgr: np.ndarray, region: "Region | None", area_k: float) -> Spots:
         """Small frames (a JPEG decoded at half size, say): one pass at full resolution, the
         blobs measured where they are found."""
         planes = cv2.split(cv2.cvtColor(cv2.GaussianBlur(frame_bgr, (3, 3), 0), cv2.COLOR_BGR2HSV))
-        bits = self._classify(planes, CONTRAST_RING_PX * np.sqrt(area_k), region, 1)
+        bits, _ = self._classify(planes, CONTRAST_RING_PX * np.sqrt(area_k), region, 1)
         cols: list = []
         xs: list = []
         ys: list = []

@@ -76,6 +76,7 @@ def play_sequence(seed: int, seconds: float, roles: dict[str, Role], fps: float 
     hl, hw = f.half_length - 0.2, f.half_width - 0.2
     state: dict[str, dict] = {}
     placed: list[tuple[float, float]] = []
+    ball_at = [(ball[0], ball[1])] if ball is not None else []
     for rid in sim.robot_ids:
         role = roles.get(rid, Role("roam"))
         if role.at is not None:
@@ -85,7 +86,8 @@ def play_sequence(seed: int, seconds: float, roles: dict[str, Role], fps: float 
         else:
             while True:
                 x, y = rng.uniform(-hl, hl), rng.uniform(-hw, hw)
-                if all(math.hypot(x - a, y - b) > 0.45 for a, b in placed):
+                if all(math.hypot(x - a, y - b) > 0.45 for a, b in placed + [r.at for r in roles.values() if r.at]) \
+                        and all(math.hypot(x - a, y - b) > 0.3 for a, b in ball_at):
                     break
         placed.append((x, y))
         sim.place_robot(rid, x, y, role.heading if role.at is not None else rng.uniform(-math.pi, math.pi))
@@ -157,3 +159,25 @@ def play_sequence(seed: int, seconds: float, roles: dict[str, Role], fps: float 
         truth.stamp_ns = int(round(i * step * 1e9))
         out.append(truth)
     return out
+
+
+def parked_scene(seed: int, seconds: float, dim_at: tuple[float, float], fps: float = 30.0) -> list[GroundTruth]:
+    """A robot parked in the dim corner `dim_at` (blue-green), one parked by the top wall with
+    the ball at rest against its side (yellow-pink, its pink corners a few centimetres from the
+    ball), and two fast robots roaming and spinning round them (their plates comb)."""
+    hw = 1.035 - 0.26
+    return play_sequence(seed, seconds, {
+        "blue-green": Role("park", at=(0.9 * dim_at[0], 0.9 * dim_at[1]), heading=0.7),
+        "yellow-pink": Role("park", at=(0.3, hw), heading=2.0),
+        "yellow-green": Role("roam", speed=100, spin=90),
+        "blue-pink": Role("roam", speed=100, spin=90)}, fps=fps, ball=(0.3, hw - 0.135, 0.0, 0.0),
+        keep_clear_of_ball=True)
+
+
+def washed_scene(seed: int, seconds: float, hot_path: Callable[[float], tuple[float, float]],
+                 fps: float = 30.0) -> list[GroundTruth]:
+    """A robot keeping to a moving point `hot_path(t)` (yellow-green: under a hot spot of the
+    camera, its plate washed out), two chasing the ball and one roaming fast."""
+    return play_sequence(seed, seconds, {
+        "yellow-green": Role("follow", path=hot_path), "blue-pink": Role("chase"),
+        "yellow-pink": Role("chase", speed=90), "blue-green": Role("roam", speed=100, spin=90)}, fps=fps)

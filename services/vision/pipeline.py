@@ -36,8 +36,12 @@ LOOK_FRACTION = 0.5  # a robot looked for by its own colours: S and V at least t
 LOOK_HUE = 10.0  # and hue within this (OpenCV units)
 LOOK_S_FLOOR, LOOK_V_FLOOR = 12, 35
 PLATE_MARGIN_M = 0.0  # plates' spots are looked for up to the pitch outline (a spot is >= 4 cm from a wall)
-BALL_MARGIN_M = 0.12  # the ball's: the goals are 0.10 deep
+BALL_MARGIN_M = 0.015  # the ball's centre up to the outline (it is 2.5 cm inside a wall) ...
+GOAL_DEPTH_M = 0.12  # ... and in the goals (0.10 deep)
 LIFTED_SPACING = 1.25  # a plate this much bigger than its layout is closer to the camera
+
+
+_REGIONS: dict[tuple, "Region"] = {}  # by camera and pitch geometry: every Vision of one pitch shares them
 
 
 @dataclass
@@ -110,21 +114,41 @@ class Vision:
         return self._pitch
 
     def _region_for(self, pitch: Pitch) -> Region:
-        """Where spots can be: plates over the pitch (at plate height, PLATE_MARGIN_M beyond the
-        outline), the ball over the pitch and in the goals (at its height, BALL_MARGIN_M)."""
+        """Where spots can be: plates over the pitch (at plate height, up to the outline), the
+        ball's centre over the pitch and in the goals (at its height): not on the walls and the
+        floor around, whose wood and shadows can take a spot's colour."""
         key = (id(pitch), tuple(pitch.camera.size))
-        if self._region is None or self._region[0] != key:
+        if self._region is not None and self._region[0] == key:
+            return self._region[1]
+        cam = pitch.camera
+        geo = (tuple(cam.size), cam.matrix.tobytes(), cam.distortion.tobytes(), cam.rvec.tobytes(), cam.tvec.tobytes(),
+               pitch.length_m, pitch.width_m, pitch.left_goal_m.tobytes(), pitch.right_goal_m.tobytes(),
+               self.config.plate_height_m)
+        cached = _REGIONS.get(geo)
+        if cached is not None:
+            self._region = (key, cached)
+        else:
             w, h = pitch.camera.size
+            hl, hw = pitch.length_m / 2, pitch.width_m / 2
+            # the goals: as wide as their posts, GOAL_DEPTH_M deep behind each goal line
+            posts = [float(np.max(np.abs(g[:, 1]))) for g in (pitch.left_goal_m, pitch.right_goal_m) if len(g)]
+            gh = max(posts) + 0.02 if posts else 0.0
+            plate = [(-hl - PLATE_MARGIN_M, hl + PLATE_MARGIN_M, -hw - PLATE_MARGIN_M, hw + PLATE_MARGIN_M)]
+            ball = [(-hl - BALL_MARGIN_M, hl + BALL_MARGIN_M, -hw - BALL_MARGIN_M, hw + BALL_MARGIN_M)]
+            if gh > 0:
+                ball += [(-hl - GOAL_DEPTH_M, -hl, -gh, gh), (hl, hl + GOAL_DEPTH_M, -gh, gh)]
             masks = []
-            for height, grow in ((self.config.plate_height_m, PLATE_MARGIN_M), (BALL_CENTRE_HEIGHT_M, BALL_MARGIN_M)):
-                half = np.array([pitch.length_m / 2 + grow, pitch.width_m / 2 + grow])
-                corners = np.array([[-1, 1], [1, 1], [1, -1], [-1, -1]]) * half
-                edge = np.concatenate([corners[k] + np.linspace(0, 1, 16)[:, None] * (corners[(k + 1) % 4] - corners[k])
-                                       for k in range(4)])
+            for height, boxes in ((self.config.plate_height_m, plate), (BALL_CENTRE_HEIGHT_M, ball)):
                 m = np.zeros((h, w), np.uint8)
-                cv2.fillPoly(m, [np.round(pitch.pitch_to_pixel(edge, height)).astype(np.int32)], 255)
+                for x0, x1, y0, y1 in boxes:
+                    corners = np.array([[x0, y1], [x1, y1], [x1, y0], [x0, y0]])
+                    edge = np.concatenate([corners[k] + np.linspace(0, 1, 16)[:, None] * (corners[(k + 1) % 4] - corners[k])
+                                           for k in range(4)])
+                    cv2.fillPoly(m, [np.round(pitch.pitch_to_pixel(edge, height)).astype(np.int32)], 255)
                 masks.append(m)
-            self._region = (key, Region(*masks))
+            if len(_REGIONS) >= 8:
+                _REGIONS.pop(next(iter(_REGIONS)))
+            self._region = (key, _REGIONS.setdefault(geo, Region(*masks)))
         return self._region[1]
 
     # -- the pipeline
@@ -180,7 +204,8 @@ class Vision:
                 tr = self.tracks[ident]
                 prior = tr.predict(stamp_ns) if tr.known else None
                 near = prior is not None and math.hypot(f.x - prior[0], f.y - prior[1]) <= tr.gate_m(stamp_ns)
-                refit = fit_identity(f.spots, *ident, cfg.layout, prior if near else None,
+                # weighted, from the track's prediction when it is near, else from the filters' pose
+                refit = fit_identity(f.spots, *ident, cfg.layout, prior if near else (f.x, f.y, f.heading),
                                      [min(1.0, p.area / a_full) for p in f.spots]) or f
                 recent = tr.since_s(stamp_ns) < TRACK_LOST_S
                 if recent and not near and not (refit.strong and f.filter <= 2):
@@ -205,8 +230,8 @@ class Vision:
             pix = pitch.pitch_to_pixel([[fits[k].x, fits[k].y] for k in order], cfg.plate_height_m)
             pix_of = {k: pix[j] for j, k in enumerate(order)}
         half_l, half_w = pitch.length_m / 2 + 0.15, pitch.width_m / 2 + 0.15
-        sample = self.seq % LOOK_EVERY == 0
         for ident, f in fits.items():
+            sample = (self.seq + IDENTITIES.index(ident)) % LOOK_EVERY == 0  # (one robot or two a frame)
             r = self.robots[ident]
             tr = self.tracks[ident]
             if not f.told and len(f.spots) < 2:  # one spot: the heading it had
@@ -261,11 +286,14 @@ class Vision:
         if not len(local):
             return None, spots, metres, bool(mine)
         m = pitch.pixel_to_pitch(local.xy(), cfg.plate_height_m)
-        others = [(g.x, g.y) for g in fits.values()]
-        keep = [k for k in range(len(local)) if math.hypot(m[k, 0] - prior[0], m[k, 1] - prior[1]) < reach
-                and all(math.hypot(m[k, 0] - ox, m[k, 1] - oy) > cfg.layout.block_m * 0.6 for ox, oy in others)
-                and not np.any((spots.colour == local.colour[k]) & (np.abs(spots.x - local.x[k]) < 2.0)
-                               & (np.abs(spots.y - local.y[k]) < 2.0))]  # found by the frame's pass already
+        ok = np.hypot(m[:, 0] - prior[0], m[:, 1] - prior[1]) < reach
+        for g in fits.values():  # not another robot's
+            ok &= np.hypot(m[:, 0] - g.x, m[:, 1] - g.y) > cfg.layout.block_m * 0.6
+        if len(spots):  # nor found by the frame's own pass already
+            same = ((spots.colour[None, :] == local.colour[:, None]) & (np.abs(spots.x[None, :] - local.x[:, None]) < 2.0)
+                    & (np.abs(spots.y[None, :] - local.y[:, None]) < 2.0))
+            ok &= ~same.any(axis=1)
+        keep = np.flatnonzero(ok).tolist()
         if not keep:
             return None, spots, metres, bool(mine)
         base = len(spots)
@@ -326,7 +354,8 @@ class Vision:
         """A whole spot's area in pixels, for the weights: the median of this frame's, or the
         pitch model's when there are few."""
         if len(spots) >= 6:
-            return max(4.0, 0.8 * float(np.median(spots.area)))
+            a = sorted(spots.area.tolist())
+            return max(4.0, 0.8 * a[len(a) // 2])
         r = 0.017 / pitch.camera.metres_per_pixel(self.config.plate_height_m)
         return math.pi * r * r
 
@@ -395,7 +424,7 @@ class Vision:
             cands.sort(key=lambda c: math.hypot(c[1] - px, c[2] - py))
         for i, x, y in cands[:1]:
             if bt.offer(stamp_ns, x, y):
-                b.x, b.y, b.vx, b.vy = x, y, bt.filt.vx, bt.filt.vy
+                b.x, b.y, b.vx, b.vy = bt.x, bt.y, bt.vx, bt.vy
                 b.px, b.py = float(spots.x[i]), float(spots.y[i])
                 b.visible, b.imaginary = True, False
                 self.holder = self._nearest_robot(x, y)

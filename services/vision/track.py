@@ -176,37 +176,47 @@ class RobotTrack:
 class BallTrack:
     """The ball across frames: a filter, gating against jumps, and rest."""
 
-    filt: Track = field(default_factory=lambda: Track(q=60.0, r=4e-5, v_max=BALL_MAX_SPEED))
-    x: float = 0.0
+    filt: Track = field(default_factory=lambda: Track(q=3.0, r=4e-5, v_max=BALL_MAX_SPEED))
+    x: float = 0.0  # the ball as reported: the last fix, or where it lies at rest
     y: float = 0.0
     seen_ns: int | None = None
-    still_frames: int = 0  # frames in a row it has been seen at rest
+    still_frames: int = 0  # frames in a row its fixes have stayed within REST_SPREAD_M
     pending: tuple[int, float, float] | None = None  # a far fix waiting for a second frame
+    recent: list[tuple[float, float]] = field(default_factory=list)  # the last REST_FRAMES fixes
 
-    REST_SPEED = 0.05  # m/s
-    REST_FRAMES = 5
+    REST_SPREAD_M = 0.012  # fixes this close together are a ball at rest (noise, not motion)
+    REST_FRAMES = 6
+
+    @property
+    def vx(self) -> float:
+        return 0.0 if self.at_rest else self.filt.vx
+
+    @property
+    def vy(self) -> float:
+        return 0.0 if self.at_rest else self.filt.vy
 
     def since_s(self, stamp_ns: int) -> float:
         return math.inf if self.seen_ns is None else (stamp_ns - self.seen_ns) * 1e-9
 
     @property
     def at_rest(self) -> bool:
-        return self.seen_ns is not None and self.still_frames >= self.REST_FRAMES
+        return self.seen_ns is not None and self.still_frames >= 1
 
     def gate_m(self, stamp_ns: int) -> float:
         dt = min(1.0, self.since_s(stamp_ns))
-        speed = math.hypot(self.filt.vx, self.filt.vy)
+        speed = math.hypot(self.vx, self.vy)
         return 0.05 + (speed + 1.0) * dt + 0.5 * 8.0 * dt * dt
 
     def predict(self, stamp_ns: int) -> tuple[float, float]:
         dt = min(LONG_GAP_S, max(0.0, self.since_s(stamp_ns)))
-        return self.x + self.filt.vx * dt, self.y + self.filt.vy * dt
+        return self.x + self.vx * dt, self.y + self.vy * dt
 
     def offer(self, stamp_ns: int, x: float, y: float) -> bool:
         """A fix of the ball: True if taken, False if held back as pending. A fix farther than
-        the ball can have got to is no velocity: it starts the filter afresh; and while the
-        ball lies at rest it must be confirmed by a second frame first (a ball at rest stays
-        where it is unless it is seen to have gone)."""
+        the ball can have got to since it was last seen (under LONG_GAP_S ago) must be
+        confirmed by a second frame first (a red blob somewhere else for a frame is no ball,
+        and a ball at rest stays where it is unless it is seen to have gone); then it is no
+        velocity: the filter starts afresh from the two fixes."""
         lost = self.since_s(stamp_ns) > LONG_GAP_S
         if not lost:
             px, py = self.predict(stamp_ns)
@@ -214,7 +224,7 @@ class BallTrack:
                 p = self.pending
                 reach = 0.05 + BALL_MAX_SPEED * (stamp_ns - p[0]) * 1e-9 if p is not None else 0.0
                 confirmed = p is not None and math.hypot(x - p[1], y - p[2]) <= reach
-                if self.at_rest and not confirmed:
+                if not confirmed:
                     self.pending = (stamp_ns, x, y)
                     return False
                 # a kick, or the ball was put elsewhere: the velocity starts from the fixes
@@ -224,9 +234,16 @@ class BallTrack:
                 self.still_frames = -1  # (moved: not at rest, whatever the new filter says)
         self.pending = None
         self.filt.update(stamp_ns, x, y)
-        self.x, self.y, self.seen_ns = x, y, stamp_ns
-        moving = math.hypot(self.filt.vx, self.filt.vy) >= self.REST_SPEED
-        self.still_frames = 0 if moving else self.still_frames + 1
+        self.seen_ns = stamp_ns
+        if self.still_frames < 0:  # it jumped
+            self.recent.clear()
+        self.recent = (self.recent + [(x, y)])[-self.REST_FRAMES:]
+        mx = sum(p[0] for p in self.recent) / len(self.recent)
+        my = sum(p[1] for p in self.recent) / len(self.recent)
+        still = len(self.recent) == self.REST_FRAMES and all(
+            math.hypot(p[0] - mx, p[1] - my) < self.REST_SPREAD_M for p in self.recent)
+        self.still_frames = self.still_frames + 1 if still and self.still_frames >= 0 else (1 if still else 0)
+        self.x, self.y = (mx, my) if still else (x, y)  # at rest: the mean of its last fixes
         return True
 
     def missed(self) -> None:

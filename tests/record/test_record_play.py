@@ -269,10 +269,11 @@ def test_clear_errors_for_an_existing_file_and_an_unknown_topic(match, tmp_path)
     assert out.returncode == 2 and "unknown topic 'nothing'" in out.stderr
     out = subprocess.run([PY, "-m", "venus", "info", str(existing)], capture_output=True, text=True, timeout=30)
     assert out.returncode == 1 and "not an MCAP file" in out.stderr
-    # a namespace where nothing publishes: the recorder says so, and records on
-    out = subprocess.run([PY, "-m", "venus", "record", "-o", str(tmp_path / "quiet.mcap"), "--duration", "4",
+    # --overwrite replaces it; in a namespace where nothing publishes the recorder says so, and records on
+    out = subprocess.run([PY, "-m", "venus", "record", "-o", str(existing), "--overwrite", "--duration", "4",
                           *match.argv(f"{match.namespace}/nobody")], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0 and "nothing from the bus after 3 s" in out.stderr
+    assert open_bag(existing).complete
 
 
 def test_info_figures_match_the_recording(match):
@@ -399,7 +400,7 @@ def test_play_leaves_commands_out_unless_asked_and_replayed_frames_feed_vision(m
         echo = procs.python("-m", "venus", "topic", "echo", "referee", "--once", "--timeout", "30", *match.argv(ns),
                             text=True)
         time.sleep(0.5)  # echo's subscription joins the router; nothing to wait on from here
-        out = play(match, ns, "--exclude-topics", "world", "feed", "vision_calibration")
+        out = play(match, ns, "--rate", "2", "--exclude-topics", "world", "feed", "vision_calibration")
         assert out.returncode == 0, out.stderr
         assert "not replayed: robot_cmd" in out.stderr
         frames = {wire.decode(p, keys.CAMERA_FRAME.type).stamp_ns for k, _, p in expected(match, ns, False)

@@ -22,6 +22,8 @@ def main() -> int:
     p.add_argument("--source", default="client")
     p.add_argument("--priority", type=int, default=10)
     p.add_argument("--rate", type=float, default=30.0)
+    p.add_argument("--skew-ms", type=float, default=0.0,
+                   help="stamp commands this much behind the wall clock (a machine whose clock lags)")
     bus.add_session_arguments(p)
     args = p.parse_args()
     state = {"speed": 0.0, "on": True}
@@ -42,7 +44,8 @@ def main() -> int:
         threading.Thread(target=read_stdin, daemon=True).start()
         while node.sleep(1.0 / args.rate):
             if state["on"]:
-                pub.put(MotionCommand(stamp_ns=now_ns(), source=args.source, priority=args.priority,
+                pub.put(MotionCommand(stamp_ns=now_ns() - int(args.skew_ms * 1e6), source=args.source,
+                                      priority=args.priority,
                                       speed=state["speed"], lease_ms=300))
     return 0
 

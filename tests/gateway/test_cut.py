@@ -38,9 +38,9 @@ def powers(speed: float) -> list[int]:
 class Client:
     """tests/gateway/cmd_client.py as a process, its speed set through stdin."""
 
-    def __init__(self, procs, relay: NetCut, namespace: str, source: str) -> None:
+    def __init__(self, procs, relay: NetCut, namespace: str, source: str, *extra: str) -> None:
         self.proc = procs.start([PY, "-m", "tests.gateway.cmd_client", "--robot", ROBOT, "--source", source,
-                                 "--mode", "client", "--connect", relay.endpoint, "--namespace", namespace],
+                                 "--mode", "client", "--connect", relay.endpoint, "--namespace", namespace, *extra],
                                 stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
                                 text=True, cwd=ROOT)
         assert self.proc.stdout.readline().strip() == "ready"
@@ -142,3 +142,19 @@ def test_a_killed_client_loses_control_at_once_not_at_its_lease(rig, procs):
     while time.monotonic() < deadline and "process is gone" not in (status.msg.control_reason or ""):
         status.wait(0.2)
     assert "teleop's process is gone" in status.msg.control_reason
+
+
+def test_a_source_whose_stamps_lag_is_refused_with_a_clear_warning(rig, procs):
+    """A laptop whose clock is 400 ms behind (or whose source stamps late): every command looks
+    400 ms old. They are refused, and the status says why in words, not silently."""
+    board, relay, status, ns = rig
+    before = len(board.events("motor"))
+    client = Client(procs, relay, ns, "laggard", "--skew-ms", "400")
+    client.speed(0.3)
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline and not (status.wait(0.3) and status.msg.refused[REFUSED_STALE] > 10):
+        pass
+    warning = status.msg.clock_warning
+    assert "laggard" in warning and "arrives at least 4" in warning and "chrony" in warning, warning
+    assert status.msg.refused[REFUSED_STALE] > 10 and status.msg.source_in_control == ""
+    assert len(board.events("motor")) == before

@@ -15,8 +15,9 @@ Rules (measured-notes: the Uno's 64-byte receive buffer loses bytes of lines sen
   commands that a live board would have taken.);
 - replies carry no seq, so a late reply to an earlier copy could be taken for the answer to the
   next line. After any request that needed more than one copy, or saw a stray byte, the link
-  waits until the last copy's timeout has run out ("settle") and throws away what arrives; after
-  every reply it waits two byte times, so a reply byte the radio doubled is not the next line's;
+  waits until the last copy's timeout has run out ("settle") and throws away what arrives; on a
+  noisy link it waits two byte times after every reply, so a reply byte the radio doubled is not
+  the next line's;
 - on a noisy link a single `C` can be corrupted into `D`. With `confirm="noisy"` an ack that
   comes while the link has shown corruption (a damaged-line reply, a byte that is no possible
   answer) in the last `noisy_window_s` is confirmed by sending the line once more and getting a
@@ -388,7 +389,8 @@ class Link:
 
     def _complete(self, req: Request, name: str, now: float) -> None:
         self._inflight = None
-        self._settle_until = now + 2 * self.byte_s  # a doubled reply byte is not the next line's
+        # on a noisy wire, a doubled reply byte is not the next line's answer (a clean one pays nothing)
+        self._settle_until = now + 2 * self.byte_s if now < self._noisy_until else 0.0
         if req.sends > 1 or self._confirming:
             self._settle_until = max(self._settle_until, self._last_tx + self._timeout(req.line))
         if self.state == "handshake":

@@ -24,7 +24,7 @@ import time
 
 from schemas import keys
 from schemas.messages import GroundTruth, WorldState
-from services.strategy.config import ConfigError, load, parse_set
+from venus.strategy.config import ConfigError, load, parse_set
 from services.strategy.core import Inputs, Strategy
 from venus import bus
 from venus.logs import setup_logging

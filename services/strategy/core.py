@@ -23,15 +23,15 @@ import math
 from dataclasses import dataclass, field
 
 from schemas.messages import MotionCommand, Referee, RobotStatus, StrategyStatus, VisionControl, WorldState
-from services.strategy import plans as P
-from services.strategy import predicates as pr
-from services.strategy import scene as S
+from venus.strategy import plans as P
+from venus.strategy import predicates as pr
+from venus.strategy import scene as S
 from services.strategy.behaviours import (GRABBER_TRAVEL_S, Behaviour, Commander, Context, DriveGrab, Grab, Kick,
                                           PushShot, bearing, ctx_turn, in_mouth, wrap)
-from services.strategy.config import StrategyConfig
-from services.strategy.geometry import Geometry
+from venus.strategy.config import StrategyConfig
+from venus.strategy.geometry import Geometry
 from services.strategy.planner import PLANNERS
-from services.strategy.states import pick
+from venus.strategy.states import pick
 
 STATUS_PERIOD_S = 0.1  # StrategyStatus at 10 Hz, and at every state change
 UNDISTORT_EVERY_S = 5.0  # asking vision for undistortion, at most this often

@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from services.strategy.behaviours import Context, Pending, bearing, ctx_turn, move_time, rotate_time, wrap
-from services.strategy.plans import Plan, evaluate
+from venus.strategy.plans import Plan, evaluate
 
 LOOK_AHEAD_M = np.array([0.02, 0.05, 0.1, 0.2])  # points along the force where the potential is looked at
 HORIZON_S = 0.25  # reach the best of them in about this long

@@ -311,9 +311,9 @@ def players(yellow: str = "venus", blue: str = "chaser", yellow_set: dict | None
             blue_set: dict | None = None) -> dict:
     """Four strategy cores: yellow's pair and blue's pair, each running `venus` or `chaser`,
     with the configuration's defaults and the `*_set` values on top."""
-    from services.strategy.config import StrategyConfig, apply
+    from venus.strategy.config import StrategyConfig, apply
     from services.strategy.core import Strategy
-    from services.strategy.geometry import Geometry
+    from venus.strategy.geometry import Geometry
 
     out = {}
     for rid in ROBOT_IDS:

@@ -8,8 +8,8 @@ import math
 import pytest
 
 from schemas.messages import MotionCommand
-from services.strategy import plans as P
-from services.strategy.config import StrategyConfig
+from venus.strategy import plans as P
+from venus.strategy.config import StrategyConfig
 from services.strategy.core import Strategy
 from tests.strategy.worlds import GEOMETRY, STAMP, facts_of, in_mouth, inputs, world
 

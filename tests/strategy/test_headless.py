@@ -10,7 +10,7 @@ import pytest
 
 from schemas.messages import MotionCommand
 from services.sim.physics import HOLD_X
-from services.strategy.config import StrategyConfig
+from venus.strategy.config import StrategyConfig
 from tests.strategy.headless import Match, new_sim, players, robots_for, sim_calibration, strategy_inputs
 
 ALL = ("yellow-green", "yellow-pink", "blue-green", "blue-pink")

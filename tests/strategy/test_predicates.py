@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from services.strategy.predicates import (distance_to_line, goalside_robots, has_ball_in_range, in_channel,
+from venus.strategy.predicates import (distance_to_line, goalside_robots, has_ball_in_range, in_channel,
                                           is_closer_to_goal, is_safe_kick, venus_has_ball)
 
 DEG = math.pi / 180

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from services.strategy.states import STATES, TABLE, pick
+from venus.strategy.states import STATES, TABLE, pick
 from tests.strategy.worlds import facts_of, in_mouth, world
 
 PI = math.pi

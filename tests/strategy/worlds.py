@@ -4,10 +4,10 @@ from __future__ import annotations
 import math
 
 from schemas.messages import Ball, Referee, Robot, RobotStatus, WorldState
-from services.strategy import scene as S
-from services.strategy.config import StrategyConfig
+from venus.strategy import scene as S
+from venus.strategy.config import StrategyConfig
 from services.strategy.core import Inputs
-from services.strategy.geometry import Geometry
+from venus.strategy.geometry import Geometry
 
 STAMP = 1_700_000_000 * 10**9
 FAR = {"yellow-pink": (-1.0, 0.8, 0.0), "blue-green": (1.1, -0.85, math.pi), "blue-pink": (1.1, 0.85, math.pi)}

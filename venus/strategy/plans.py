@@ -16,9 +16,9 @@ from typing import Callable
 import numpy as np
 
 from venus import fields as F
-from services.strategy.behaviours import spin_for
-from services.strategy.config import StrategyConfig
-from services.strategy.scene import Body, Facts, Point, Scene
+from venus.strategy.config import StrategyConfig
+from venus.strategy.kick import spin_for
+from venus.strategy.scene import Body, Facts, Point, Scene
 
 BALL_FRICTION = 0.35  # rolling deceleration of the ball on carpet [m/s^2] (for prediction)
 GRAB_OPEN_M = 0.6  # open the grabber this close to the ball

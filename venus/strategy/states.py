@@ -15,7 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable
 
-from services.strategy.scene import Facts
+from venus.strategy.scene import Facts
 
 
 @dataclass(frozen=True)

@@ -6,9 +6,9 @@ import math
 from dataclasses import dataclass
 
 from schemas.messages import WorldState
-from services.strategy import predicates as pr
-from services.strategy.config import StrategyConfig
-from services.strategy.geometry import Geometry
+from venus.strategy import predicates as pr
+from venus.strategy.config import StrategyConfig
+from venus.strategy.geometry import Geometry
 
 Point = tuple[float, float]
 KICK_CLEARANCE_M = 0.14  # isSafeKick: a robot's radius and the ball's from the path

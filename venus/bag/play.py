@@ -32,7 +32,7 @@ from venus.bag.topics import COMMANDS, TopicError, unknown
 
 AHEAD = 2000  # messages decoded ahead of the timing loop at most
 PRIMED = 200  # ... of which this many before the clock starts
-SLACK_S = 0.004  # no decoding when the next message is due sooner than this
+SLACK_S = 0.010  # no decoding when the next message is due sooner than this (a new chunk takes a few ms)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

@@ -107,6 +107,8 @@ class Gateway:
         self._ball_pending = False
         self._generation = 0
         self._now = 0.0
+        self._fed = 0.0  # when the core last sent the board a line
+        self._estops_done: set[tuple[str, int]] = set()  # e-stops (source, seq) the board acked
 
     # -- input
     def offer(self, cmd: MotionCommand, now: float, arrival: Arrival | None = None) -> str | None:
@@ -188,7 +190,11 @@ class Gateway:
         if not self.link.up:
             self._drive_pending = False
             self._ball_pending = False
-            self.powers = [0] * len(self.powers)  # unknown: the board is out of reach
+            if self.link.detected != "original":
+                # Venus firmware: out of reach, its own watchdog stops every motion
+                self.powers = [0] * len(self.powers)
+            # the original firmware has no watchdog: the powers stay what the board was last
+            # told (the status says so, with link_up false) until a line reaches it again
             return
         if self.link.generation != self._generation:
             self._link_came_up()
@@ -205,10 +211,14 @@ class Gateway:
                 self._done_keys.add((s.name, s.cmd.seq))
         self._drive(src.cmd if src else None, now)
         self._poll_ball(now)
+        self._keep_fed(now)
         if len(self._done_keys) > 10_000:
             self._done_keys.clear()
 
     def _drive(self, cmd: MotionCommand | None, now: float) -> None:
+        if cmd is not None and cmd.stop and cmd.priority >= PRIORITY_ESTOP:
+            self.mix = None
+            return self._estop(cmd)
         if cmd is None or cmd.stop:
             self.mix = None
             return self._want_stop()
@@ -223,6 +233,29 @@ class Gateway:
         if self._mode == "primitive" and self._prim_owner == cmd.source:
             return self._poll_idle(now)
         self._want_stop()
+
+    def _estop(self, cmd: MotionCommand) -> None:
+        """An e-stop always writes S to the board, whatever the core believes is running (a
+        board it lost track of, an original firmware reset with its motors on), once per e-stop
+        command and again until the board has acked it."""
+        key = (cmd.source, cmd.seq)
+        if key in self._estops_done or self._drive_pending:
+            return
+        self._mode = "stopped"
+        self._sent_powers = None
+
+        def done(result: str | None) -> None:
+            if result == "done":
+                self._estops_done.add(key)
+                if len(self._estops_done) > 1000:
+                    self._estops_done = {key}
+
+        self._submit(prim.stop(), drive=True, then=done)
+
+    def may_reopen(self) -> bool:
+        """May the driver close and reopen the port (which resets an Uno)? Not while motors may
+        run on a board that nothing else would stop (the original firmware has no watchdog)."""
+        return not (self.link.detected == "original" and any(self.powers))
 
     def _want_stop(self) -> None:
         if self._mode != "stopped" and not self._drive_pending:
@@ -272,7 +305,7 @@ class Gateway:
                     self.powers[m] = 0
 
         self._drive_pending = True
-        self.link.submit(Request("I", on_done=done))
+        self._send(Request("I", on_done=done))
 
     def _poll_ball(self, now: float) -> None:
         if self._ball_pending or now < self._next_ball:
@@ -288,9 +321,22 @@ class Gateway:
                 self.ball_fresh = True
 
         self._ball_pending = True
-        self.link.submit(Request("A", (self.cal.ball_threshold,), on_done=done))
+        self._send(Request("A", (self.cal.ball_threshold,), on_done=done))
 
-    def _submit(self, cmds: list[prim.Cmd], drive: bool) -> None:
+    def _send(self, req: Request) -> None:
+        """Every line the core sends is one the board accepts, and feeds its watchdog."""
+        self.link.submit(req)
+        self._fed = self._now
+
+    def _keep_fed(self, now: float) -> None:
+        """While a motor may run (a timed grabber move, say, with nothing else to send), a
+        query at least every refresh_s keeps the board's watchdog fed: the board then stops by
+        itself within watchdog_ms of the gateway going away, and not before."""
+        if (self.link.detected == "venus" and any(self.powers) and not self._drive_pending
+                and now - self._fed >= self.cal.refresh_s):
+            self._send(Request("I"))
+
+    def _submit(self, cmds: list[prim.Cmd], drive: bool, then=None) -> None:
         for i, (letter, params) in enumerate(cmds):
             last = i == len(cmds) - 1
 
@@ -303,9 +349,11 @@ class Gateway:
                         self._mode, self._sent_powers = "unknown", None  # send the wish again
                 if drive and last:
                     self._drive_pending = False
+                if last and then is not None:
+                    then(result)
 
             try:
-                self.link.submit(Request(letter, params, on_done=done))
+                self._send(Request(letter, params, on_done=done))
             except ProtocolError as exc:  # a calibration that asks for what the board refuses
                 self.send_errors += 1
                 log.warning(f"refused:{letter}", "not sent to the board: %s", exc)
@@ -327,10 +375,16 @@ class Gateway:
 
     def _link_came_up(self) -> None:
         self._generation = self.link.generation
-        self.powers = [0] * len(self.powers)  # a fresh or reset board has every motor stopped
+        if self.link.detected == "original":
+            # the original firmware may not stop its motors at a reset: what it was last told
+            # may still run; whatever is wished now (a stop, a velocity) is sent again
+            if any(self.powers):
+                self._mode, self._sent_powers = "unknown", None
+        else:
+            self.powers = [0] * len(self.powers)  # Venus firmware boots with every motor stopped
         self._drive_pending = self._ball_pending = False
         if self.cal.watchdog_ms and self.link.detected == "venus":
-            self.link.submit(Request("W", (self.cal.watchdog_ms,)))
+            self._send(Request("W", (self.cal.watchdog_ms,)))
         if self._mode == "velocity":
             self._mode, self._sent_powers = "unknown", None  # restore the commanded state
         elif self._mode == "primitive":

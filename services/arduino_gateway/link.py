@@ -7,11 +7,17 @@ Rules (measured-notes: the Uno's 64-byte receive buffer loses bytes of lines sen
 - never more than one line in flight; the next one goes when the reply has come;
 - the ack timeout is the line's time on the wire plus the reply byte plus a margin;
 - no reply, or a reply that says the line arrived damaged (C, B, K, L, U, O): send the very
-  same bytes again (same seq: the board acks a duplicate without running it again), up to
-  `retries` times; then the request fails and the link handshakes afresh;
+  same bytes again (same seq: the board acks a duplicate without running it again). A board
+  that answers at all, if only to say a copy arrived damaged, is there: its line goes again
+  however noisy the wire (up to MAX_SENDS copies). Only `retries` copies in a row that get no
+  reply byte whatever make the request fail; the link then handshakes afresh. (With 5 % of the
+  bytes lost a 35-byte CRC line gets through one time in eight: a fixed count of copies lost
+  commands that a live board would have taken.);
 - replies carry no seq, so a late reply to an earlier copy could be taken for the answer to the
   next line. After any request that needed more than one copy, or saw a stray byte, the link
-  waits until the last copy's timeout has run out ("settle") and throws away what arrives;
+  waits until the last copy's timeout has run out ("settle") and throws away what arrives; on a
+  noisy link it waits two byte times after every reply, so a reply byte the radio doubled is not
+  the next line's;
 - on a noisy link a single `C` can be corrupted into `D`. With `confirm="noisy"` an ack that
   comes while the link has shown corruption (a damaged-line reply, a byte that is no possible
   answer) in the last `noisy_window_s` is confirmed by sending the line once more and getting a
@@ -23,7 +29,12 @@ Rules (measured-notes: the Uno's 64-byte receive buffer loses bytes of lines sen
   (or left CRC mode), so it handshakes again and tells its owner the link came back
   (`generation`). No single-bit corruption of the probe can change the board's state.
 - `firmware="original"`: a bare `H`, as the original PC software sent; if that is refused with
-  `C` (a Venus board left in CRC mode), the same handshake goes again with its token.
+  `C` (a Venus board left in CRC mode), the same handshake goes again with its token. The
+  original firmware answers every line ten times (`DDDDDDDDDD`): after a reply the link drains
+  the nine copies by count (the next line waits until they are in, or until they cannot come
+  any more), so a late copy is never taken for the next line's answer. And it says nothing to
+  `I`/`Y` while a motor runs: with the original, an unanswered `I`/`Y` is "busy", not a lost
+  line, and never counts against the link.
 """
 from __future__ import annotations
 
@@ -35,6 +46,8 @@ from typing import Callable
 from services.arduino_gateway.protocol import Codec, Line, ProtocolError, reply_name
 
 RTT_WINDOW = 16  # acks in the median that RobotStatus.rtt_s shows
+MAX_SENDS = 2000  # copies of one line to a board that keeps answering, at most
+ORIGINAL_REPEAT = 10  # the original firmware sends each reply byte this many times
 DAMAGED = {"checksum", "unknown", "bad_token", "count", "too_long", "range"}
 # The answers each command can give when its line arrived whole; any other byte is noise.
 OUTCOMES = {"I": {"done", "no"}, "Y": {"done", "no"}, "A": {"done", "no", "bus"}, "T": {"done", "bus"},
@@ -57,6 +70,8 @@ class Request:
     line: Line | None = None
     sends: int = 0
     result: str | None = None
+    heard: bool = False  # a reply byte arrived since the last copy went
+    silent: int = 0  # copies in a row that got no reply byte at all
 
 
 @dataclass
@@ -70,6 +85,8 @@ class LinkStats:
     failures: int = 0
     confirms: int = 0
     resets_detected: int = 0
+    busy_silences: int = 0  # the original's unanswered I/Y: a motor runs
+    drained: int = 0  # copies of the original's repeated replies let pass
     handshakes: int = 0
     handshake_failures: int = 0
     # ack round trip of the state-changing lines (first byte written -> reply byte read): the
@@ -116,6 +133,10 @@ class Link:
         self._seq = 0
         self._stage = ""  # handshake stage: "h" then "probe"
         self._h_token = False  # original firmware: the bare H was refused with C, send H *HH
+        self._probed_plain = False  # auto: one probe answered D/N already (a second must agree)
+        self._drain_byte = 0  # the original's repeated reply byte being let pass
+        self._drain_left = 0
+        self._drain_until = 0.0
         self._why = ""  # why the in-flight line goes again at the next poll: damaged, confirm
         self._prepared: tuple | None = None  # (request, seq, crc mode, Line) encoded ahead
 
@@ -153,6 +174,8 @@ class Link:
     def next_deadline(self) -> float | None:
         if self.state == "down":
             return None
+        if self._drain_left:
+            return self._drain_until
         if self._inflight is not None:
             return self._deadline
         if self._settle_until:
@@ -165,6 +188,10 @@ class Link:
         """Bytes to write now, or None."""
         if self.state == "down":
             return None
+        if self._drain_left:
+            if now < self._drain_until:
+                return None  # the original's copies of its last reply are still coming
+            self._drain_left = 0  # the rest were lost: none is left to wait for
         if self._inflight is not None:
             why, self._why = self._why, ""
             if why == "confirm":
@@ -173,8 +200,14 @@ class Link:
             if not why:
                 if now < self._deadline:
                     return None
+                req = self._inflight
+                if self._silence_means_busy(req):
+                    self.stats.busy_silences += 1
+                    self._complete(req, "no", now)  # the original's silence: a motor runs
+                    return None
                 self.stats.timeouts += 1  # lost bytes or a slow board: no sign of corruption
                 self._timed_out = True
+                req.silent = 0 if req.heard else req.silent + 1
             return self._resend(now)
         if self._settle_until:
             if now < self._settle_until:
@@ -225,6 +258,10 @@ class Link:
             self._on_byte(b, now)
 
     # -- internals
+    def _silence_means_busy(self, req: Request) -> bool:
+        return (self.detected == "original" and self.state == "up" and req.tag is None
+                and req.letter in ("I", "Y") and not req.heard)
+
     def _probing(self) -> bool:
         return self.state == "up" and self.codec.crc and self.probe_period_s > 0
 
@@ -234,6 +271,7 @@ class Link:
     def _start_handshake(self, now: float) -> None:
         self.state = "handshake"
         self._stage = "h"
+        self._probed_plain = False
         self.codec.crc = False
         self._inflight = None
         self._why = ""
@@ -258,7 +296,7 @@ class Link:
 
     def _resend(self, now: float) -> bytes | None:
         req = self._inflight
-        if req.sends > self.retries:
+        if req.silent >= self.retries or req.sends >= MAX_SENDS:
             self.stats.failures += 1
             self._inflight = None
             if req.tag in ("handshake", "probe"):
@@ -283,6 +321,7 @@ class Link:
     def _arm(self, now: float) -> None:
         self._last_tx = now
         self._deadline = now + self._timeout(self._inflight.line)
+        self._inflight.heard = False
 
     def _mark_noisy(self, now: float) -> None:
         self._noisy_until = now + self.noisy_window_s
@@ -290,6 +329,12 @@ class Link:
     def _on_byte(self, b: int, now: float) -> None:
         req = self._inflight
         name = reply_name(self.spec, b)
+        if self._drain_left and b == self._drain_byte:
+            self._drain_left -= 1  # one more copy of the original's repeated reply
+            self.stats.drained += 1
+            return
+        if req is not None and name is not None:
+            req.heard = True
         if req is None:
             if self._settle_until:
                 self._settle_until = max(self._settle_until, now + 3 * self.byte_s)
@@ -316,6 +361,12 @@ class Link:
             self._deadline = now
             return
         self._rtt(req, now)
+        if self.firmware == "original" or self.detected == "original":
+            # the original sends each reply ten times: whatever goes next (the next line, a
+            # confirming copy) waits for the nine copies, counted, or for as long as they take
+            self._drain_byte = b
+            self._drain_left = ORIGINAL_REPEAT - 1
+            self._drain_until = now + (ORIGINAL_REPEAT + 2) * self.byte_s + self.margin_s
         if req.line.state_changing and name == "done":
             self.stats.acks += 1
             if not self._confirming and (self.confirm == "always" or
@@ -338,11 +389,10 @@ class Link:
 
     def _complete(self, req: Request, name: str, now: float) -> None:
         self._inflight = None
+        # on a noisy wire, a doubled reply byte is not the next line's answer (a clean one pays nothing)
+        self._settle_until = now + 2 * self.byte_s if now < self._noisy_until else 0.0
         if req.sends > 1 or self._confirming:
-            self._settle_until = self._last_tx + self._timeout(req.line)
-        if self.firmware == "original" or self.detected == "original":
-            # the original repeats its reply (ten D): let the burst pass
-            self._settle_until = max(self._settle_until, now + 12 * self.byte_s)
+            self._settle_until = max(self._settle_until, self._last_tx + self._timeout(req.line))
         if self.state == "handshake":
             self._handshake_step(req, name, now)
             return
@@ -368,6 +418,11 @@ class Link:
             return
         if name == "checksum":
             self._link_up("venus", crc=True, now=now)
+        elif self.firmware == "auto" and not self._probed_plain:
+            # D or N: the original firmware, or a stray byte (a late copy of H's D, the original's
+            # ten Ds): ask once more after a settle before concluding
+            self._probed_plain = True
+            self._settle_until = max(self._settle_until, now + self._timeout(req.line))
         elif self.firmware == "auto":
             self._link_up("original", crc=False, now=now)
         else:  # a Venus board that did not take `H 1`: say so and try again

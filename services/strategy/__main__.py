@@ -13,7 +13,7 @@ StrategyStatus on `strategy/<robot>/status` (10 Hz and at every state change: `v
 strategy/yellow-green/status` shows why the robot does what it does), and `vision/control`
 (undistortion) when precision matters. With a stale or invalid world, or our robot out of sight,
 it sends nothing (the lease lapses, the gateway stops the motors) and says why in its status.
-Settings: services/strategy/config.py documents every key of --params-file and --set.
+Settings: venus/strategy/config.py documents every key of --params-file and --set.
 """
 from __future__ import annotations
 
@@ -47,7 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--pitch", type=int, choices=(0, 1), help="whose geometry (default 0)")
     p.add_argument("--input", choices=("world", "truth"), default="world",
                    help="world: vision's world state (default); truth: the simulator's exact world")
-    p.add_argument("--params-file", metavar="FILE", help="a YAML file of settings (services/strategy/config.py)")
+    p.add_argument("--params-file", metavar="FILE", help="a YAML file of settings (venus/strategy/config.py)")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="one setting, repeatable (after the file)")
     p.add_argument("--log-level", default=None, help="DEBUG, INFO (default), WARNING")
     bus.add_session_arguments(p)

@@ -1,4 +1,4 @@
-"""The `venus` command: `venus topic ...`, `venus launch ...`, `venus demo`, `venus record|play|info`."""
+"""The `venus` command: `venus topic ...`, `venus launch ...`, `venus demo`, `venus record|play|info`, `venus map`."""
 from __future__ import annotations
 
 import argparse
@@ -6,6 +6,7 @@ import sys
 
 from venus import demo, launch, topic
 from venus.bag import info, play, record
+from venus.fieldmap import cli as fieldmap_cli
 from venus.logs import setup_logging
 
 
@@ -18,6 +19,7 @@ def build_parser() -> argparse.ArgumentParser:
     record.add_parser(sub)
     play.add_parser(sub)
     info.add_parser(sub)
+    fieldmap_cli.add_parser(sub)
     return parser
 
 

@@ -2,9 +2,9 @@
 
 Every field takes `p`, pitch points of shape (..., 2) [m], and returns `(potential, force)`:
 the potential (...,) and the force (..., 2) = minus its gradient, both in closed form, so a
-decision needs the field at one point (the robot), never a grid; a map (services/fieldmap)
-passes a whole grid at once. Shared by services/strategy and services/fieldmap: it depends on
-numpy only.
+decision needs the field at one point (the robot), never a grid; a map (venus/fieldmap, for
+services/fieldmap and `venus map`) passes a whole grid at once. Shared by services/strategy and
+services/fieldmap: it depends on numpy only.
 
 The laws, as the specification gives them (r in metres):
 - walls: `amp / r^3` on the pitch side of each wall (r: perpendicular distance), `-amp / r^3`
@@ -144,9 +144,15 @@ def radial(p: object, centres: object, amp: object, soft: float, radius: float =
     """
     p = points(p)
     c = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
+    # the sources along a leading axis, (K, ...): over a grid of points about 4x faster than
+    # with the sources last (contiguous per source, summed elementwise), and no slower at a point
+    lead = (-1,) + (1,) * (p.ndim - 1)
     amp = np.asarray(amp, dtype=np.float64)
-    dv = p[..., None, :] - c  # (..., K, 2)
-    dist = np.sqrt(np.einsum("...i,...i->...", dv, dv))
+    if amp.ndim:
+        amp = amp.reshape(lead)
+    dx = p[..., 0] - c[:, 0].reshape(lead)
+    dy = p[..., 1] - c[:, 1].reshape(lead)
+    dist = np.sqrt(dx * dx + dy * dy)
     r = np.maximum(dist - radius, 0.0)
     rs2 = r * r + soft * soft
     if power == 2.0:  # the specification's laws: no general power needed
@@ -156,7 +162,10 @@ def radial(p: object, centres: object, amp: object, soft: float, radius: float =
         u = amp / rs2 ** (power / 2.0)
         # -dU/dr = power * amp * r / rs^(power + 2), along the unit vector away from the centre
         mag = power * u * r / (rs2 * np.where(dist > 1e-12, dist, 1.0))
-    return u.sum(axis=-1), np.einsum("...ki,...k->...i", dv, mag)
+    f = np.empty(p.shape)
+    f[..., 0] = (dx * mag).sum(axis=0)
+    f[..., 1] = (dy * mag).sum(axis=0)
+    return u.sum(axis=0), f
 
 
 def axial(p: object, a: object, b: object, amp: object, soft: float) -> tuple[Array, Array]:

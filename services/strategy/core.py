@@ -29,7 +29,7 @@ from venus.strategy import scene as S
 from services.strategy.behaviours import (GRABBER_TRAVEL_S, Behaviour, Commander, Context, DriveGrab, Grab, Kick,
                                           PushShot, bearing, ctx_turn, in_mouth, wrap)
 from venus.strategy.config import StrategyConfig
-from venus.strategy.geometry import Geometry
+from venus.strategy.geometry import Geometry, defended_side
 from services.strategy.planner import PLANNERS
 from venus.strategy.states import pick
 
@@ -170,7 +170,7 @@ class Strategy:
         """The sides and the pitch the referee publishes (Referee.yellow_attacks, .pitch)."""
         if self.cfg.defend == "auto":
             attacks = ref.yellow_attacks if self.cfg.team == "yellow" else ref.blue_attacks
-            self.side = 1.0 if attacks == "left" else -1.0
+            self.side = defended_side(attacks)
         p = ref.pitch
         if p.length_m > 0 and p.width_m > 0 and (p.length_m / 2, p.width_m / 2) != (self.geometry.half_length,
                                                                                 self.geometry.half_width):

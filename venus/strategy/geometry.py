@@ -67,3 +67,9 @@ class Geometry:
         """The nearest point at least `margin` inside the walls."""
         hx, hy = self.half_length - margin, self.half_width - margin
         return max(-hx, min(hx, x)), max(-hy, min(hy, y))
+
+
+def defended_side(attacks: str) -> float:
+    """The end a team defends (-1 left, +1 right) when it attacks `attacks` (the Referee's
+    `yellow_attacks` / `blue_attacks`: left or right)."""
+    return 1.0 if attacks == "left" else -1.0

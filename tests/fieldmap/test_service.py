@@ -1,0 +1,83 @@
+"""The fieldmap service as a process, over a real router, beside real strategy processes: the map
+of our robot's state at 2 Hz, its potential at the robot the strategy's own, its forces those of
+the strategy's fields at the same points; a chaser's map names its state and has no grid; a
+strategy that stops is no longer mapped."""
+from __future__ import annotations
+
+import math
+import threading
+import time
+
+import pytest
+
+from schemas import keys
+from schemas.messages import FieldMap, Referee, now_ns
+from tests.conftest import wait_for
+from tests.fieldmap.test_maps import BUSY, CFG, GEOMETRY, GRID, chosen_cells
+from tests.strategy.worlds import world
+from venus import bus
+from venus.fieldmap.grid import from_message, state_plan
+from venus.strategy import plans as P
+
+
+def test_fieldmap_maps_each_running_strategy_with_the_strategys_own_fields(router, procs):
+    ours = procs.python("-m", "services.strategy", "--robot", "yellow-green", "--log-level", "WARNING", *router.argv())
+    procs.python("-m", "services.strategy", "--robot", "blue-pink", "--behaviour", "chaser", "--log-level", "WARNING",
+                 *router.argv())
+    fieldmap = procs.python("-m", "services.fieldmap", "--log-level", "WARNING", *router.argv())
+    me = BUSY["yellow_green"][:2]
+    assert GRID.xy(*GRID.cell(*me)) == pytest.approx(me, abs=1e-12)  # our robot sits on a cell's centre
+    stop = threading.Event()
+    maps: dict[str, list[tuple[float, FieldMap]]] = {"yellow-green": [], "blue-pink": []}
+    with bus.Node("probe", router.options(), heartbeat=False, handle_signals=False) as node:
+        world_pub = node.publisher(keys.WORLD)
+        referee_pub = node.publisher(keys.REFEREE)
+        status = node.latest(keys.STRATEGY_STATUS, robot="yellow-green")
+        node.subscribe(keys.FIELD_MAP, lambda m, k: maps[m.robot].append((time.monotonic(), m))
+                       if m.robot in maps else None)
+
+        def publish() -> None:  # the world at 30 Hz (the same poses, fresh stamps), the referee at 10 Hz
+            k = 0
+            while not stop.wait(1 / 30):
+                t = now_ns()
+                world_pub.put(world(**BUSY, stamp_ns=t))
+                if k % 3 == 0:
+                    referee_pub.put(Referee(stamp_ns=t, phase="play", yellow_attacks="right", blue_attacks="left"))
+                k += 1
+
+        feeder = threading.Thread(target=publish, daemon=True)
+        feeder.start()
+        try:
+            got = wait_for(lambda: [m for _, m in maps["yellow-green"] if m.valid], 40)[-1]
+            st = wait_for(lambda: (s := status.poll()) is not None and s.state == got.state and s, 5)
+            assert got.state == "FREE_BALL_YOURS" and (got.rows, got.cols, got.resolution) == (103, 137, 0.02)
+            grid, u, f = from_message(got)
+            # the potential the strategy process reads at its robot, in the map's cell there
+            assert u[grid.cell(*me)] == pytest.approx(st.potential, rel=1e-9)
+            # the forces: the strategy's fields at the same points
+            plan = state_plan(got.state, world(**BUSY), CFG, GEOMETRY, side=-1.0)
+            for i, j in chosen_cells():
+                u_s, f_s = P.evaluate(plan.terms, grid.xy(i, j))
+                assert u[i, j] == pytest.approx(float(u_s), rel=1e-12)
+                assert tuple(f[i, j]) == pytest.approx(tuple(f_s), rel=1e-12, abs=1e-12)
+            # the chaser drives without fields: its map says so
+            chaser = wait_for(lambda: maps["blue-pink"], 10)[-1][1]
+            assert not chaser.valid and chaser.state in ("CHASE", "DRIVE_GRAB") and chaser.rows == chaser.cols == 0
+
+            # twice a second
+            n0, t0 = len(maps["yellow-green"]), time.monotonic()
+            time.sleep(3.0)
+            rate = (len(maps["yellow-green"]) - n0) / (time.monotonic() - t0)
+            assert 1.3 < rate < 2.7, rate
+
+            # our strategy stops: its robot is no longer mapped (within a second of its last status)
+            ours.terminate()
+            ours.wait(10)
+            stopped = time.monotonic()
+            time.sleep(2.0)
+            assert all(t < stopped + 1.6 for t, _ in maps["yellow-green"])
+            assert maps["blue-pink"][-1][0] > stopped + 1.0  # the chaser still is
+            assert fieldmap.poll() is None
+        finally:
+            stop.set()
+            feeder.join()

@@ -3,10 +3,12 @@ the right-hand goal): walls, goals and defence boxes, and which end a team defen
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from venus.pitch import Pitch, load_pitch
+if TYPE_CHECKING:
+    from venus.pitch import Pitch  # OpenCV's: imported by load() only, so a viewer needs no OpenCV
 
 
 @dataclass(frozen=True)
@@ -46,6 +48,7 @@ class Geometry:
 
     @classmethod
     def load(cls, number: int) -> "Geometry":
+        from venus.pitch import load_pitch
         return cls.from_pitch(load_pitch(number))
 
     @property

@@ -1,7 +1,8 @@
 # A simulated match on one laptop: the router, the simulator (four robots, each running its own
 # firmware behind a pty), one gateway per robot, vision on
 # the simulator's camera, and four strategy instances: ours and our team mate (yellow, the state
-# machine of the specification's 3.4) against two chasers (blue).
+# machine of the specification's 3.4) against two chasers (blue), the field maps, and the
+# dashboard on http://127.0.0.1:8080/.
 # `venus launch compose/match.yaml`, then e.g. `venus topic echo strategy/yellow-green/status`.
 roles:
   laptop:
@@ -32,3 +33,5 @@ roles:
        args: [--robot, blue-green, --behaviour, chaser]}
     - {name: strategy-blue-pink, module: services.strategy, session: true,
        args: [--robot, blue-pink, --behaviour, chaser]}
+    - {name: fieldmap, module: services.fieldmap, session: true}
+    - {name: dashboard, module: services.dashboard, session: true}

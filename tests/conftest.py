@@ -123,3 +123,22 @@ def router(procs, request):
     proc = procs.python("-m", "services.router", "--listen", f"tcp/127.0.0.1:{port}", "--namespace", ns)
     wait_port(port)
     return Router(port, proc, ns)
+
+
+CHROMIUM = "/usr/bin/chromium"  # Debian's (scripts/apt-packages.txt); never `playwright install`
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
+
+
+@pytest.fixture(scope="module")
+def browser(tmp_path_factory):
+    """A real headless Chromium (Debian's, driven by playwright), one per test module."""
+    import shutil
+
+    from playwright import sync_api  # requirements.lock
+    assert shutil.which(CHROMIUM), f"{CHROMIUM} is missing: `make test` installs Debian's chromium (as root)"
+    with sync_api.sync_playwright() as p:
+        ctx = p.chromium.launch_persistent_context(str(tmp_path_factory.mktemp("chromium-profile")),
+                                                   executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS,
+                                                   viewport={"width": 1500, "height": 1300})
+        yield ctx
+        ctx.close()

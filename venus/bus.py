@@ -508,6 +508,13 @@ class Node:
         self._declared.append(sub)
         return sub
 
+    def undeclare(self, declared: object) -> None:
+        """Undeclare a publisher or subscription of this node before the node closes (a viewer
+        that stops following a key), and forget it."""
+        if declared in self._declared:
+            self._declared.remove(declared)
+        declared.undeclare()
+
     def latest(self, topic: Topic, stale_periods: float = 5.0, **params: str) -> Latest:
         sub = Latest(self, topic, topic.pattern(self.namespace, **params), stale_periods)
         self._declared.append(sub)

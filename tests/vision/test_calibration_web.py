@@ -11,7 +11,6 @@ import urllib.error
 import urllib.request
 
 import cv2
-import pytest
 
 from schemas import keys
 from schemas.messages import CameraFrame
@@ -20,9 +19,6 @@ from tests.conftest import DATA, free_port, wait_port
 from venus import bus
 from venus.pitch import load_pitch, read_original
 
-from playwright import sync_api  # noqa: E402  (requirements.lock; drives Debian's chromium)
-CHROMIUM = "/usr/bin/chromium"
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking"]
 FRAME = DATA / "pitch0.png"
 YELLOW_CENTRE = (237, 314)  # the centre spot of the plate at the lower left of pitch0.png
 
@@ -33,17 +29,6 @@ MASK_AT = """([x, y]) => {
   const g = c.getContext('2d'); g.drawImage(img, 0, 0);
   return g.getImageData(x, y, 1, 1).data[0];
 }"""
-
-
-@pytest.fixture(scope="module")
-def browser(tmp_path_factory):
-    assert shutil.which(CHROMIUM), f"{CHROMIUM} is missing: `make test` installs Debian's chromium (as root)"
-    with sync_api.sync_playwright() as p:
-        ctx = p.chromium.launch_persistent_context(str(tmp_path_factory.mktemp("chromium-profile")),
-                                                   executable_path=CHROMIUM, headless=True, args=ARGS,
-                                                   viewport={"width": 1400, "height": 950})
-        yield ctx
-        ctx.close()
 
 
 def files_copy(folder):

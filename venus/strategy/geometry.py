@@ -5,8 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 if TYPE_CHECKING:
     from venus.pitch import Pitch  # OpenCV's: imported by load() only, so a viewer needs no OpenCV
 
@@ -23,6 +21,7 @@ class Geometry:
     def from_pitch(cls, pitch: Pitch) -> "Geometry":
         """One calibrated pitch (venus.pitch): the outline, the goal posts (first and last goal
         point), the defence polygons' depth and width, each averaged over both ends."""
+        import numpy as np  # here: a viewer of the pitch's size needs neither numpy nor OpenCV
         posts = [abs(float(g[0][1] - g[-1][1])) / 2 for g in (pitch.left_goal_m, pitch.right_goal_m)]
         depth, half = [], []
         for poly, side in ((np.asarray(pitch.left_defence_m), -1.0), (np.asarray(pitch.right_defence_m), 1.0)):

@@ -32,7 +32,8 @@ DRAWN = """() => {
     const c = g.querySelector('circle.plate').getBoundingClientRect();
     const cx = c.left + c.width / 2, cy = c.top + c.height / 2;
     out[g.id.slice(6)] = [-p.half_length + (cx - box.left) / box.width * 2 * p.half_length,
-                          p.half_width - (cy - box.top) / box.height * 2 * p.half_width];
+                          p.half_width - (cy - box.top) / box.height * 2 * p.half_width,
+                          Number(g.dataset.x), Number(g.dataset.y)];  // and where the page's world has it
   }
   return out;
 }"""
@@ -125,14 +126,11 @@ def test_the_dashboard_shows_a_live_match_greys_what_stops_and_its_estop_stops_t
         def drawn_right() -> bool:
             drawn = page.evaluate(DRAWN)
             w = {r.robot_id: r for r in world.poll().robots}
-            return set(drawn) == set(w) and all(math.dist(drawn[r], (w[r].x, w[r].y)) < 0.01 for r in STILL)
+            return set(drawn) == set(w) and all(math.dist(drawn[r][:2], (w[r].x, w[r].y)) < 0.01 for r in STILL)
 
         wait_for(drawn_right, 10, period_s=0.2)
-        data = page.evaluate("() => [...document.querySelectorAll('#robots .robot')].map(g => "
-                             "[g.id.slice(6), Number(g.dataset.x), Number(g.dataset.y)])")
-        drawn = page.evaluate(DRAWN)
-        for rid, x, y in data:  # every robot, the moving one too, drawn where the page's own world has it
-            assert math.dist(drawn[rid], (x, y)) < 0.005, rid
+        for rid, (x, y, wx, wy) in page.evaluate(DRAWN).items():  # every robot, the moving one too
+            assert math.dist((x, y), (wx, wy)) < 0.005, rid
 
         # the strategy's state, as the strategy says it
         wait_for(lambda: page.locator(f"#strategies tr[data-key='{OURS}'] td.state").count() == 1

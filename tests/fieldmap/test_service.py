@@ -81,3 +81,36 @@ def test_fieldmap_maps_each_running_strategy_with_the_strategys_own_fields(route
         finally:
             stop.set()
             feeder.join()
+
+
+def test_venus_map_draws_the_world_live_from_the_bus(router, procs, tmp_path):
+    import cv2
+    import numpy as np
+
+    from tests.fieldmap.test_maps import venus_map
+    from venus.fieldmap import cli as map_cli
+    stop = threading.Event()
+    w = world(**BUSY)
+    ref = Referee(stamp_ns=now_ns(), phase="play", yellow_attacks="left", blue_attacks="right")
+    with bus.Node("probe", router.options(), heartbeat=False, handle_signals=False) as node:
+        world_pub, referee_pub = node.publisher(keys.WORLD), node.publisher(keys.REFEREE)
+
+        def publish() -> None:
+            while not stop.wait(0.05):
+                world_pub.put(w)
+                referee_pub.put(ref)
+
+        feeder = threading.Thread(target=publish, daemon=True)
+        feeder.start()
+        try:
+            out = venus_map("FREE_BALL_YOURS", "--robot", "yellow-pink", "-o", "live.png", "--no-show",
+                            *router.argv(), cwd=tmp_path)
+        finally:
+            stop.set()
+            feeder.join()
+    assert out.returncode == 0, out.stderr
+    expected, plan, *_ = map_cli.draw_map("FREE_BALL_YOURS", w, ref, CFG.__class__(robot="yellow-pink"))
+    assert np.array_equal(cv2.imread(str(tmp_path / "live.png")), expected)
+    # with nothing on the bus, it says so
+    out = venus_map("auto", "--timeout", "1", "--no-show", *router.argv(), cwd=tmp_path)
+    assert out.returncode == 2 and "no world state on" in out.stderr

@@ -33,6 +33,7 @@ from venus.strategy.geometry import Geometry
 
 log = logging.getLogger("venus.dashboard")
 DEFAULT_PORT = 8080
+SHM_ENABLED_KEY = "transport/shared_memory/enabled"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -96,7 +97,11 @@ def main(argv: list[str] | None = None) -> int:
     geometry = Geometry.load(args.pitch) if args.pitch is not None else Geometry()
     # the interpreter's own switch interval: a viewer needs no sub-millisecond hand-over from the
     # asyncio thread to Zenoh's callbacks, and the frequent switches cost CPU
-    with bus.Node("dashboard", bus.SessionOptions.from_args(args), switch_interval_s=None) as node:
+    options = bus.SessionOptions.from_args(args)
+    # No shared memory: a viewer would map each sender's whole pool (16 MiB by default, vision's
+    # and the fieldmap's) to read a few frames and maps a second; by copy they cost nothing.
+    options.overrides.setdefault(SHM_ENABLED_KEY, False)
+    with bus.Node("dashboard", options, switch_interval_s=None) as node:
         board = Board(node.namespace, geometry)
         commands = {r: node.publisher(keys.ROBOT_CMD, robot=r) for r in ROBOTS}
         estops = EStops(f"dashboard-estop-{node.instance}", ROBOTS)

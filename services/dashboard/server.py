@@ -253,7 +253,8 @@ def make_app(hub: Hub) -> web.Application:
             return _error(400, str(exc))
 
     async def socket(request: web.Request) -> web.WebSocketResponse:
-        ws = web.WebSocketResponse(heartbeat=10.0, max_msg_size=64 * 1024)
+        # no per-message deflate: JPEG and float32 cells do not shrink, and zlib would cost a core's share
+        ws = web.WebSocketResponse(heartbeat=10.0, max_msg_size=64 * 1024, compress=False)
         await ws.prepare(request)
         page = Page(ws)
         hub.pages.add(page)

@@ -254,6 +254,9 @@ class StrategyStatus(Message, kw_only=True):
     action: doc(str, "what the state does now, e.g. grab, kick") = ""
     target_x: doc(float, "the point it heads for, pitch frame, metres") = 0.0
     target_y: doc(float, "the point it heads for, pitch frame, metres") = 0.0
+    dropped: doc(list[str], "the fields of the state's potential that the local-minimum timer has dropped "
+                            "(specification 3.4.2), by name (e.g. goal_shadow2), least important first; empty: "
+                            "none") = field(default_factory=list)
 
 
 class FieldMap(Message, kw_only=True):

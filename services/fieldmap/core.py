@@ -8,7 +8,8 @@
 A robot is mapped while its strategy's status keeps coming (`STATUS_TIMEOUT_S`). Its map is the
 potential and force of the state the status names, built by the strategy's own plans on the
 latest world (venus.fieldmap.grid); a state without fields (a chaser's CHASE, STOPPED,
-KICKOFF, ...) gets a FieldMap with no grid and `valid` false that names it.
+KICKOFF, ...) gets a FieldMap with no grid and `valid` false that names it. The fields the
+strategy's local-minimum timer has dropped (its status says which) are left out, as it does.
 """
 from __future__ import annotations
 
@@ -82,7 +83,8 @@ class FieldMapper:
                 continue
             geometry = geometry_for(f.cfg, referee)
             try:
-                plan = state_plan(state, world, f.cfg, geometry, side_for(f.cfg, referee), memory=f.memory)
+                plan = state_plan(state, world, f.cfg, geometry, side_for(f.cfg, referee), memory=f.memory,
+                                  dropped=f.status.dropped)
             except NotComposable as exc:
                 out.append(Outcome(robot, None, str(exc)))
                 continue

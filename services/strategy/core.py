@@ -64,6 +64,7 @@ class Decision:
     action: str
     potential: float = 0.0
     target: tuple[float, float] = (0.0, 0.0)
+    dropped: tuple[str, ...] = ()  # the plan's fields the local-minimum timer has dropped
 
 
 def kickoff_pose(cfg: StrategyConfig, geometry: Geometry, side: float, kickoff_team: str) -> tuple[float, float, float]:
@@ -128,7 +129,8 @@ class Strategy:
         stamp = world.stamp_ns if world is not None else inp.now_ns
         status = StrategyStatus(stamp_ns=stamp, valid=why is None, robot=self.cfg.robot, state=decision.state,
                                 potential=float(decision.potential), action=decision.action,
-                                target_x=float(decision.target[0]), target_y=float(decision.target[1]))
+                                target_x=float(decision.target[0]), target_y=float(decision.target[1]),
+                                dropped=list(decision.dropped))
         return Output(self.cmd.take(), status, changed, vision, publish)
 
     # ------------------------------------------------------------------ checks
@@ -258,7 +260,7 @@ class VenusBrain:
                 if b.name in ("grab", "drive_grab") and not b.ok:
                     self.retry_at = now + GRAB_RETRY_S
             u = plan.at(scene.me.xy)[0]
-            return Decision(row.state, b.action, u, b.target), True
+            return Decision(row.state, b.action, u, b.target, tuple(plan.dropped)), True
         if holding(self.core, scene) and plan.grabber == "open":
             plan.grabber = "none"  # never let go of the ball but to kick it
         hold = plan.satisfied is not None and self._satisfied(plan, scene, now)
@@ -266,7 +268,7 @@ class VenusBrain:
         what = plan.action + (" (satisfied)" if hold else "")
         if plan.dropped:
             what += f" (dropped {', '.join(plan.dropped)})"
-        return Decision(row.state, what, u, plan.target), False
+        return Decision(row.state, what, u, plan.target, tuple(plan.dropped)), False
 
     def _satisfied(self, plan: P.Plan, scene: S.Scene, now: float) -> bool:
         """Whether the potential is satisfactory; the local-minimum timer drops a field when it

@@ -117,6 +117,21 @@ def test_the_mapper_maps_running_strategies_and_names_states_without_fields():
     assert mapper.maps(w, ref, 11.6) == []  # no status for over a second: their strategies stopped
 
 
+def test_the_fields_the_strategy_dropped_are_left_out_of_its_map():
+    mapper = FieldMapper()
+    w = world(**BUSY)
+    full = state_plan("FREE_BALL_BOTH_GOALSIDE", w, CFG, GEOMETRY, -1.0)
+    assert "pass_shadow1" in [t.name for t in full.terms]
+    mapper.on_status(StrategyStatus(stamp_ns=STAMP, robot="yellow-green", state="FREE_BALL_BOTH_GOALSIDE",
+                                    dropped=["pass_shadow1"]), 10.0)
+    (out,) = mapper.maps(w, None, 10.1)
+    _, u, _ = from_message(out.msg)
+    rest = [t for t in full.terms if t.name != "pass_shadow1"]
+    for i, j in chosen_cells(10):
+        assert u[i, j] == pytest.approx(float(P.evaluate(rest, GRID.xy(i, j))[0]), rel=1e-12)
+    assert not np.allclose(u, field_over(full, GRID)[0])
+
+
 def pixel(img: np.ndarray, view: draw.View, x: float, y: float) -> tuple[int, int]:
     u, v = view.to_px(x, y)
     return int(round(float(v))), int(round(float(u)))

@@ -164,14 +164,17 @@ def test_local_minimum_timer_drops_the_furthest_robot_blocking_the_goal():
     assert plan.droppable[0] == furthest
     c = Strategy(cfg, GEOMETRY)
     c.cmd.grabber = "open"
-    actions = []
+    actions, dropped = [], []
     for k in range(80):  # 2.6 s of world updates, nothing moves
         t = STAMP + k * 33 * MS
         out = c.tick(inputs(world(**poses, stamp_ns=t), now_ns=t + MS))
         actions.append(out.status.action)
+        dropped.append(out.status.dropped)
     assert out.status.state == "FREE_BALL_BOTH_GOALSIDE"
     first = next(k for k, a in enumerate(actions) if "dropped" in a)
     assert 28 <= first <= 33 and f"dropped {furthest}" in actions[first]  # after ~1 s
+    assert dropped[first - 1] == [] and dropped[first] == [furthest]  # the status names them (for the fieldmap)
+    assert sorted(dropped[-1]) == ["goal_shadow1", "goal_shadow2"]
     assert "goal_shadow1, goal_shadow2" in actions[-1] or "goal_shadow2, goal_shadow1" in actions[-1]
 
 

@@ -117,9 +117,11 @@ def side_for(cfg: StrategyConfig, referee: Referee | None) -> float:
 
 
 def state_plan(state: str, world: WorldState, cfg: StrategyConfig, geometry: Geometry, side: float,
-               sensor: bool | None = None, memory: P.PlanMemory | None = None) -> P.Plan:
+               sensor: bool | None = None, memory: P.PlanMemory | None = None,
+               dropped: tuple[str, ...] | list[str] = ()) -> P.Plan:
     """The plan (its fields, `plan.terms`) the strategy of cfg.robot builds for `state` on this
-    world. `state` "auto" is the one Table 2 picks. Raises NotComposable, with the reason."""
+    world, without the fields its local-minimum timer has `dropped` (StrategyStatus.dropped).
+    `state` "auto" is the one Table 2 picks. Raises NotComposable, with the reason."""
     scene = S.build(world, cfg, geometry, side, sensor)
     if scene is None:
         raise NotComposable(f"{cfg.robot} is not on the pitch in this world")
@@ -129,10 +131,14 @@ def state_plan(state: str, world: WorldState, cfg: StrategyConfig, geometry: Geo
     if state not in P.PLANS:
         raise NotComposable(f"{state} is not a state with fields (those are: {', '.join(FIELD_STATES)})")
     try:
-        return P.plan_for(state, scene, facts, cfg, memory if memory is not None else P.PlanMemory())
+        plan = P.plan_for(state, scene, facts, cfg, memory if memory is not None else P.PlanMemory())
     except (AttributeError, TypeError) as exc:  # a robot the state needs is None: not on the pitch
         on = ", ".join(sorted(S.bodies(world))) or "nobody"
         raise NotComposable(f"{state} needs a robot that is not on the pitch (on the pitch: {on}): {exc}") from None
+    if dropped:
+        plan.terms = [t for t in plan.terms if t.name not in dropped]
+        plan.dropped = list(dropped)
+    return plan
 
 
 def field_over(plan: P.Plan, grid: Grid) -> tuple[np.ndarray, np.ndarray]:

@@ -86,6 +86,7 @@ class LinkStats:
     confirms: int = 0
     resets_detected: int = 0
     busy_silences: int = 0  # the original's unanswered I/Y: a motor runs
+    reset_doubts: int = 0  # a probe answered D/N once (a reset, or a garbled C): asked again
     drained: int = 0  # copies of the original's repeated replies let pass
     handshakes: int = 0
     handshake_failures: int = 0
@@ -134,6 +135,7 @@ class Link:
         self._stage = ""  # handshake stage: "h" then "probe"
         self._h_token = False  # original firmware: the bare H was refused with C, send H *HH
         self._probed_plain = False  # auto: one probe answered D/N already (a second must agree)
+        self._reset_doubt = False  # up: one probe answered D/N; the next one decides
         self._drain_byte = 0  # the original's repeated reply byte being let pass
         self._drain_left = 0
         self._drain_until = 0.0
@@ -392,15 +394,28 @@ class Link:
         # on a noisy wire, a doubled reply byte is not the next line's answer (a clean one pays nothing)
         self._settle_until = now + 2 * self.byte_s if now < self._noisy_until else 0.0
         if req.sends > 1 or self._confirming:
-            self._settle_until = max(self._settle_until, self._last_tx + self._timeout(req.line))
+            # a copy's reply may still come: wait out its timeout, and one margin more for a
+            # board (or a host) that was late (a late D taken as the next line's ack loses it)
+            self._settle_until = max(self._settle_until,
+                                     self._last_tx + self._timeout(req.line) + self.margin_s)
         if self.state == "handshake":
             self._handshake_step(req, name, now)
             return
         if req.tag == "probe":
             self._next_probe = now + self.probe_period_s
-            if name in ("done", "no"):  # CRC mode is off: the board has reset
+            if name in ("done", "no") and not self._reset_doubt:
+                # CRC mode is off (the board has reset), or the C was garbled into D/N: ask again
+                # at once, after a settle, before handshaking (a false reset costs a handshake)
+                self._reset_doubt = True
+                self.stats.reset_doubts += 1
+                self._next_probe = now
+                self._settle_until = max(self._settle_until, now + self._timeout(req.line))
+            elif name in ("done", "no"):  # twice: the board has reset
+                self._reset_doubt = False
                 self.stats.resets_detected += 1
                 self._start_handshake(now)
+            else:
+                self._reset_doubt = False
             return
         self._finish(req, name)
 

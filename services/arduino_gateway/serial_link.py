@@ -60,6 +60,7 @@ class SerialDriver:
         self.path = ""
         self.opens = 0
         self._opened_at = 0.0
+        self._up_at = 0.0
         self._next_open = 0.0
 
     # -- port handling
@@ -132,7 +133,11 @@ class SerialDriver:
             if not self._open(now):
                 time.sleep(self.tick_s)
             return
-        if not self.link.up and now - self._opened_at > self.stuck_s:
+        if self.link.up:
+            self._up_at = now
+        # stuck: no handshake for stuck_s since the port opened or the link was last up (not
+        # since the open alone: a link that goes down after an hour must get its stuck_s too)
+        if not self.link.up and now - max(self._opened_at, self._up_at) > self.stuck_s:
             if self.may_reopen is None or self.may_reopen():
                 self.close(now, f"no handshake in {self.stuck_s:g} s")
                 return

@@ -199,3 +199,28 @@ def test_rtt_counts_the_acks_of_state_changing_lines_only():
     w.run(0.3)
     assert link.stats.timeouts == 1 and len(link.stats.rtts) == 4
     assert link.stats.rtt_s == statistics.median(link.stats.rtts) and abs(link.stats.rtt_s - 0.0002) < 1e-9
+
+
+def test_one_garbled_probe_reply_is_no_reset_two_are():
+    """The reset probe's C garbled into D (1 % corruption, every 0.25 s for half an hour) made
+    the shipped link handshake again for nothing; a D/N is now asked again before it counts."""
+    link = Link(firmware="venus", probe_period_s=0.01, confirm="never")
+    garble = {"on": False}
+
+    class Garbling(FakeBoard):
+        def feed(self, data: bytes) -> bytes:
+            reply = super().feed(data)
+            if data == b"I\r" and garble["on"]:
+                garble["on"] = False  # the first probe's C arrives as a D
+                return b"D"
+            return reply
+
+    w = Wire(link, Garbling())
+    w.up()
+    garble["on"] = True  # the next probe's C arrives as a D
+    w.run(0.1)
+    assert link.up and link.stats.reset_doubts == 1 and link.stats.resets_detected == 0
+    assert link.stats.handshakes == 1
+    w.board.reset()  # a real reset: every probe now answers D
+    w.run(0.1)
+    assert link.stats.resets_detected == 1 and link.stats.handshakes == 2 and link.up

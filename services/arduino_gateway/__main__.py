@@ -45,11 +45,17 @@ def build_parser() -> argparse.ArgumentParser:
                                    "else venus/robots/default.yaml): wheel geometry, motor top speed, dead band")
     p.add_argument("--ack-margin-ms", type=float, default=20.0,
                    help="ack timeout = the line's wire time + this (default: 20)")
-    p.add_argument("--retries", type=int, default=30, help="copies of a line before it fails (default: 30)")
+    p.add_argument("--retries", type=int, default=30,
+                   help="a line fails after this many copies in a row got no reply at all; a board that "
+                        "answers (if only to say a copy arrived damaged) gets the line again (default: 30)")
     p.add_argument("--confirm", choices=("never", "noisy", "always"), default="noisy",
                    help="confirm acks by a duplicate copy: on a noisy link (default), always or never")
     p.add_argument("--deadman-ms", type=float, default=250.0,
                    help="a velocity command counts for at most this long (default: 250)")
+    p.add_argument("--reopen-after-s", type=float, default=5.0,
+                   help="an open port with no handshake for this long is closed and looked for again "
+                        "(never while motors may run on a board without a watchdog: the original firmware; "
+                        "default: 5)")
     p.add_argument("--max-age-ms", type=float, default=100.0,
                    help="commands older than this by their stamp_ns (on the lab's NTP-kept wall clocks) are "
                         "refused, as are those marked valid: false (default: 100)")
@@ -58,6 +64,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--log-level", default=None, help="DEBUG, INFO (default), WARNING")
     bus.add_session_arguments(p)
     return p
+
+
+def make_link(args: argparse.Namespace) -> Link:
+    """The link as the flags say: bench/gateway.py's shipped-defaults phase builds it here too."""
+    link = Link(firmware=args.firmware, margin_s=args.ack_margin_ms / 1000.0, retries=args.retries,
+                confirm=args.confirm)
+    if args.baud:
+        link.byte_s = link.spec.bits_per_byte / args.baud  # ack timeouts at the rate in use
+    return link
 
 
 SIM_PORT = "sim"
@@ -81,10 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     sys.setswitchinterval(0.0005)  # measured-notes: callbacks wait a GIL switch otherwise
     keys.check_segment(args.robot, "robot")
     cal, cal_path = Calibration.for_robot(args.robot, args.calibration)
-    link = Link(firmware=args.firmware, margin_s=args.ack_margin_ms / 1000.0, retries=args.retries,
-                confirm=args.confirm)
-    if args.baud:
-        link.byte_s = link.spec.bits_per_byte / args.baud  # ack timeouts at the rate in use
+    link = make_link(args)
     drive = DriveSpec.for_robot(args.robot, args.drive)
     gateway = Gateway(args.robot, cal, link, deadman_s=args.deadman_ms / 1000.0, drive=drive,
                       max_age_s=args.max_age_ms / 1000.0)
@@ -149,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
             gateway.port = path
 
         driver = SerialDriver(link, "" if sim_board is not None else args.port, tick, baud=args.baud,
-                              on_open=on_open)
+                              on_open=on_open, may_reopen=gateway.may_reopen, stuck_s=args.reopen_after_s)
         node.spawn(lambda: driver.run(lambda: node.running), name="serial")
         node.wait()
     log.info("stopped")

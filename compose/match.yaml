@@ -8,7 +8,7 @@ roles:
   laptop:
     - name: router
       module: services.router
-      args: [--listen, "tcp/127.0.0.1:7447"]
+      args: [--listen, "tcp/127.0.0.1:${VENUS_ROUTER_PORT:-7447}"]
       delay_s: 0.5
     - name: sim
       module: services.sim
@@ -34,4 +34,5 @@ roles:
     - {name: strategy-blue-pink, module: services.strategy, session: true,
        args: [--robot, blue-pink, --behaviour, chaser]}
     - {name: fieldmap, module: services.fieldmap, session: true}
-    - {name: dashboard, module: services.dashboard, session: true}
+    - {name: dashboard, module: services.dashboard, session: true,
+       args: [--port, "${VENUS_DASHBOARD_PORT:-8080}"]}   # scripts/run.sh: one port per deployment

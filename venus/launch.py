@@ -12,6 +12,14 @@ A compose file is data (YAML)::
           args: [demo]
           session: true            # append the launcher's bus flags (--connect, --namespace ...)
           restart: true            # restart when it exits (default true), with back-off
+        - name: keeper
+          script: examples/teammate/keeper.py   # run as `python SCRIPT ARGS` (this Python)
+          session: true
+
+A file may build on another one: `extends: match.yaml` (a path relative to the file) takes that
+file's roles and `bus:`, then each entry here replaces the entry of the same name in the same
+role (in its place), a new name is appended, and `{name: X, remove: true}` drops one
+(compose/teammate.yaml swaps our teammate's strategy for examples/teammate this way).
 
 An argument may name an environment variable, `${NAME}` or `${NAME:-default}` (as in a shell or
 docker compose), e.g. the router's port: scripts/run.sh sets VENUS_ROUTER_PORT per deployment.
@@ -60,9 +68,42 @@ class ProcessSpec:
 BUS_KEYS = ("mode",)  # what a compose file's `bus:` may set
 
 
+def document(path: str | Path, _seen: tuple[Path, ...] = ()) -> dict:
+    """A compose file as data, with what it `extends:` merged in (see the module's doc)."""
+    path = Path(path).resolve()
+    if path in _seen:
+        raise ValueError(f"{path}: `extends:` goes round in a circle")
+    doc = yaml.safe_load(path.read_text())
+    if not isinstance(doc, dict):
+        raise ValueError(f"{path}: expected a mapping with `roles:`")
+    base_name = doc.get("extends")
+    if base_name is None:
+        return doc
+    base = document(path.parent / str(base_name), _seen + (path,))
+    merged = dict(base, **{k: v for k, v in doc.items() if k not in ("extends", "roles", "bus")})
+    merged["bus"] = {**(base.get("bus") or {}), **(doc.get("bus") or {})}
+    roles = {name: list(entries or []) for name, entries in (base.get("roles") or {}).items()}
+    for role, entries in (doc.get("roles") or {}).items():
+        into = roles.setdefault(role, [])
+        for entry in entries or []:
+            if not isinstance(entry, dict) or "name" not in entry:
+                raise ValueError(f"{path}: every entry of role {role} needs a name")
+            at = next((i for i, e in enumerate(into) if isinstance(e, dict) and e.get("name") == entry["name"]), None)
+            if entry.get("remove"):
+                if at is None:
+                    raise ValueError(f"{path}: nothing named {entry['name']!r} in role {role} to remove")
+                del into[at]
+            elif at is None:
+                into.append(entry)
+            else:
+                into[at] = entry
+    merged["roles"] = roles
+    return merged
+
+
 def bus_defaults(path: str | Path) -> dict[str, str]:
     """The compose file's `bus:` settings (its sessions' mode), checked."""
-    doc = yaml.safe_load(Path(path).read_text())
+    doc = document(path)
     found = (doc or {}).get("bus") or {}
     if not isinstance(found, dict) or set(found) - set(BUS_KEYS):
         raise ValueError(f"{path}: `bus:` may set only {', '.join(BUS_KEYS)}")
@@ -92,7 +133,7 @@ def expand(text: str, env: dict[str, str] | None = None) -> str:
 
 def load(path: str | Path, role: str | None = None) -> tuple[str, list[ProcessSpec]]:
     """The processes of one role in a compose file (the only role if there is just one)."""
-    doc = yaml.safe_load(Path(path).read_text())
+    doc = document(path)
     if not isinstance(doc, dict) or not isinstance(doc.get("roles"), dict) or not doc["roles"]:
         raise ValueError(f"{path}: expected a mapping with `roles:`")
     roles = doc["roles"]
@@ -108,10 +149,12 @@ def load(path: str | Path, role: str | None = None) -> tuple[str, list[ProcessSp
             raise ValueError(f"{path}: entry {i} of role {role} needs a name")
         if "module" in entry:
             argv = [sys.executable, "-m", str(entry["module"])]
+        elif "script" in entry:
+            argv = [sys.executable, str(entry["script"])]
         elif "command" in entry:
             argv = [str(a) for a in entry["command"]]
         else:
-            raise ValueError(f"{path}: {entry['name']} needs `module` or `command`")
+            raise ValueError(f"{path}: {entry['name']} needs `module`, `script` or `command`")
         argv += [expand(str(a)) for a in entry.get("args", [])]
         specs.append(ProcessSpec(name=str(entry["name"]), argv=argv, restart=bool(entry.get("restart", True)),
                                  session=bool(entry.get("session", False)),

@@ -122,8 +122,10 @@ class Keeper:
         me_d = math.hypot(bx - me["x"], by - me["y"])
         mate_d = math.hypot(bx - mate["x"], by - mate["y"]) if mate and self.usable(mate) else math.inf
         in_our_end = depth < self.clear_m and abs(by) < pitch.width / 2
-        # keep clearing until the ball has left our end; start when it is ours to clear
-        self.clearing = in_our_end and (self.clearing or me_d <= mate_d + 0.1 or depth < 0.35)
+        # the ball is ours to clear when we are the nearer (a margin more once we are at it, so
+        # that the two do not take turns), or when it is nearly in
+        margin = 0.25 if self.clearing else 0.1
+        self.clearing = in_our_end and (me_d <= mate_d + margin or depth < 0.35)
         if self.clearing:
             return self.clear(bx, by, goal_x, side, pitch, me)
         # guard: on the arc of radius guard_m round our goal's centre, on the line to where the

@@ -159,13 +159,13 @@ def test_two_deployments_side_by_side_and_a_second_in_the_same_namespace_refused
 
 
 def test_ctrl_c_in_make_run_leaves_quietly_with_status_0(compose, tmp_path, namespaces):
-    """In a terminal: Ctrl-C during start-up, then Ctrl-C in teleop; `make run` exits 0 both times
-    and prints no error (it printed `make: *** Error 130`)."""
+    """In a terminal: Ctrl-C during start-up, then Ctrl-C during the match (the score on the
+    screen); `make run` exits 0 both times and prints no error (it printed `make: *** Error 130`)."""
     ns, port = namespaces("c"), free_port()
     status = tmp_path / "status"
     script = (f"env VENUS_COMPOSE={compose} make -s run ARGS='--namespace {ns} --port {port}'; "
               f"echo $? > {status}; sleep 60")
-    for when in ("start-up", "teleop"):
+    for when in ("start-up", "match"):
         status.unlink(missing_ok=True)
         term = Tmux(["bash", "-c", script], cwd=str(ROOT))
         try:
@@ -173,8 +173,8 @@ def test_ctrl_c_in_make_run_leaves_quietly_with_status_0(compose, tmp_path, name
                 term.wait_for("venus: starting", timeout_s=60)
                 time.sleep(0.5)
             else:
-                term.wait_for("Venus teleop: robot", timeout_s=90)
-                term.wait_for("link: up", timeout_s=30)
+                term.wait_for("Ctrl-C stops the match", timeout_s=90)
+                term.wait_for("yellow 0 - 0 blue", timeout_s=30)
             term.keys("C-c")
             wait_for(lambda: status.exists() and status.read_text().strip(), timeout_s=30)
             screen = term.screen()

@@ -60,6 +60,29 @@ class Message(Struct, kw_only=True, omit_defaults=False, forbid_unknown_fields=F
         return cls.__name__
 
 
+# --------------------------------------------------------------------------- latency
+
+
+class Hops(Struct, kw_only=True, omit_defaults=False):
+    """Where the time of one decision went, from the camera to the robot's serial port: the wall
+    clock (UNIX epoch nanoseconds, `time.time_ns()`) at each hop a frame's consequences pass, 0
+    for a hop not passed (yet), or by a sender that does not say. Each hop copies what it got
+    and fills in its own: a CameraFrame carries the first two, a WorldState up to
+    `world_published_ns`, a MotionCommand up to `command_sent_ns` (`command_received_ns` on
+    arrival), and RobotStatus the whole path of the last command the gateway wrote. The lab's
+    machines keep their clocks with NTP; across machines a hop is as exact as they agree."""
+
+    capture_ns: doc(NonNeg, "the frame's capture (its stamp_ns)") = 0
+    frame_published_ns: doc(NonNeg, "the frame was put on the bus by the simulator or a camera PC (0: vision "
+                                    "reads the camera itself)") = 0
+    frame_received_ns: doc(NonNeg, "vision took the frame to process it") = 0
+    world_published_ns: doc(NonNeg, "vision put the frame's world state on the bus") = 0
+    world_received_ns: doc(NonNeg, "the command's source (a strategy, a client) got that world state") = 0
+    command_sent_ns: doc(NonNeg, "the source put its command on the bus") = 0
+    command_received_ns: doc(NonNeg, "the robot's gateway got the command") = 0
+    serial_written_ns: doc(NonNeg, "the gateway wrote the command's line to the serial port (its first copy)") = 0
+
+
 # --------------------------------------------------------------------------- camera
 
 
@@ -73,6 +96,7 @@ class CameraFrame(Message, kw_only=True):
     encoding: doc(Literal["jpeg", "png", "bgr8"], "jpeg or png: `data` is the file's bytes; bgr8: "
                   "height x width x 3 bytes, row-major, blue green red") = "jpeg"
     data: doc(bytes, "the image (MessagePack bin)") = b""
+    hops: doc(Hops, "the frame's capture and publication, wall clock (Hops)") = field(default_factory=Hops)
 
 
 # --------------------------------------------------------------------------- world
@@ -129,6 +153,8 @@ class WorldState(Message, kw_only=True):
     undistorted: doc(bool, "positions were corrected for lens distortion") = True
     ball: doc(Ball, "the ball") = field(default_factory=Ball)
     robots: doc(list[Robot], "the four robots (each identity once), found or not") = field(default_factory=list)
+    hops: doc(Hops, "the frame's path up to this world state's publication, wall clock (Hops)") = \
+        field(default_factory=Hops)
 
 
 class GroundTruth(Message, kw_only=True):
@@ -199,6 +225,8 @@ class MotionCommand(Message, kw_only=True):
     query_ball: doc(bool, "read the light sensor now (RobotStatus.ball_sensor)") = False
     release: doc(bool, "hand control back now: this source's lease ends, the next live source (or none: "
                        "motors stopped) takes over; acknowledged in RobotStatus.released") = False
+    hops: doc(Hops, "the path of the world state this command answers, up to its sending (Hops; zeros: "
+                    "it rests on no frame, e.g. teleop)") = field(default_factory=Hops)
 
 
 MOTOR_NAMES = ("back_right", "back_left", "front_left", "front_right", "grabber", "unused")
@@ -243,6 +271,8 @@ class RobotStatus(Message, kw_only=True):
     clock_warning: doc(str, "the lab's clocks disagree with this gateway's by more than the freshness bound "
                             "(measured from the samples' Zenoh timestamps), or a source's every command "
                             "arrives older than it: who, by how much and what to do; empty when all is well") = ""
+    hops: doc(Hops, "the whole path of the last command written to the serial port that carried one, from "
+                    "its frame's capture to the write (Hops; zeros before the first)") = field(default_factory=Hops)
 
 
 class StrategyStatus(Message, kw_only=True):

@@ -161,7 +161,8 @@ def main(argv: list[str] | None = None) -> int:
             gateway.port = path
 
         driver = SerialDriver(link, "" if sim_board is not None else args.port, tick, baud=args.baud,
-                              on_open=on_open, may_reopen=gateway.may_reopen, stuck_s=args.reopen_after_s)
+                              on_open=on_open, may_reopen=gateway.may_reopen, stuck_s=args.reopen_after_s,
+                              on_written=gateway.written)
         node.spawn(lambda: driver.run(lambda: node.running), name="serial")
         node.wait()
     log.info("stopped")

@@ -20,7 +20,7 @@ from collections import deque
 from dataclasses import dataclass
 
 from schemas.messages import (PRIORITY_ESTOP, REFUSAL_REASONS, REFUSED_INVALID, REFUSED_LOWER_PRIORITY,
-                              REFUSED_STALE, MotionCommand, RobotStatus, now_ns)
+                              REFUSED_STALE, Hops, MotionCommand, RobotStatus, now_ns)
 from services.arduino_gateway import primitives as prim
 from services.arduino_gateway.arbiter import Arbiter, is_primitive
 from services.arduino_gateway.freshness import DEFAULT_MAX_AGE_S, Freshness
@@ -109,6 +109,11 @@ class Gateway:
         self._now = 0.0
         self._fed = 0.0  # when the core last sent the board a line
         self._estops_done: set[tuple[str, int]] = set()  # e-stops (source, seq) the board acked
+        # latency (RobotStatus.hops): the command in force last seen by _drive, the hops of a new
+        # one until its line is submitted, and the whole path of the last one written
+        self._driven: MotionCommand | None = None
+        self._hops_pending: Hops | None = None
+        self.last_hops = Hops()
 
     # -- input
     def offer(self, cmd: MotionCommand, now: float, arrival: Arrival | None = None) -> str | None:
@@ -132,6 +137,8 @@ class Gateway:
             if gone:
                 return self.refuse(REFUSED_STALE, f"its sender {sender} has gone (liveliness token vanished)")
             issued = now - max(verdict.age_s, 0.0)  # the lease counts from the stamp
+            if cmd.hops.capture_ns:
+                cmd.hops.command_received_ns = arrival.wall_ns
         with self._lock:
             self._inbox.append((cmd, issued, sender))
         return None
@@ -216,6 +223,9 @@ class Gateway:
             self._done_keys.clear()
 
     def _drive(self, cmd: MotionCommand | None, now: float) -> None:
+        if cmd is not self._driven:  # a new command in force: its line, if one goes, carries its hops
+            self._driven = cmd
+            self._hops_pending = cmd.hops if cmd is not None and cmd.hops.capture_ns else None
         if cmd is not None and cmd.stop and cmd.priority >= PRIORITY_ESTOP:
             self.mix = None
             return self._estop(cmd)
@@ -267,6 +277,7 @@ class Gateway:
         if self._drive_pending:
             return
         if self._mode == "velocity" and powers == self._sent_powers and now - self._last_v < self.cal.refresh_s:
+            self._hops_pending = None  # nothing to write for it: the next refresh is not its consequence
             return
         if not any(powers):
             return self._want_stop()
@@ -352,8 +363,9 @@ class Gateway:
                 if last and then is not None:
                     then(result)
 
+            hops, self._hops_pending = (self._hops_pending, None) if drive and last else (None, self._hops_pending)
             try:
-                self._send(Request(letter, params, on_done=done))
+                self._send(Request(letter, params, on_done=done, hops=hops))
             except ProtocolError as exc:  # a calibration that asks for what the board refuses
                 self.send_errors += 1
                 log.warning(f"refused:{letter}", "not sent to the board: %s", exc)
@@ -391,6 +403,13 @@ class Gateway:
             self._mode = "stopped"  # a move cut by a reset is not resumed
         self._next_ball = 0.0
 
+    def written(self, req: Request | None, wall_ns: int) -> None:
+        """The driver wrote `req`'s line to the port at `wall_ns`: the first copy of a line that
+        answers a command with hops completes them (RobotStatus.hops)."""
+        if req is not None and req.hops is not None and req.sends == 1 and not req.hops.serial_written_ns:
+            req.hops.serial_written_ns = wall_ns
+            self.last_hops = req.hops
+
     # -- output
     def status(self, dropped: dict[str, int] | None = None) -> RobotStatus:
         """The RobotStatus now; `dropped`: the payloads the bus refused before they were commands
@@ -410,7 +429,8 @@ class Gateway:
             motor_powers=list(self.powers), ball_sensor=self.ball, ball_sensor_stamp_ns=self.ball_stamp_ns,
             source_in_control=self.in_control, control_reason=self.reason, rejected_commands=rejected,
             refused=refused, released=dict(self.released), saturated=bool(self.mix and self.mix.saturated),
-            command_scale=self.mix.scale if self.mix else 1.0, clock_warning=self._clock_warning())
+            command_scale=self.mix.scale if self.mix else 1.0, clock_warning=self._clock_warning(),
+            hops=self.last_hops)
 
     def _clock_warning(self) -> str:
         with self._lock:

@@ -66,6 +66,7 @@ class Request:
     params: tuple[int, ...] = ()
     on_done: Callable[[str | None], None] | None = None
     tag: object = None
+    hops: object = None  # the schemas Hops of the command this line answers (its owner stamps the write)
     # filled in by the link
     line: Line | None = None
     sends: int = 0
@@ -148,6 +149,11 @@ class Link:
     @property
     def busy(self) -> bool:
         return self._inflight is not None or bool(self._queue)
+
+    @property
+    def inflight(self) -> Request | None:
+        """The request whose line is on the wire (or about to be: just returned by `poll`)."""
+        return self._inflight
 
     def queued(self) -> int:
         return len(self._queue)

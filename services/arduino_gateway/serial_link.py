@@ -43,7 +43,8 @@ class SerialDriver:
     def __init__(self, link: Link, port_spec: str, tick: Callable[[float], None], baud: int | None = None,
                  tick_s: float = 0.005, reopen_s: float = 0.1, stuck_s: float = 5.0,
                  on_open: Callable[[str], None] | None = None,
-                 may_reopen: Callable[[], bool] | None = None) -> None:
+                 may_reopen: Callable[[], bool] | None = None,
+                 on_written: Callable[[Request | None, int], None] | None = None) -> None:
         self.link = link
         self.port_spec = port_spec
         self.tick = tick
@@ -55,6 +56,8 @@ class SerialDriver:
         # asked before a stuck port is closed and opened again (which resets an Uno): the core
         # says no while motors may run that nothing else would stop (the original firmware)
         self.may_reopen = may_reopen
+        # told (request, wall clock ns) after each write: the core stamps a command's hops
+        self.on_written = on_written
         self.held_open = 0  # times a stuck port was kept open for that reason
         self.port: serial.Serial | None = None
         self.path = ""
@@ -164,3 +167,5 @@ class SerialDriver:
             sent = time.monotonic()
             self.port.write(out)
             self.link.written(sent)
+            if self.on_written is not None:
+                self.on_written(self.link.inflight, time.time_ns())

@@ -17,7 +17,7 @@ import cv2
 import numpy as np
 
 from schemas import keys
-from schemas.messages import CameraFrame, SimBoard, SimControl, now_ns
+from schemas.messages import CameraFrame, Hops, SimBoard, SimControl, now_ns
 from services.sim.boards import Boards, BoardSpec
 from services.sim.camera_profile import ProfiledCamera
 from services.sim.engine import SimConfig, Simulation
@@ -143,7 +143,8 @@ class SimService:
                 return
             data = jpeg.tobytes()
         self.frame_pub.put(CameraFrame(stamp_ns=stamp, camera_id=self.opts.camera_id, seq=self.frame_seq,
-                                       width_px=w, height_px=h, encoding="jpeg", data=data))
+                                       width_px=w, height_px=h, encoding="jpeg", data=data,
+                                       hops=Hops(capture_ns=stamp, frame_published_ns=now_ns())))
         self.frame_seq += 1
 
     def _publish_boards(self, now: float) -> None:

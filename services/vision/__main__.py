@@ -32,7 +32,7 @@ import cv2
 import msgspec
 
 from schemas import keys
-from schemas.messages import CameraFrame, HsvRange, RobotStatus, VisionCalibration, VisionControl, now_ns
+from schemas.messages import CameraFrame, Hops, HsvRange, RobotStatus, VisionCalibration, VisionControl, now_ns
 from services.vision import autocal
 from services.vision.annotate import annotate, jpeg
 from services.vision.calibration import pitch_with_geometry, read_min_area
@@ -230,6 +230,7 @@ def run_service(args: argparse.Namespace) -> int:
                 state["changed"] = False
             if camera is not None:
                 frame, stamp = camera.read()
+                hops = Hops(capture_ns=stamp, frame_received_ns=stamp)
                 if frame is None:
                     node.counters.add("camera.lost")
                     ratelog.warning("camera", "no frame from camera %s; reopening", args.source)
@@ -245,7 +246,9 @@ def run_service(args: argparse.Namespace) -> int:
                 msg = frames.wait(0.2)
                 if msg is None:  # wait() returns only a newly arrived frame
                     continue
-                stamp = msg.stamp_ns or now_ns()
+                hops = Hops(capture_ns=msg.stamp_ns, frame_published_ns=msg.hops.frame_published_ns,
+                            frame_received_ns=now_ns())
+                stamp = msg.stamp_ns or hops.frame_received_ns
                 frame = decode_frame(msg, scale)  # at 1/scale: the search and the feed decode it whole
                 full = (lambda msg=msg: decode_frame(msg))
                 if frame is None:
@@ -271,6 +274,8 @@ def run_service(args: argparse.Namespace) -> int:
             world = vision.process(frame, stamp, scale)
             if state["auto"] and auto.after(vision, frame) and auto.adapter.updates % 10 == 1:
                 state["changed"] = True  # adapted: published now and then
+            hops.world_published_ns = now_ns()
+            world.hops = hops
             world_pub.put(world)
             node.counters.add("frames.processed")
             if state["changed"]:

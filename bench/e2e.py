@@ -1,0 +1,406 @@
+"""End to end: the embedded default (compose/sim.yaml) as deployed, from the camera to the wheel.
+
+Runs `venus launch compose/sim.yaml` (router, simulator with four simavr boards, four gateways,
+vision; every service its own process, as `make run` starts them) in a namespace and on a
+router port of its own, plus a small test client in its own process that answers every world
+state with a MotionCommand for one robot (as a strategy would, until `--compose
+compose/match.yaml --no-client` plays the strategies instead), for `--seconds` of wall time
+after a warm-up, and prints:
+
+- capture_to_world_ms_p50/_p99: a frame's capture stamp (`stamp_ns`) -> its world state at a
+  subscriber (this process);
+- frame_to_serial_ms_p50/_p99: the frame published -> the bytes of the command that answers it
+  written to the robot's serial port (the gateway's `RobotStatus.hops`, which carries every
+  hop's wall clock of the last command it wrote; null where the deployment does not say);
+- world_hz, frames_dropped (camera periods of the simulator that no world state came from:
+  frames the simulator skipped, plus frames vision skipped);
+- deployment_cpu_cores: user + system CPU time of every process of the deployment (the
+  launcher and all its descendants, boards included) over the window, in cores; each process's
+  own time from /proc/<pid>/stat, so other work on the machine does not count;
+  boards_cpu_cores the four venus_simavr processes alone; client_cpu_cores the test client;
+- deployment_rss_mb: the sum of PSS (proportional set size, /proc/<pid>/smaps_rollup) over the
+  deployment's processes, the largest seen in the window; max_service_rss_mb: the largest peak
+  resident set (VmHWM) of any one process;
+- where the time goes: the median of each hop (simulator, vision, client, gateway) when the
+  messages carry their hops.
+
+    .venv/bin/python bench/e2e.py [--seconds 60] [--root DIR] [--label NAME]
+
+`--root DIR` runs the deployment from another checkout (its firmware built), e.g. main, so a
+change can be measured side by side with what it changes; the test client and this process
+always run from this checkout. The machine's load average and its CPU use by everything else
+are printed with the figures: on a shared machine the latencies are not the deployment's own,
+the CPU figures are. The last line is one JSON object with the keys above.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
+
+from schemas import keys  # noqa: E402
+from schemas.messages import MotionCommand, now_ns  # noqa: E402
+from venus import bus  # noqa: E402
+
+TICK = os.sysconf("SC_CLK_TCK")
+CLIENT_SOURCE = "e2e-client"
+
+
+# --------------------------------------------------------------------------- /proc
+
+
+def _stat(pid: int) -> tuple[int, str, float] | None:
+    """(parent pid, command name, CPU seconds user + system) of a process, None if gone."""
+    try:
+        text = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    name = text[text.index("(") + 1:text.rindex(")")]
+    f = text[text.rindex(")") + 2:].split()
+    return int(f[1]), name, (int(f[11]) + int(f[12])) / TICK
+
+
+def tree(root_pid: int) -> dict[int, tuple[str, float]]:
+    """Every living process under root_pid (itself included): pid -> (name, CPU seconds)."""
+    procs = {}
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            s = _stat(int(d))
+            if s is not None:
+                procs[int(d)] = s
+    out, todo = {}, [root_pid]
+    while todo:
+        pid = todo.pop()
+        if pid in procs and pid not in out:
+            out[pid] = (procs[pid][1], procs[pid][2])
+            todo.extend(p for p, s in procs.items() if s[0] == pid)
+    return out
+
+
+def _status_kb(pid: int, field: str) -> int:
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith(field + ":"):
+                return int(line.split()[1])
+    except OSError:
+        pass
+    return 0
+
+
+def pss_kb(pid: int) -> int:
+    try:
+        for line in Path(f"/proc/{pid}/smaps_rollup").read_text().splitlines():
+            if line.startswith("Pss:"):
+                return int(line.split()[1])
+    except OSError:
+        pass
+    return 0
+
+
+def cmdline(pid: int) -> str:
+    try:
+        parts = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+    except OSError:
+        return "?"
+    parts = [p.decode(errors="replace") for p in parts if p]
+    if "-m" in parts:
+        i = parts.index("-m")
+        return " ".join(parts[i + 1:i + 4])
+    return Path(parts[0]).name if parts else "?"
+
+
+def machine_busy() -> tuple[float, float]:
+    """(busy, total) jiffies of the whole machine so far (/proc/stat)."""
+    f = [int(v) for v in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
+    idle = f[3] + f[4]
+    return sum(f) - idle, sum(f)
+
+
+# --------------------------------------------------------------------------- the test client
+
+
+def run_client(args: argparse.Namespace) -> int:
+    """Answer every world state with a MotionCommand for `--robot`: towards the ball, the speed
+    varied a little from frame to frame so each answer is a new line on the wire, as a
+    strategy's would be. The command keeps the world's capture stamp and its hops."""
+    with bus.Node("e2e_client", bus.SessionOptions.from_args(args), heartbeat=False) as node:
+        pub = node.publisher(keys.ROBOT_CMD, robot=args.robot)
+        seq = [0]
+
+        def on_world(world, key) -> None:
+            got = now_ns()
+            me = next((r for r in world.robots if f"{r.team}-{r.marker}" == args.robot), None)
+            direction = 0.0
+            if me is not None and world.ball.visible:
+                direction = math.remainder(math.atan2(world.ball.y - me.y, world.ball.x - me.x) - me.heading, math.tau)
+            seq[0] += 1
+            cmd = MotionCommand(stamp_ns=world.stamp_ns, source=CLIENT_SOURCE, priority=10, lease_ms=300,
+                                seq=seq[0], direction=direction, speed=0.15 + 0.1 * (seq[0] % 5) / 4,
+                                turn_rate=0.0)
+            hops = getattr(world, "hops", None)
+            if hops is not None:
+                cmd.hops = type(hops)(**{f: getattr(hops, f) for f in hops.__struct_fields__})
+                cmd.hops.capture_ns = cmd.hops.capture_ns or world.stamp_ns
+                cmd.hops.world_received_ns = got
+                cmd.hops.command_sent_ns = now_ns()
+            pub.put(cmd)
+
+        node.subscribe(keys.WORLD, on_world)
+        node.wait()
+    return 0
+
+
+# --------------------------------------------------------------------------- measuring
+
+
+class Recorder:
+    """What arrives at this process during the window."""
+
+    def __init__(self, robot: str, source: str | None) -> None:
+        self.robot = robot
+        self.source = source  # the source that must be in control before the window opens
+        self.on = False
+        self.lock = threading.Lock()
+        self.worlds: list[tuple[int, int, int, object]] = []  # (received ns, stamp ns, frame seq, hops)
+        self.truths: list[float] = []  # sim_time_s of each frame the simulator made
+        self.writes: dict[int, object] = {}  # capture stamp -> hops of the command written
+        self.link_up = False
+
+    def world(self, msg, key) -> None:
+        t = now_ns()
+        if self.on:
+            with self.lock:
+                self.worlds.append((t, msg.stamp_ns, msg.frame_seq, getattr(msg, "hops", None)))
+
+    def truth(self, msg, key) -> None:
+        if self.on:
+            with self.lock:
+                self.truths.append(msg.sim_time_s)
+
+    def status(self, msg, key) -> None:
+        self.link_up = msg.link_up and (self.source is None or msg.source_in_control == self.source)
+        hops = getattr(msg, "hops", None)
+        if self.on and hops is not None and hops.serial_written_ns and hops.frame_published_ns:
+            with self.lock:
+                self.writes[hops.capture_ns] = hops
+
+
+def pct(xs, q: float) -> float | None:
+    return round(float(np.percentile(np.asarray(xs, float), q)), 2) if len(xs) else None
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_port(port: int, timeout_s: float) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return True
+        time.sleep(0.1)
+    return False
+
+
+def stop(proc: subprocess.Popen | None, grace_s: float = 10.0) -> None:
+    if proc is None or proc.poll() is not None:
+        return
+    proc.send_signal(signal.SIGTERM)
+    try:
+        proc.wait(grace_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
+def hop_breakdown(worlds, writes) -> dict[str, float | None]:
+    """Median of each hop, ms, from the messages' own stamps (all on this machine's clock)."""
+    def med(pairs):
+        return pct([(b - a) / 1e6 for a, b in pairs if a and b], 50)
+
+    wh = [h for *_, h in worlds if h is not None]
+    cmds = list(writes.values())
+    return {
+        "sim_capture_to_publish": med([(h.capture_ns, h.frame_published_ns) for h in wh]),
+        "frame_to_vision": med([(h.frame_published_ns, h.frame_received_ns) for h in wh]),
+        "vision": med([(h.frame_received_ns, h.world_published_ns) for h in wh]),
+        "world_to_client": med([(h.world_published_ns, h.world_received_ns) for h in cmds]),
+        "client": med([(h.world_received_ns, h.command_sent_ns) for h in cmds]),
+        "command_to_gateway": med([(h.command_sent_ns, h.command_received_ns) for h in cmds]),
+        "gateway_to_serial": med([(h.command_received_ns, h.serial_written_ns) for h in cmds]),
+    }
+
+
+def measure(args: argparse.Namespace) -> dict:
+    root = Path(args.root).resolve()
+    port = free_port()
+    ep, ns = f"tcp/127.0.0.1:{port}", f"venus/e2e{port}"
+    env = dict(os.environ, VENUS_ROUTER_PORT=str(port), PYTHONUNBUFFERED="1")
+    env.pop("VENUS_NAMESPACE", None)
+    logdir = Path(tempfile.mkdtemp(prefix="venus-e2e-"))
+    bus_argv = ["--connect", ep, "--namespace", ns]
+    launcher = client = None
+    rec = Recorder(args.robot, CLIENT_SOURCE if args.client else None)
+    try:
+        with open(logdir / "deployment.log", "w") as log:
+            launcher = subprocess.Popen([sys.executable, "-m", "venus", "launch", args.compose, *bus_argv], cwd=root,
+                                        env=env, stdout=log, stderr=subprocess.STDOUT)
+        if not wait_port(port, 30):
+            raise SystemExit(f"e2e: the router did not come up (see {logdir}/deployment.log)")
+        with bus.Node("e2e_bench", bus.SessionOptions(connect=[ep], namespace=ns), heartbeat=False,
+                      handle_signals=False) as node:
+            node.subscribe(keys.WORLD, rec.world)
+            node.subscribe(keys.TRUTH, rec.truth)
+            node.subscribe(keys.ROBOT_STATUS, rec.status, robot=args.robot)
+            if args.client:
+                with open(logdir / "client.log", "w") as log:
+                    client = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--client", "--robot",
+                                               args.robot, *bus_argv], cwd=ROOT, env=env, stdout=log,
+                                              stderr=subprocess.STDOUT)
+            deadline = time.monotonic() + 90
+            while not rec.link_up and time.monotonic() < deadline:
+                time.sleep(0.1)
+            if not rec.link_up:
+                raise SystemExit(f"e2e: {args.robot}'s gateway never had the link up under the client's control "
+                                 f"(see {logdir})")
+            time.sleep(args.warmup)
+            load0 = os.getloadavg()
+            busy0 = machine_busy()
+            procs0 = tree(launcher.pid)
+            client0 = _stat(client.pid)[2] if client else 0.0
+            t0 = time.monotonic()
+            rec.on = True
+            peak_pss, peak_hwm = 0, {}
+            while time.monotonic() - t0 < args.seconds:
+                time.sleep(min(2.0, args.seconds - (time.monotonic() - t0)) if args.seconds > 0 else 0)
+                pids = tree(launcher.pid)
+                peak_pss = max(peak_pss, sum(pss_kb(p) for p in pids))
+                for p in pids:
+                    peak_hwm[p] = max(peak_hwm.get(p, 0), _status_kb(p, "VmHWM"))
+            rec.on = False
+            wall = time.monotonic() - t0
+            procs1 = tree(launcher.pid)
+            client1 = _stat(client.pid)[2] if client else 0.0
+            busy1 = machine_busy()
+            load1 = os.getloadavg()
+            names = {p: cmdline(p) for p in procs1}
+    finally:
+        stop(client)
+        stop(launcher, 20.0)
+
+    cpu = {p: (procs1[p][1] - procs0.get(p, (None, procs1[p][1]))[1]) / wall for p in procs1}
+    boards = [p for p in procs1 if procs1[p][0] == "venus_simavr"]
+    with rec.lock:
+        worlds = sorted(rec.worlds)
+        truths = sorted(rec.truths)
+        writes = dict(rec.writes)
+    c2w = [(t - s) / 1e6 for t, s, _, _ in worlds]
+    seqs = sorted({q for *_, q, _ in worlds})
+    vision_skipped = sum(b - a - 1 for a, b in zip(seqs, seqs[1:]) if b > a + 1)
+    sim_skipped = sum(max(0, round((b - a) * args.fps) - 1) for a, b in zip(truths, truths[1:]))
+    f2s = [(h.serial_written_ns - h.frame_published_ns) / 1e6 for h in writes.values()]
+    machine = (busy1[0] - busy0[0]) / max(1, busy1[1] - busy0[1]) * os.cpu_count()
+    deployment = sum(cpu.values())
+    per_service = {}
+    for p, c in cpu.items():
+        name = "boards (venus_simavr)" if p in boards else names.get(p, "?")
+        per_service[name] = per_service.get(name, 0.0) + c
+    return {
+        "label": args.label, "root": str(root), "seconds": round(wall, 1),
+        "worlds": len(worlds), "writes_seen": len(writes),
+        "capture_to_world_ms": c2w, "frame_to_serial_ms": f2s,
+        "world_hz": len(worlds) / wall, "frames_dropped": vision_skipped + sim_skipped,
+        "vision_skipped": vision_skipped, "sim_skipped": sim_skipped,
+        "deployment_cpu_cores": deployment, "boards_cpu_cores": sum(cpu[p] for p in boards),
+        "client_cpu_cores": (client1 - client0) / wall, "per_service_cores": per_service,
+        "deployment_rss_mb": peak_pss / 1024, "max_service_rss_mb": max(peak_hwm.values(), default=0) / 1024,
+        "rss_by_service_mb": {names.get(p, "?"): kb / 1024 for p, kb in peak_hwm.items()},
+        "hops_ms_p50": hop_breakdown(worlds, writes),
+        "load": (load0[0], load1[0]), "machine_cores_busy": machine, "others_cores": machine - deployment
+        - (client1 - client0) / wall,
+    }
+
+
+def summary(r: dict) -> dict:
+    return {
+        "capture_to_world_ms_p50": pct(r["capture_to_world_ms"], 50),
+        "capture_to_world_ms_p99": pct(r["capture_to_world_ms"], 99),
+        "frame_to_serial_ms_p50": pct(r["frame_to_serial_ms"], 50),
+        "frame_to_serial_ms_p99": pct(r["frame_to_serial_ms"], 99),
+        "world_hz": round(r["world_hz"], 2),
+        "frames_dropped": r["frames_dropped"],
+        "deployment_cpu_cores": round(r["deployment_cpu_cores"], 3),
+        "boards_cpu_cores": round(r["boards_cpu_cores"], 3),
+        "deployment_rss_mb": round(r["deployment_rss_mb"], 1),
+        "max_service_rss_mb": round(r["max_service_rss_mb"], 1),
+        "client_cpu_cores": round(r["client_cpu_cores"], 3),
+        "load_avg": round(sum(r["load"]) / 2, 2),
+        "others_cores": round(r["others_cores"], 2),
+    }
+
+
+def report(r: dict) -> None:
+    s = summary(r)
+    print(f"== {r['label']} ({r['root']}), {r['seconds']:.0f} s, load average {r['load'][0]:.2f} -> {r['load'][1]:.2f}, "
+          f"the machine's busy cores {r['machine_cores_busy']:.2f} (other work {r['others_cores']:.2f})")
+    print(f"capture -> world at a subscriber: median {s['capture_to_world_ms_p50']} ms, p99 "
+          f"{s['capture_to_world_ms_p99']} ms ({r['worlds']} world states, {s['world_hz']} Hz, "
+          f"{r['frames_dropped']} frames dropped: {r['sim_skipped']} by the simulator, {r['vision_skipped']} by vision)")
+    if r["frame_to_serial_ms"]:
+        print(f"frame published -> its command on the serial port: median {s['frame_to_serial_ms_p50']} ms, "
+              f"p99 {s['frame_to_serial_ms_p99']} ms ({r['writes_seen']} writes seen in the gateway's status)")
+    else:
+        print("frame published -> serial write: not measurable (the deployment's messages carry no hops)")
+    hops = {k: v for k, v in r["hops_ms_p50"].items() if v is not None}
+    if hops:
+        print("where the time goes (medians, ms): " + ", ".join(f"{k} {v}" for k, v in hops.items()))
+    print(f"CPU (own time, cores): deployment {s['deployment_cpu_cores']}, boards {s['boards_cpu_cores']}, "
+          f"test client {s['client_cpu_cores']}")
+    print("  by service: " + ", ".join(f"{k} {v:.3f}" for k, v in sorted(r["per_service_cores"].items(),
+                                                                           key=lambda kv: -kv[1])))
+    print(f"memory: deployment {s['deployment_rss_mb']} MB (sum of PSS), largest process {s['max_service_rss_mb']} MB "
+          f"(VmHWM); by process: " + ", ".join(f"{k} {v:.0f}" for k, v in sorted(r["rss_by_service_mb"].items(),
+                                                                                  key=lambda kv: -kv[1])))
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seconds", type=float, default=60.0, help="the measured window, wall seconds (default 60)")
+    ap.add_argument("--warmup", type=float, default=5.0, help="seconds after the link is up, before measuring")
+    ap.add_argument("--root", default=str(ROOT), help="the checkout whose deployment runs (default: this one)")
+    ap.add_argument("--label", default="this checkout", help="a name for the run in the output")
+    ap.add_argument("--compose", default="compose/sim.yaml", help="the compose file, relative to --root")
+    ap.add_argument("--robot", default="yellow-green", help="the robot the client drives (default yellow-green)")
+    ap.add_argument("--no-client", dest="client", action="store_false",
+                    help="no test client (a compose file whose strategies drive the robot)")
+    ap.add_argument("--fps", type=float, default=30.0, help="the simulator's camera rate (default 30)")
+    ap.add_argument("--client", dest="run_client", action="store_true", help=argparse.SUPPRESS)
+    bus.add_session_arguments(ap)
+    args = ap.parse_args(argv)
+    if args.run_client:
+        return run_client(args)
+    r = measure(args)
+    report(r)
+    print(json.dumps({k: v for k, v in summary(r).items()}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

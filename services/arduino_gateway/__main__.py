@@ -106,10 +106,14 @@ def main(argv: list[str] | None = None) -> int:
     with bus.Node("arduino_gateway", bus.SessionOptions.from_args(args), instance=args.robot, unique=True) as node:
         status_pub = node.publisher(keys.ROBOT_STATUS, robot=args.robot)
 
+        wake = [lambda: None]  # the serial driver's wake(), once it exists
+
         def on_command(cmd: MotionCommand, key: str, info: bus.SampleInfo) -> None:
             arrival = Arrival(time.time_ns(), info.timestamp_ns, info.sender)
             why = gateway.offer(cmd, time.monotonic(), arrival)
-            if why is not None:
+            if why is None:
+                wake[0]()  # the serial thread acts on it now, not at its next tick
+            else:
                 node.counters.add("robot_cmd.rejected")
                 node.ratelog.warning(f"reject:{cmd.source}", "refused a command from %r on %s: %s",
                                      cmd.source, key, why)
@@ -163,6 +167,7 @@ def main(argv: list[str] | None = None) -> int:
         driver = SerialDriver(link, "" if sim_board is not None else args.port, tick, baud=args.baud,
                               on_open=on_open, may_reopen=gateway.may_reopen, stuck_s=args.reopen_after_s,
                               on_written=gateway.written)
+        wake[0] = driver.wake
         node.spawn(lambda: driver.run(lambda: node.running), name="serial")
         node.wait()
     log.info("stopped")

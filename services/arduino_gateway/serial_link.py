@@ -58,6 +58,11 @@ class SerialDriver:
         self.may_reopen = may_reopen
         # told (request, wall clock ns) after each write: the core stamps a command's hops
         self.on_written = on_written
+        # `wake()` ends the turn's wait at once (a command arrived on another thread): the core
+        # runs now rather than at the next tick
+        self._wake_r, self._wake_w = os.pipe()
+        os.set_blocking(self._wake_r, False)
+        os.set_blocking(self._wake_w, False)
         self.held_open = 0  # times a stuck port was kept open for that reason
         self.port: serial.Serial | None = None
         self.path = ""
@@ -109,6 +114,20 @@ class SerialDriver:
         self.port = None
         self.link.closed(now)
 
+    def wake(self) -> None:
+        """End the current wait (safe from any thread): the next turn starts now."""
+        try:
+            os.write(self._wake_w, b"w")
+        except BlockingIOError:
+            pass  # a wake is pending already
+
+    def _woken(self) -> None:
+        try:
+            while os.read(self._wake_r, 512):
+                pass
+        except BlockingIOError:
+            pass
+
     # -- the pump
     def run(self, running: Callable[[], bool]) -> None:
         try:
@@ -117,6 +136,8 @@ class SerialDriver:
             self.stop_motors()
         finally:
             self.close(time.monotonic(), "stopping")
+            os.close(self._wake_r)
+            os.close(self._wake_w)
 
     def stop_motors(self, timeout_s: float = 0.3) -> None:
         """On the way out: a last S, so the robot does not wait for the firmware's watchdog."""
@@ -133,7 +154,8 @@ class SerialDriver:
             self.tick(now)
         if self.port is None:
             if not self._open(now):
-                time.sleep(self.tick_s)
+                if select.select([self._wake_r], [], [], self.tick_s)[0]:
+                    self._woken()
             return
         if not self.link.up and now - self._opened_at > self.stuck_s:
             if self.may_reopen is None or self.may_reopen():
@@ -150,8 +172,10 @@ class SerialDriver:
             self.link.prepare()
             deadline = self.link.next_deadline()
             wait = self.tick_s if deadline is None else min(max(deadline - time.monotonic(), 0.0), self.tick_s)
-            ready, _, _ = select.select([fd], [], [], wait)
-            if ready:
+            ready, _, _ = select.select([fd, self._wake_r], [], [], wait)
+            if self._wake_r in ready:
+                self._woken()
+            if fd in ready:
                 data = os.read(fd, 1024)
                 if not data:
                     raise OSError("port returned no data (device gone)")

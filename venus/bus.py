@@ -318,11 +318,15 @@ class Subscription(_Decoding):
 
 
 class Latest(_Decoding, Generic[M]):
-    """The newest sample of a state topic (a ring channel of one), with its freshness.
+    """The newest sample of a state topic (one slot, the newest sample replacing the one
+    before), with its freshness.
 
-    `poll()` drains the ring and returns the newest valid message (or the one held before).
-    The receive time is taken when a poll first sees a sample, so a service that polls at
-    least at the topic's rate measures ages to within one of its own periods.
+    `poll()` takes the newest sample and returns it decoded if valid (or the message held
+    before). `wait()` sleeps until a sample arrives (Zenoh's thread wakes it: no polling, no
+    latency added). The receive time is taken when a poll first sees a sample, so a service
+    that polls at least at the topic's rate measures ages to within one of its own periods.
+    The callback only stores the sample (decoding is the poller's), so Zenoh's thread is
+    never held by a slow reader.
     """
 
     def __init__(self, node: "Node", topic: Topic, key_expr: str, stale_periods: float = 5.0) -> None:
@@ -332,10 +336,20 @@ class Latest(_Decoding, Generic[M]):
         self.msg: M | None = None
         self.key: str | None = None
         self.recv_mono: float | None = None
-        self._sub = node.session.declare_subscriber(key_expr, zenoh.handlers.RingChannel(1))
+        self._slot: zenoh.Sample | None = None
+        self._lock = threading.Lock()
+        self._arrived = threading.Event()
+        self._sub = node.session.declare_subscriber(key_expr, self._on_sample)
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        with self._lock:
+            self._slot = sample
+            self._arrived.set()
 
     def poll(self) -> M | None:
-        sample = self._sub.try_recv()
+        with self._lock:
+            sample, self._slot = self._slot, None
+            self._arrived.clear()
         if sample is not None:
             msg = self.decode(sample)
             if msg is not None:
@@ -343,16 +357,17 @@ class Latest(_Decoding, Generic[M]):
         return self.msg
 
     def wait(self, timeout_s: float) -> M | None:
-        """Poll until a new message arrives or `timeout_s` passes; returns it or None."""
+        """Wait until a new message arrives or `timeout_s` passes; returns it or None."""
         deadline = time.monotonic() + timeout_s
         before = self.recv_mono
         while True:
             self.poll()
             if self.recv_mono != before:
                 return self.msg
-            if time.monotonic() >= deadline or not self.node.running:
+            rest = deadline - time.monotonic()
+            if rest <= 0 or not self.node.running:
                 return None
-            time.sleep(0.001)
+            self._arrived.wait(min(rest, 0.1))  # (0.1 s: a stopping node is noticed)
 
     @property
     def age_s(self) -> float:

@@ -99,6 +99,33 @@ def plate_spots_m(x: float, y: float, heading: float, team: str, marker: str) ->
     return [(role, colour[role], x + c * lx - s * ly, y + s * lx + c * ly) for role, lx, ly in PLATE_SPOTS]
 
 
+class _Batch:
+    """Points to put through the camera model together: (x, y) in metres at a height each."""
+
+    def __init__(self) -> None:
+        self.xy: list[list[float]] = []
+        self.heights: list[float] = []
+
+    def add(self, pts: list[list[float]], height_m: float) -> slice:
+        start = len(self.xy)
+        self.xy.extend(pts)
+        self.heights.extend([height_m] * len(pts))
+        return slice(start, len(self.xy))
+
+    def project(self, pitch: Pitch) -> np.ndarray:
+        return pitch.pitch_to_pixel(np.array(self.xy, dtype=np.float64).reshape(-1, 2), np.array(self.heights))
+
+
+def _disc(x: float, y: float, r: float) -> list[list[float]]:
+    """A disc's centre and two points of its rim (its pixel radius: `_radius`)."""
+    return [[x, y], [x + r, y], [x, y + r]]
+
+
+def _radius(p: np.ndarray) -> float:
+    """The pixel radius of a disc from its three projected points (`_disc`)."""
+    return float(np.hypot(*(p[1] - p[0])) + np.hypot(*(p[2] - p[0]))) / 2.0
+
+
 @dataclass
 class _Background:
     image: np.ndarray
@@ -117,92 +144,104 @@ class Renderer:
         self.size = tuple(pitch.camera.size)
         self._bg = _background(pitch, self.field, self.options)
 
-    # ------------------------------------------------------------------ projection helpers
+    # ------------------------------------------------------------------ the frame
 
-    def _project(self, pts_m: np.ndarray, height_m: float) -> np.ndarray:
-        return self.pitch.pitch_to_pixel(pts_m, height_m)
+    def render(self, truth: GroundTruth, rng: np.random.Generator) -> Frame:
+        """Every point of the frame goes through the camera model in one call (a frame's ~70
+        small projections, each a call of its own, were half its time); then the drawing, in
+        the order the faces cover each other."""
+        img = self._bg.image.copy()
+        w, h = self.size
+        spots: list[Spot] = []
+        robots = [r for r in truth.robots if not r.ghost]
+        b = truth.ball
+        batch = _Batch()
+        ball_at = batch.add(_disc(b.x, b.y, BALL_RADIUS_M), BALL_CENTRE_HEIGHT_M)
+        ball_blur = (self._blur_points(batch, b.x, b.y, b.vx, b.vy, BALL_CENTRE_HEIGHT_M)
+                     if self.options.blur else None)
+        plans = [self._robot_points(batch, r) for r in robots]
+        px = batch.project(self.pitch)
 
-    def _px_radius(self, x: float, y: float, h: float, r: float) -> float:
-        p = self._project(np.array([[x, y], [x + r, y], [x, y + r]]), h)
-        return float(np.hypot(*(p[1] - p[0])) + np.hypot(*(p[2] - p[0]))) / 2.0
+        hidden = hidden_from(self.pitch.camera.centre_m, b.x, b.y, BALL_CENTRE_HEIGHT_M,
+                             [(r.x, r.y, r.heading) for r in robots])
+        ball_px = px[ball_at][0]
+        in_frame = 0 <= ball_px[0] < w and 0 <= ball_px[1] < h
+        spots.append(Spot("", "red", "ball", b.x, b.y, BALL_CENTRE_HEIGHT_M, float(ball_px[0]), float(ball_px[1]),
+                          bool(in_frame and not hidden)))
+        rad = _radius(px[ball_at])
+        _circle(img, ball_px, rad, self._lit(COLOURS_BGR["red"], *ball_px))
+        # the shine on top of the ball, as in the real frames
+        _circle(img, ball_px + (-0.25 * rad, -0.25 * rad), 0.45 * rad, self._lit(BALL_SHINE_BGR, *ball_px))
+        blur_jobs: list[tuple[np.ndarray, np.ndarray, float]] = []  # (pixel centre, velocity px/s, radius px)
+        if ball_blur is not None:
+            blur_jobs.append((px[ball_blur][0], px[ball_blur][1] - px[ball_blur][0], rad + 2))
+
+        for r, plan in zip(robots, plans):
+            self._draw_robot(img, r, plan, px, spots)
+            if plan["blur"] is not None:
+                q = px[plan["blur"]]
+                blur_jobs.append((q[0], q[1] - q[0], _radius(px[plan["size"]]) + 3))
+        for job in blur_jobs:
+            _motion_blur(img, *job, self.options.exposure_s)
+        self._noise(img, rng)
+        return Frame(img, spots)
 
     def _lit(self, bgr: tuple[int, int, int], px: float, py: float) -> tuple[float, float, float]:
         w, h = self.size
         g = float(self._bg.gain[min(h - 1, max(0, int(py))), min(w - 1, max(0, int(px)))])
         return tuple(min(255.0, c * g) for c in bgr)
 
-    # ------------------------------------------------------------------ the frame
-
-    def render(self, truth: GroundTruth, rng: np.random.Generator) -> Frame:
-        img = self._bg.image.copy()
-        w, h = self.size
-        spots: list[Spot] = []
-        blur_jobs: list[tuple[np.ndarray, float, float]] = []  # (pixel bbox centre, vx, vy px/s)
-
-        robots = [r for r in truth.robots if not r.ghost]
-        b = truth.ball
-        ball_px = self._project(np.array([[b.x, b.y]]), BALL_CENTRE_HEIGHT_M)[0]
-        hidden = hidden_from(self.pitch.camera.centre_m, b.x, b.y, BALL_CENTRE_HEIGHT_M,
-                             [(r.x, r.y, r.heading) for r in robots])
-        in_frame = 0 <= ball_px[0] < w and 0 <= ball_px[1] < h
-        spots.append(Spot("", "red", "ball", b.x, b.y, BALL_CENTRE_HEIGHT_M, float(ball_px[0]), float(ball_px[1]),
-                          bool(in_frame and not hidden)))
-        rad = self._px_radius(b.x, b.y, BALL_CENTRE_HEIGHT_M, BALL_RADIUS_M)
-        _circle(img, ball_px, rad, self._lit(COLOURS_BGR["red"], *ball_px))
-        # the shine on top of the ball, as in the real frames
-        _circle(img, ball_px + (-0.25 * rad, -0.25 * rad), 0.45 * rad, self._lit(BALL_SHINE_BGR, *ball_px))
-        if self.options.blur:
-            blur_jobs.append(self._blur_job(b.x, b.y, b.vx, b.vy, BALL_CENTRE_HEIGHT_M, rad + 2))
-
-        for r in robots:
-            self._draw_robot(img, r, spots)
-            if self.options.blur:
-                spin = abs(r.omega) * CHASSIS_HALF_M
-                blur_jobs.append(self._blur_job(r.x, r.y, r.vx, r.vy, PLATE_HEIGHT_M,
-                                                self._px_radius(r.x, r.y, PLATE_HEIGHT_M, CHASSIS_HALF_M * 1.45) + 3,
-                                                extra=spin))
-        for job in blur_jobs:
-            if job is not None:
-                _motion_blur(img, *job, self.options.exposure_s)
-        self._noise(img, rng)
-        return Frame(img, spots)
-
-    def _draw_robot(self, img: np.ndarray, r, spots: list[Spot]) -> None:
+    def _robot_points(self, batch: "_Batch", r) -> dict:
+        """Every point a robot's drawing needs, added to `batch`: where each lands in it."""
         c, s = math.cos(r.heading), math.sin(r.heading)
 
-        def poly(pts_local, height):
-            pts = np.array([[r.x + c * lx - s * ly, r.y + s * lx + c * ly] for lx, ly in pts_local])
-            return self._project(pts, height)
+        def local(pts):
+            return [[r.x + c * lx - s * ly, r.y + s * lx + c * ly] for lx, ly in pts]
 
-        centre_px = self._project(np.array([[r.x, r.y]]), PLATE_HEIGHT_M)[0]
-        ch = CHASSIS_HALF_M
-        _fill(img, poly([(ch, ch), (ch, -ch), (-ch, -ch), (-ch, ch)], CHASSIS_TOP_M),
-              self._lit(CHASSIS_BGR, *centre_px))
+        ch, ph = CHASSIS_HALF_M, PLATE_HALF_M
+        arms = []
         # the grabber's two arms along the sides of the mouth in front of the chassis
         for side in (1.0, -1.0):
             y_out, y_in = side * ARM_Y_OUT_M, side * ARM_Y_IN_M
-            arm = [(ch, y_out), (ch + ARM_LENGTH_M, y_out), (ch + ARM_LENGTH_M, y_in), (ch, y_in)]
-            _fill(img, poly(arm, ARM_TOP_M), self._lit(ARM_BGR, *centre_px))
-        ph = PLATE_HALF_M
-        _fill(img, poly([(ph, ph), (ph, -ph), (-ph, -ph), (-ph, ph)], PLATE_HEIGHT_M),
-              self._lit(PLATE_BGR, *centre_px))
-        w, h = self.size
-        for role, colour, x, y in plate_spots_m(r.x, r.y, r.heading, r.team, r.marker):
-            px = self._project(np.array([[x, y]]), PLATE_HEIGHT_M)[0]
-            rad = self._px_radius(x, y, PLATE_HEIGHT_M, SPOT_RADIUS_M)
-            _circle(img, px, rad, self._lit(COLOURS_BGR[colour], *px))
-            spots.append(Spot(r.robot_id, colour, role, x, y, PLATE_HEIGHT_M, float(px[0]), float(px[1]),
-                              bool(0 <= px[0] < w and 0 <= px[1] < h)))
+            arms.append(batch.add(local([(ch, y_out), (ch + ARM_LENGTH_M, y_out), (ch + ARM_LENGTH_M, y_in),
+                                         (ch, y_in)]), ARM_TOP_M))
+        plan = {
+            "centre": batch.add([[r.x, r.y]], PLATE_HEIGHT_M),
+            "chassis": batch.add(local([(ch, ch), (ch, -ch), (-ch, -ch), (-ch, ch)]), CHASSIS_TOP_M),
+            "arms": arms,
+            "plate": batch.add(local([(ph, ph), (ph, -ph), (-ph, -ph), (-ph, ph)]), PLATE_HEIGHT_M),
+            "spots": [(role, colour, x, y, batch.add(_disc(x, y, SPOT_RADIUS_M), PLATE_HEIGHT_M))
+                      for role, colour, x, y in plate_spots_m(r.x, r.y, r.heading, r.team, r.marker)],
+            "blur": None,
+        }
+        if self.options.blur:
+            plan["size"] = batch.add(_disc(r.x, r.y, CHASSIS_HALF_M * 1.45), PLATE_HEIGHT_M)
+            plan["blur"] = self._blur_points(batch, r.x, r.y, r.vx, r.vy, PLATE_HEIGHT_M,
+                                             extra=abs(r.omega) * CHASSIS_HALF_M)
+        return plan
 
-    def _blur_job(self, x: float, y: float, vx: float, vy: float, height: float, radius_px: float,
-                  extra: float = 0.0):
+    def _draw_robot(self, img: np.ndarray, r, plan: dict, px: np.ndarray, spots: list[Spot]) -> None:
+        centre_px = px[plan["centre"]][0]
+        _fill(img, px[plan["chassis"]], self._lit(CHASSIS_BGR, *centre_px))
+        for arm in plan["arms"]:
+            _fill(img, px[arm], self._lit(ARM_BGR, *centre_px))
+        _fill(img, px[plan["plate"]], self._lit(PLATE_BGR, *centre_px))
+        w, h = self.size
+        for role, colour, x, y, at in plan["spots"]:
+            q = px[at]
+            _circle(img, q[0], _radius(q), self._lit(COLOURS_BGR[colour], *q[0]))
+            spots.append(Spot(r.robot_id, colour, role, x, y, PLATE_HEIGHT_M, float(q[0][0]), float(q[0][1]),
+                              bool(0 <= q[0][0] < w and 0 <= q[0][1] < h)))
+
+    def _blur_points(self, batch: "_Batch", x: float, y: float, vx: float, vy: float, height: float,
+                     extra: float = 0.0) -> slice | None:
+        """The two points (where, and a second later) of a motion blur, or None: too slow to see."""
         speed = math.hypot(vx, vy) + extra
         if speed * self.options.exposure_s < 0.004:  # under a pixel or so: nothing to see
             return None
         if math.hypot(vx, vy) < 1e-6:
             vx, vy = extra, 0.0
-        p = self._project(np.array([[x, y], [x + vx, y + vy]]), height)
-        return p[0], p[1] - p[0], radius_px
+        return batch.add([[x, y], [x + vx, y + vy]], height)
 
     def _noise(self, img: np.ndarray, rng: np.random.Generator) -> None:
         if self.options.noise_sigma <= 0:

@@ -4,11 +4,18 @@ Publishes, from schemas.keys: CAMERA_FRAME (JPEG every 1/--fps simulated seconds
 as many a wall second), TRUTH (with every frame), REFEREE
 (10 Hz), SIM_BOARD per robot (1 Hz and on change: the pty path for that robot's gateway).
 Listens to SIM_CONTROL (lift / put back / place / reset / kick-off).
+
+The camera runs beside the physics, not in its loop: when a frame is due the loop takes the
+truth (the capture, stamped then), publishes it and hands it to the camera thread, which
+renders, encodes and publishes the frame at once (`CameraThread`); the physics steps on meanwhile
+and its boards are fed on time. A frame still being made when the next is due makes that one
+a dropped frame (counted: `sim.frames_dropped`), never a queue.
 """
 from __future__ import annotations
 
 import logging
 import queue
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -85,7 +92,8 @@ class SimService:
         self.referee_pub = node.publisher(keys.REFEREE)
         self.board_pubs = {rid: node.publisher(keys.SIM_BOARD, robot=rid) for rid in self.sim.robot_ids}
         node.subscribe(keys.SIM_CONTROL, lambda msg, key: self.controls.put(msg))
-        self.frame_seq = 0
+        self.camera_thread = CameraThread(self._shoot, self.frame_pub, opts.camera_id, self.pitch.camera.size,
+                                    node.counters) if self.renderer is not None else None
         self._next_frame = 0.0  # simulated time of the next frame [s]
         self._next_ref = self._next_board = 0.0  # wall (monotonic) times
         self._board_state: dict[str, tuple] = {}
@@ -99,10 +107,14 @@ class SimService:
             self.sim.start_match()
         self.runner.rebase()
         self._next_frame = self.sim.time_s
+        if self.camera_thread is not None:
+            self.camera_thread.start()
         try:
             while self.node.running:
                 self.runner.tick(idle=self._idle)
         finally:
+            if self.camera_thread is not None:
+                self.camera_thread.stop()
             if self.boards is not None:
                 self.boards.stop()
 
@@ -127,25 +139,21 @@ class SimService:
             time.sleep(rest)
 
     def _publish_frame(self) -> None:
+        """The capture: the truth now, stamped now and published; the frame made from it by the
+        camera thread."""
         stamp = now_ns()
         truth = self.sim.truth(stamp)
         self.truth_pub.put(truth)
-        if self.renderer is None:
-            return
-        w, h = self.pitch.camera.size
+        if self.camera_thread is not None:
+            self.camera_thread.offer(truth)
+
+    def _shoot(self, truth) -> bytes | None:
+        """The frame's JPEG bytes (on the camera thread), None if it could not be encoded."""
         if self.camera is not None:  # a camera profile: its own JPEG
-            data = self.camera.shoot(truth, truth.sim_time_s).jpeg
-        else:
-            frame = self.renderer.render(truth, self.rng)
-            ok, jpeg = cv2.imencode(".jpg", frame.image, [cv2.IMWRITE_JPEG_QUALITY, self.opts.jpeg_quality])
-            if not ok:
-                self.node.counters.add("sim.jpeg_errors")
-                return
-            data = jpeg.tobytes()
-        self.frame_pub.put(CameraFrame(stamp_ns=stamp, camera_id=self.opts.camera_id, seq=self.frame_seq,
-                                       width_px=w, height_px=h, encoding="jpeg", data=data,
-                                       hops=Hops(capture_ns=stamp, frame_published_ns=now_ns())))
-        self.frame_seq += 1
+            return self.camera.shoot(truth, truth.sim_time_s).jpeg
+        frame = self.renderer.render(truth, self.rng)
+        ok, jpeg = cv2.imencode(".jpg", frame.image, [cv2.IMWRITE_JPEG_QUALITY, self.opts.jpeg_quality])
+        return jpeg.tobytes() if ok else None
 
     def _publish_boards(self, now: float) -> None:
         periodic = now >= self._next_board
@@ -210,3 +218,69 @@ def apply_control(sim: Simulation, c: SimControl) -> None:
         sim.referee.resume()
     else:
         raise ValueError(f"unknown action {c.action!r}")
+
+
+class CameraThread:
+    """The simulator's camera on a thread of its own: each truth offered is rendered, encoded
+    (`shoot(truth) -> JPEG bytes`) and published as soon as it is ready, with its hops (capture
+    stamp, publication). At most one frame is in the making; a truth offered meanwhile is a
+    dropped frame (`sim.frames_dropped`). OpenCV releases the GIL while it draws and encodes,
+    so the physics loop keeps its pace beside it."""
+
+    def __init__(self, shoot, publisher, camera_id: str, size: tuple[int, int], counters) -> None:
+        self.shoot = shoot
+        self.publisher = publisher
+        self.camera_id = camera_id
+        self.size = size
+        self.counters = counters
+        self.seq = 0  # frames published
+        self._job = None
+        self._cond = threading.Condition()
+        self._stopping = False
+        self._thread = threading.Thread(target=self._run, name="sim-camera", daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def offer(self, truth) -> bool:
+        """A frame to make of `truth` (its stamp_ns the capture); False if one is still in the making."""
+        with self._cond:
+            if self._job is not None:
+                self.counters.add("sim.frames_dropped")
+                return False
+            self._job = truth
+            self._cond.notify()
+        return True
+
+    def stop(self) -> None:
+        with self._cond:
+            self._stopping = True
+            self._cond.notify()
+        self._thread.join(timeout=2.0)
+
+    def _run(self) -> None:
+        while True:
+            with self._cond:
+                while self._job is None and not self._stopping:
+                    self._cond.wait()
+                if self._stopping:
+                    return
+                truth = self._job
+            try:
+                self._make(truth)
+            except Exception as exc:  # a bad frame must not stop the camera
+                self.counters.add("sim.camera_errors")
+                log.warning("frame not made: %r", exc)
+            with self._cond:
+                self._job = None
+
+    def _make(self, truth) -> None:
+        data = self.shoot(truth)
+        if data is None:
+            self.counters.add("sim.jpeg_errors")
+            return
+        w, h = self.size
+        self.publisher.put(CameraFrame(stamp_ns=truth.stamp_ns, camera_id=self.camera_id, seq=self.seq, width_px=w,
+                                       height_px=h, encoding="jpeg", data=data,
+                                       hops=Hops(capture_ns=truth.stamp_ns, frame_published_ns=now_ns())))
+        self.seq += 1

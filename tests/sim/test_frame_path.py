@@ -1,0 +1,106 @@
+"""The simulator's frame path (#13 item 2): a frame goes out as soon as it is made, made off the
+physics loop, and the renderer draws in one projection call what it drew with seventy."""
+from __future__ import annotations
+
+import hashlib
+import subprocess
+import threading
+import time
+
+import numpy as np
+
+from schemas import keys
+from schemas.messages import CameraFrame, GroundTruth
+from services.sim.render import Renderer, RenderOptions
+from services.sim.scenes import random_truth
+from services.sim.service import CameraThread
+from venus import bus
+from venus.pitch import load_pitch
+
+from tests.conftest import wait_for
+
+# SHA-256 over 12 seeded frames (image bytes and spots) as the renderer drew them with one
+# projection call per point (before the batching); a change meant to change the frames updates
+# them on purpose (python -c "from tests.sim.test_frame_path import digest; ...").
+DIGESTS = {
+    "default": "157cfb1f72ba389ccd929806736a20f504e0629807d9d2ea9417615689daeecc",
+    "no_noise_no_blur": "7c8b162baa707be5d9bcfcc0ef426d641e8e8a9f5f0c6375770130345f3eb65a",
+}
+
+
+def digest(options: RenderOptions) -> str:
+    ren = Renderer(load_pitch(0), options=options)
+    rng = np.random.default_rng(2024)
+    h = hashlib.sha256()
+    for i in range(12):
+        t = random_truth(rng)
+        for r in t.robots:  # moving and spinning: motion blur on every robot
+            r.vx, r.vy, r.omega = (float(v) for v in rng.normal(0, [0.8, 0.8, 3.0]))
+        t.ball.vx, t.ball.vy = (float(v) for v in rng.normal(0, 2.0, 2))
+        f = ren.render(t, np.random.default_rng(i))
+        h.update(f.image.tobytes())
+        h.update(repr(f.spots).encode())
+    return h.hexdigest()
+
+
+def test_the_renderer_draws_exactly_the_frames_it_drew_before_its_projections_were_batched():
+    assert digest(RenderOptions()) == DIGESTS["default"]
+    assert digest(RenderOptions(noise_sigma=0.0, blur=False)) == DIGESTS["no_noise_no_blur"]
+
+
+class Recording:
+    """Stands in for the frame's Publisher (no bus in this unit test): keeps what is put."""
+
+    def __init__(self) -> None:
+        self.frames: list[CameraFrame] = []
+
+    def put(self, msg: CameraFrame) -> None:
+        self.frames.append(msg)
+
+
+def test_the_camera_thread_publishes_each_frame_when_made_and_drops_one_due_while_busy():
+    gate = threading.Event()
+    started = threading.Event()
+
+    def shoot(truth):
+        started.set()
+        gate.wait(5)
+        return b"jpeg-bytes"
+
+    pub, counters = Recording(), bus.Counters()
+    cam = CameraThread(shoot, pub, "cam0", (640, 480), counters)
+    cam.start()
+    try:
+        assert cam.offer(GroundTruth(stamp_ns=1000, sim_time_s=0.0))
+        assert started.wait(5)
+        # the next frame falls due while this one is still being made: dropped, not queued
+        assert not cam.offer(GroundTruth(stamp_ns=2000, sim_time_s=1 / 30))
+        assert counters.get("sim.frames_dropped") == 1
+        gate.set()
+        wait_for(lambda: len(pub.frames) == 1)
+        f = pub.frames[0]
+        assert (f.stamp_ns, f.seq, f.hops.capture_ns, f.data) == (1000, 0, 1000, b"jpeg-bytes")
+        assert f.hops.frame_published_ns >= time.time_ns() - 5e9  # the wall clock at publication
+        wait_for(lambda: cam.offer(GroundTruth(stamp_ns=3000, sim_time_s=2 / 30)))
+        wait_for(lambda: len(pub.frames) == 2)
+        assert (pub.frames[1].seq, pub.frames[1].stamp_ns) == (1, 3000)
+    finally:
+        gate.set()
+        cam.stop()
+
+
+def test_frames_go_out_with_their_capture_and_publication_stamps_beside_their_truth(router, procs, tmp_path):
+    procs.python("-m", "services.sim", "--firmware", "none", "--link-dir", str(tmp_path), *router.argv(),
+                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    frames: list[tuple[int, CameraFrame]] = []
+    truths: set[int] = set()
+    with bus.Node("simtest", router.options(), heartbeat=False, handle_signals=False) as node:
+        node.subscribe(keys.TRUTH, lambda m, k: truths.add(m.stamp_ns))
+        node.subscribe(keys.CAMERA_FRAME, lambda m, k: frames.append((time.time_ns(), m)), camera="cam0")
+        wait_for(lambda: len(frames) >= 30, timeout_s=20)
+    seqs = [f.seq for _, f in frames]
+    assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))
+    for got, f in frames:
+        h = f.hops
+        assert h.capture_ns == f.stamp_ns and f.stamp_ns in truths  # the truth of the same instant
+        assert f.stamp_ns < h.frame_published_ns <= got

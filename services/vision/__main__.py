@@ -282,7 +282,7 @@ def run_service(args: argparse.Namespace) -> int:
                 cal_pub.put(calibration_message(vision, state["auto"], state["source"]))
                 state["changed"] = False
             now = time.monotonic()
-            if now - last_feed >= feed_period:
+            if now - last_feed >= feed_period and feed_pub.matched:  # drawn only for someone watching
                 last_feed = now
                 whole = full() if scale != 1 else frame
                 img = annotate(whole if whole is not None else frame, vision.last, args.our_robot,

@@ -196,15 +196,26 @@ class Camera:
     def for_resolution(self, width: int, height: int) -> "Camera":
         """The same lens and pose for a frame of another size: scaled to fit, then centred.
 
-        E.g. 1280x720 from 640x480: scale 1.5, 160 px of margin left and right.
+        E.g. 1280x720 from 640x480: scale 1.5, 160 px of margin left and right. Pixel centres
+        are at whole coordinates (OpenCV's convention), so a point moves as `rescale_px` says:
+        the principal point of a frame decoded at half size is (c + 0.5) / 2 - 0.5, a quarter
+        of its pixel off c / 2 (what a plain scaling of the matrix gives).
         """
         w0, h0 = self.size
         s = min(width / w0, height / h0)
         k = self.matrix.copy()
         k[:2, :] *= s
-        k[0, 2] += (width - w0 * s) / 2.0
-        k[1, 2] += (height - h0 * s) / 2.0
+        k[0, 2] += 0.5 * s - 0.5 + (width - w0 * s) / 2.0
+        k[1, 2] += 0.5 * s - 0.5 + (height - h0 * s) / 2.0
         return replace(self, matrix=k, size=(int(width), int(height)))
+
+
+def rescale_px(coord, scale: float, offset: float = 0.0):
+    """A pixel coordinate (a number or an array) in an image -> in that image scaled by `scale`
+    and moved by `offset` pixels: (u + 0.5) * scale - 0.5 + offset, pixel centres at whole
+    coordinates (OpenCV's convention; libjpeg's reduced decoding and INTER_AREA average the
+    pixels whose centres these are). `Camera.for_resolution` moves the principal point so."""
+    return (coord + 0.5) * scale - 0.5 + offset
 
 
 def fit_camera(matrix: np.ndarray, distortion: np.ndarray, outline_px: object,

@@ -8,6 +8,7 @@ import numpy as np
 
 from services.vision.pipeline import FrameResult
 from services.vision.spots import COLOURS
+from venus.pitch import rescale_px
 
 DRAW_BGR = {"red": (0, 0, 255), "yellow": (0, 230, 255), "blue": (255, 120, 0),
             "green": (0, 220, 0), "pink": (200, 80, 255)}
@@ -21,7 +22,8 @@ def annotate(frame: np.ndarray, result: FrameResult, our_robot: str = "yellow-gr
     s = result.spots
     for i in range(len(s)):
         r = max(3, int(scale * math.sqrt(s.area[i] / math.pi)) + 2)
-        cv2.circle(img, (int(scale * s.x[i]), int(scale * s.y[i])), r, DRAW_BGR[COLOURS[s.colour[i]]], 1, cv2.LINE_AA)
+        centre = (int(round(rescale_px(s.x[i], scale))), int(round(rescale_px(s.y[i], scale))))
+        cv2.circle(img, centre, r, DRAW_BGR[COLOURS[s.colour[i]]], 1, cv2.LINE_AA)
     order = [our_robot] + [o for o in ORDER if o != our_robot]
     for r in result.world.robots:
         n = order.index(f"{r.team}-{r.marker}")

@@ -28,7 +28,8 @@ import numpy as np
 from schemas.messages import HsvRange, VisionCalibration, VisionControl, now_ns
 from services.vision.annotate import DRAW_BGR
 from services.vision.spots import COLOURS, DEFAULT_MIN_AREA, BoxLut, HsvBox, Thresholds, masks
-from venus.pitch import ORIGINAL_SIZE, OriginalFiles, Pitch, pitch_from_files, read_original, write_original
+from venus.pitch import (ORIGINAL_SIZE, OriginalFiles, Pitch, pitch_from_files, read_original, rescale_px,
+                         write_original)
 
 HSV_MAX = (180, 255, 255)
 GEOMETRY_NAMES = ("pitch", "leftgoal", "rightgoal", "leftdefend", "rightdefend")
@@ -213,12 +214,12 @@ def _fit(size: tuple[int, int]) -> tuple[float, float, float]:
 
 def to_frame(geometry: dict[str, list[tuple[int, int]]], size: tuple[int, int]) -> dict[str, list[list[float]]]:
     s, ox, oy = _fit(size)
-    return {k: [[x * s + ox, y * s + oy] for x, y in pts] for k, pts in geometry.items()}
+    return {k: [[rescale_px(x, s, ox), rescale_px(y, s, oy)] for x, y in pts] for k, pts in geometry.items()}
 
 
 def from_frame(x: float, y: float, size: tuple[int, int]) -> tuple[float, float]:
     s, ox, oy = _fit(size)
-    return (x - ox) / s, (y - oy) / s
+    return rescale_px(x - ox, 1.0 / s), rescale_px(y - oy, 1.0 / s)
 
 
 def move_point(cal: Calibration, name: str, index: object, x: object, y: object) -> Calibration:

@@ -21,7 +21,7 @@ from services.vision.plates import (IDENTITIES, OTHER, PlateFit, PlateLayout, Pl
                                     group_spots, identify)
 from services.vision.spots import COLOURS, Region, SpotFinder, Spots, Thresholds, find_in
 from services.vision.track import BallTrack, RobotTrack, SpotLook
-from venus.pitch import BALL_CENTRE_HEIGHT_M, PLATE_HEIGHT_M, Pitch
+from venus.pitch import BALL_CENTRE_HEIGHT_M, PLATE_HEIGHT_M, Pitch, rescale_px
 
 BALL_CANDIDATES = 10  # red spots tried, in descending area
 PLATE_FOOTPRINT_M = 0.08  # half a plate's side and a margin: a red spot on it is a pink corner, not the ball
@@ -170,7 +170,8 @@ class Vision:
                            robots=[Robot(**{f: getattr(r, f) for f in Robot.__struct_fields__}) for r in self.robots.values()])
         if pixel_scale != 1.0:
             for o in (world.ball, *world.robots):
-                o.px, o.py = o.px * pixel_scale, o.py * pixel_scale
+                if o.px or o.py:  # (0, 0): not known
+                    o.px, o.py = rescale_px(o.px, pixel_scale), rescale_px(o.py, pixel_scale)
         world.latency_ns = max(0, now_ns() - stamp_ns)
         b = self.ball
         self.last = FrameResult(spots, fits, world, (b.px, b.py) if b.visible and not b.imaginary else None)

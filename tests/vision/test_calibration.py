@@ -188,7 +188,7 @@ def test_mask_views_and_page_json(frame, cal):
     assert tuple(views["all"][5, 5]) == tuple(frame[5, 5] // 4)  # the rest is the frame, dimmed
     js = C.as_json(cal, (1280, 720))
     assert js["frame"] == {"width": 1280, "height": 720}
-    assert js["geometry_frame"]["pitch"][0] == [38 * 1.5 + 160, 23 * 1.5]
+    assert js["geometry_frame"]["pitch"][0] == [(38 + 0.5) * 1.5 - 0.5 + 160, (23 + 0.5) * 1.5 - 0.5]  # pixel centres
     assert js["thresholds"]["red"][1] == [[175, 211, 30], [180, 255, 255]]
 
 

@@ -72,7 +72,8 @@ def test_other_resolutions_see_the_same_pitch():
     pts = np.array([[0.0, 0.0], [1.3, -0.9], [-1.3, 1.0]])
     px = q.pitch_to_pixel(pts, 0.1)
     assert (px[:, 0] > 0).all() and (px[:, 0] < 1280).all() and (px[:, 1] > 0).all() and (px[:, 1] < 720).all()
-    np.testing.assert_allclose(px, p.pitch_to_pixel(pts, 0.1) * 1.5 + [160, 0], atol=1e-6)
+    # pixel centres at whole coordinates: u -> (u + 0.5) * 1.5 - 0.5, then the 160 px margin
+    np.testing.assert_allclose(px, (p.pitch_to_pixel(pts, 0.1) + 0.5) * 1.5 - 0.5 + [160, 0], atol=1e-6)
     np.testing.assert_allclose(q.pixel_to_pitch(px, 0.1), pts, atol=1e-6)
 
 

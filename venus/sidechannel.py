@@ -43,7 +43,7 @@ class Event:
         return [int(a) for a in self.args]
 
 
-EVENT_WORDS = frozenset({"ready", "open", "close", "reset", "rx"}) | BUS_WORDS
+EVENT_WORDS = frozenset({"ready", "open", "close", "reset", "rx", "stats"}) | BUS_WORDS
 
 
 def check_event(line: str, wall: float = 0.0) -> Event:

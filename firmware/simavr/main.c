@@ -10,6 +10,13 @@
  * The main loop runs the AVR a slice at a time, then waits in ppoll() on stdin and the pty
  * until wall time has caught up with the AVR's clock. A byte from the client therefore wakes
  * us at once, and the AVR is never more than a slice ahead of the wall clock.
+ *
+ * When the firmware sleeps (SLEEP, idle mode) simavr skips the sleeping cycles in one jump to
+ * the next event it has scheduled (a timer, a UART or TWI event). Paced, that jump goes no
+ * further than the wall clock: the harness then waits in ppoll() until the event falls due,
+ * or until a byte or an order comes, which then enters at the cycle of its arrival. So a
+ * sleeping board costs a wake-up per event (the millis() tick, 1 kHz) instead of the
+ * simulation of every cycle, and its timing is what it was.
  */
 #define _GNU_SOURCE
 #include <errno.h>
@@ -109,8 +116,40 @@ static void board_reset(void)
 	avr_reset(avr);
 }
 
-/* the CPU sleeps (SLEEP instruction): simavr would usleep() here; we pace it ourselves */
-static void sleep_none(avr_t *a, avr_cycle_count_t how_long) { (void)a; (void)how_long; }
+/* the AVR's clock at wall time t_ns (the inverse of pacing) */
+static avr_cycle_count_t pace_cycle_at(int64_t t_ns)
+{
+	int64_t dt = t_ns - pace_wall0;
+	if (dt <= 0)
+		return pace_cycle0;
+	return pace_cycle0 + (avr_cycle_count_t)((uint64_t)dt * BOARD_HZ / 1000000000ULL);
+}
+
+/* the cycle a sleep ends at, when the sleep had to stop at the wall clock (0: none) */
+static avr_cycle_count_t sleep_until;
+/* what the `stats` order reports: AVR cycles asleep (skipped, not simulated) and the host's
+ * waits (each a wake-up of this process) since the process started */
+static unsigned long long slept_cycles, host_waits;
+
+/* The CPU sleeps (SLEEP instruction) for `how_long` cycles, until the next scheduled event;
+ * simavr adds 1 + how_long to the cycle count when we return. simavr's own callback would
+ * usleep() here; we pace the AVR ourselves. Freerun: the whole jump at once. Paced: no
+ * further than the wall clock, and run_slice() hands the rest of the wait to ppoll() (a byte
+ * may come meanwhile: the bridge puts it in at the cycle of its arrival, which ends the
+ * sleep there, not after the jump). */
+static void sleep_paced(avr_t *a, avr_cycle_count_t how_long)
+{
+	avr_cycle_count_t target = a->cycle + 1 + how_long;
+	avr_cycle_count_t now = paced ? pace_cycle_at(now_ns()) : target;
+	if (target <= now) {
+		slept_cycles += 1 + how_long; /* (freerun, or behind the wall clock: the jump catches up) */
+		return;
+	}
+	avr_cycle_count_t stop = now > a->cycle + 1 ? now : a->cycle + 1;
+	slept_cycles += stop - a->cycle;
+	sleep_until = target;
+	a->cycle = stop - 1 - how_long; /* (unsigned: simavr's addition brings it back to `stop`) */
+}
 
 static void log_to_stderr(avr_t *a, const int level, const char *fmt, va_list ap)
 {
@@ -168,6 +207,9 @@ static void on_order(char *line)
 		uart_bridge_trace_rx(line[10] == 'n');
 	} else if (!strcmp(line, "reset")) {
 		board_reset(); /* a power cycle: the board runs from now on, held or not (as venus_host) */
+	} else if (!strcmp(line, "stats")) {
+		side_event("stats cycles=%llu asleep=%llu waits=%llu", (unsigned long long)avr->cycle, slept_cycles,
+			   host_waits);
 	} else if (!strcmp(line, "quit")) {
 		quit_order = 1;
 	} else {
@@ -183,7 +225,7 @@ static void read_pty(void)
 		return;
 	ssize_t n = read(master, buf, room < sizeof buf ? room : sizeof buf);
 	if (n > 0)
-		uart_bridge_push(buf, (size_t)n);
+		uart_bridge_push(buf, (size_t)n, paced ? pace_cycle_at(now_ns()) : 0);
 	else if (n < 0 && errno == EIO)
 		on_client_close();
 }
@@ -217,6 +259,8 @@ static void serve_io(int64_t timeout_ns)
 	}
 
 	struct timespec ts = { .tv_sec = timeout_ns / 1000000000LL, .tv_nsec = timeout_ns % 1000000000LL };
+	if (timeout_ns > 0)
+		host_waits++;
 	int r = ppoll(fds, (nfds_t)nfds, &ts, NULL);
 	if (r <= 0)
 		return;
@@ -233,14 +277,16 @@ static void serve_io(int64_t timeout_ns)
 	}
 }
 
-/* run one slice of AVR time; returns the CPU state */
+/* run one slice of AVR time, or until the CPU sleeps up to the wall clock (sleep_until set);
+ * returns the CPU state */
 static int run_slice(void)
 {
 	avr_cycle_count_t end = avr->cycle + SLICE_CYCLES;
 	int state = cpu_Running;
+	sleep_until = 0;
 	while (avr->cycle < end) {
 		state = avr_run(avr);
-		if (state == cpu_Done || state == cpu_Crashed)
+		if (state == cpu_Done || state == cpu_Crashed || sleep_until)
 			break;
 	}
 	return state;
@@ -310,7 +356,7 @@ int main(int argc, char **argv)
 	avr->log = LOG_WARNING;
 	avr_load_firmware(avr, &fw);
 	avr->frequency = BOARD_HZ;
-	avr->sleep = sleep_none;
+	avr->sleep = sleep_paced;
 	uart_bridge_attach(avr);
 	i2c_bus_attach(avr);
 	avr_register_io(avr, &reset_watch);
@@ -344,10 +390,17 @@ int main(int argc, char **argv)
 				running = 0;
 			}
 			timeout = 0;
-			if (paced && running) {
+			if (paced && running && sleep_until) {
+				/* asleep until its next event: wait for it (or for a byte, an order) */
+				int64_t rest = (int64_t)((sleep_until - avr->cycle) * 1000000000ULL / BOARD_HZ);
+				int64_t ahead = pace_ahead_ns(); /* <= 0: the jump stopped at the wall clock */
+				timeout = rest + ahead > 0 ? rest + ahead : 0;
+			} else if (paced && running) {
 				int64_t ahead = pace_ahead_ns();
-				if (ahead < -MAX_LAG_NS)
+				if (ahead < -MAX_LAG_NS) {
 					pace_rebase();
+					uart_bridge_rebase();
+				}
 				timeout = ahead > 0 ? ahead : 0;
 			}
 		}

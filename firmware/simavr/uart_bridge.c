@@ -40,6 +40,8 @@ static int feeding; /* the feed timer is registered */
 /* the cycle the last byte entered the AVR: the next one may come a byte time later */
 static avr_cycle_count_t last_feed;
 static int fed_since_reset;
+/* the AVR's cycle at the wall time the queued bytes arrived: none enters before it */
+static avr_cycle_count_t arrived;
 
 static int trace_rx;
 
@@ -86,12 +88,16 @@ static void start_feeding(void)
 	avr_cycle_count_t due = now + 1;
 	if (fed_since_reset && last_feed + BOARD_CYCLES_PER_BYTE > due)
 		due = last_feed + BOARD_CYCLES_PER_BYTE;
+	if (arrived > due)
+		due = arrived; /* the AVR is behind the wall clock, or asleep: not before they came */
 	feeding = 1;
 	avr_cycle_timer_register(avr, due - now, feed, NULL);
 }
 
-void uart_bridge_push(const uint8_t *bytes, size_t n)
+void uart_bridge_push(const uint8_t *bytes, size_t n, avr_cycle_count_t arrival)
 {
+	if (!q_len)
+		arrived = arrival;
 	for (size_t i = 0; i < n && q_len < QUEUE_SIZE; i++, q_len++)
 		queue[(q_head + q_len) % QUEUE_SIZE] = bytes[i];
 	start_feeding();
@@ -100,9 +106,20 @@ void uart_bridge_push(const uint8_t *bytes, size_t n)
 void uart_bridge_on_reset(void)
 {
 	feeding = 0; /* avr_reset() cleared every cycle timer, ours too */
+	arrived = 0;
 	xoff = 0;
 	fed_since_reset = 0;
 	start_feeding();
+}
+
+void uart_bridge_rebase(void)
+{
+	arrived = 0;
+	if (feeding) {
+		avr_cycle_timer_cancel(avr, feed, NULL);
+		feeding = 0;
+		start_feeding();
+	}
 }
 
 static void out_byte(struct avr_irq_t *irq, uint32_t value, void *param)

@@ -24,8 +24,14 @@ void uart_bridge_set_sink(int fd);
 /* room left in the PC -> board queue */
 size_t uart_bridge_room(void);
 
-/* queue bytes from the PC; they go in at wire pace */
-void uart_bridge_push(const uint8_t *bytes, size_t n);
+/* queue bytes from the PC that arrived at the AVR's cycle `arrival` (the wall clock in its
+ * cycles; 0: at once); they go in at wire pace, none before it: a board behind the wall clock
+ * or asleep sees them when they came, not at the cycle it happens to be at */
+void uart_bridge_push(const uint8_t *bytes, size_t n, avr_cycle_count_t arrival);
+
+/* the pacing gave lost time up (the wall clock's mapping to cycles moved): a wait for an
+ * arrival under the old mapping is dropped */
+void uart_bridge_rebase(void);
 
 /* the AVR was reset (simavr dropped every cycle timer): start feeding again */
 void uart_bridge_on_reset(void);

@@ -38,6 +38,7 @@ import argparse
 import json
 import math
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -50,6 +51,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+import msgspec  # noqa: E402
 import numpy as np  # noqa: E402
 
 from schemas import keys  # noqa: E402
@@ -136,31 +138,36 @@ def machine_busy() -> tuple[float, float]:
 def run_client(args: argparse.Namespace) -> int:
     """Answer every world state with a MotionCommand for `--robot`: towards the ball, the speed
     varied a little from frame to frame so each answer is a new line on the wire, as a
-    strategy's would be. The command keeps the world's capture stamp and its hops."""
+    strategy's would be. The command keeps the world's capture stamp and its hops. The client
+    is also the subscriber the world's latency is measured at: what it got, and when, goes to
+    `--record` (JSON) when it stops."""
+    got_worlds: list[tuple] = []
     with bus.Node("e2e_client", bus.SessionOptions.from_args(args), heartbeat=False) as node:
         pub = node.publisher(keys.ROBOT_CMD, robot=args.robot)
         seq = [0]
 
         def on_world(world, key) -> None:
             got = now_ns()
+            h = world.hops
+            got_worlds.append((got, world.stamp_ns, world.frame_seq, h.frame_published_ns, h.frame_received_ns,
+                               h.world_published_ns))
             me = next((r for r in world.robots if f"{r.team}-{r.marker}" == args.robot), None)
             direction = 0.0
             if me is not None and world.ball.visible:
                 direction = math.remainder(math.atan2(world.ball.y - me.y, world.ball.x - me.x) - me.heading, math.tau)
+            if not args.commands:
+                return
             seq[0] += 1
-            cmd = MotionCommand(stamp_ns=world.stamp_ns, source=CLIENT_SOURCE, priority=10, lease_ms=300,
-                                seq=seq[0], direction=direction, speed=0.15 + 0.1 * (seq[0] % 5) / 4,
-                                turn_rate=0.0)
-            hops = getattr(world, "hops", None)
-            if hops is not None:
-                cmd.hops = type(hops)(**{f: getattr(hops, f) for f in hops.__struct_fields__})
-                cmd.hops.capture_ns = cmd.hops.capture_ns or world.stamp_ns
-                cmd.hops.world_received_ns = got
-                cmd.hops.command_sent_ns = now_ns()
-            pub.put(cmd)
+            hops = msgspec.structs.replace(h, capture_ns=h.capture_ns or world.stamp_ns, world_received_ns=got,
+                                           command_sent_ns=now_ns())
+            pub.put(MotionCommand(stamp_ns=world.stamp_ns, source=CLIENT_SOURCE, priority=10, lease_ms=300,
+                                  seq=seq[0], direction=direction, speed=0.15 + 0.1 * (seq[0] % 5) / 4,
+                                  turn_rate=0.0, hops=hops))
 
         node.subscribe(keys.WORLD, on_world)
         node.wait()
+    if args.record:
+        Path(args.record).write_text(json.dumps(got_worlds))
     return 0
 
 
@@ -168,23 +175,17 @@ def run_client(args: argparse.Namespace) -> int:
 
 
 class Recorder:
-    """What arrives at this process during the window."""
+    """What arrives at this process: the simulator's truths (a frame each) in the window, and the
+    gateway's status (the last command written, with its hops)."""
 
     def __init__(self, robot: str, source: str | None) -> None:
         self.robot = robot
         self.source = source  # the source that must be in control before the window opens
         self.on = False
         self.lock = threading.Lock()
-        self.worlds: list[tuple[int, int, int, object]] = []  # (received ns, stamp ns, frame seq, hops)
         self.truths: list[float] = []  # sim_time_s of each frame the simulator made
         self.writes: dict[int, object] = {}  # capture stamp -> hops of the command written
         self.link_up = False
-
-    def world(self, msg, key) -> None:
-        t = now_ns()
-        if self.on:
-            with self.lock:
-                self.worlds.append((t, msg.stamp_ns, msg.frame_seq, getattr(msg, "hops", None)))
 
     def truth(self, msg, key) -> None:
         if self.on:
@@ -193,8 +194,8 @@ class Recorder:
 
     def status(self, msg, key) -> None:
         self.link_up = msg.link_up and (self.source is None or msg.source_in_control == self.source)
-        hops = getattr(msg, "hops", None)
-        if self.on and hops is not None and hops.serial_written_ns and hops.frame_published_ns:
+        hops = msg.hops
+        if self.on and hops.serial_written_ns and hops.frame_published_ns:
             with self.lock:
                 self.writes[hops.capture_ns] = hops
 
@@ -231,16 +232,17 @@ def stop(proc: subprocess.Popen | None, grace_s: float = 10.0) -> None:
 
 
 def hop_breakdown(worlds, writes) -> dict[str, float | None]:
-    """Median of each hop, ms, from the messages' own stamps (all on this machine's clock)."""
+    """Median of each hop, ms, from the messages' own stamps (all on this machine's clock).
+    `worlds`: (received, capture, seq, frame published, frame received, world published)."""
     def med(pairs):
         return pct([(b - a) / 1e6 for a, b in pairs if a and b], 50)
 
-    wh = [h for *_, h in worlds if h is not None]
     cmds = list(writes.values())
     return {
-        "sim_capture_to_publish": med([(h.capture_ns, h.frame_published_ns) for h in wh]),
-        "frame_to_vision": med([(h.frame_published_ns, h.frame_received_ns) for h in wh]),
-        "vision": med([(h.frame_received_ns, h.world_published_ns) for h in wh]),
+        "sim_capture_to_publish": med([(w[1], w[3]) for w in worlds]),
+        "frame_to_vision": med([(w[3], w[4]) for w in worlds]),
+        "vision": med([(w[4], w[5]) for w in worlds]),
+        "world_to_subscriber": med([(w[5], w[0]) for w in worlds]),
         "world_to_client": med([(h.world_published_ns, h.world_received_ns) for h in cmds]),
         "client": med([(h.world_received_ns, h.command_sent_ns) for h in cmds]),
         "command_to_gateway": med([(h.command_sent_ns, h.command_received_ns) for h in cmds]),
@@ -266,14 +268,13 @@ def measure(args: argparse.Namespace) -> dict:
             raise SystemExit(f"e2e: the router did not come up (see {logdir}/deployment.log)")
         with bus.Node("e2e_bench", bus.SessionOptions(connect=[ep], namespace=ns), heartbeat=False,
                       handle_signals=False) as node:
-            node.subscribe(keys.WORLD, rec.world)
             node.subscribe(keys.TRUTH, rec.truth)
             node.subscribe(keys.ROBOT_STATUS, rec.status, robot=args.robot)
-            if args.client:
-                with open(logdir / "client.log", "w") as log:
-                    client = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--client", "--robot",
-                                               args.robot, *bus_argv], cwd=ROOT, env=env, stdout=log,
-                                              stderr=subprocess.STDOUT)
+            with open(logdir / "client.log", "w") as log:
+                client = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--client", "--robot",
+                                           args.robot, "--record", str(logdir / "worlds.json"), *bus_argv]
+                                          + ([] if args.client else ["--no-commands"]),
+                                          cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT)
             deadline = time.monotonic() + 90
             while not rec.link_up and time.monotonic() < deadline:
                 time.sleep(0.1)
@@ -284,8 +285,8 @@ def measure(args: argparse.Namespace) -> dict:
             load0 = os.getloadavg()
             busy0 = machine_busy()
             procs0 = tree(launcher.pid)
-            client0 = _stat(client.pid)[2] if client else 0.0
-            t0 = time.monotonic()
+            client0 = _stat(client.pid)[2]
+            t0, t0_ns = time.monotonic(), now_ns()
             rec.on = True
             peak_pss, peak_hwm = 0, {}
             while time.monotonic() - t0 < args.seconds:
@@ -295,9 +296,9 @@ def measure(args: argparse.Namespace) -> dict:
                 for p in pids:
                     peak_hwm[p] = max(peak_hwm.get(p, 0), _status_kb(p, "VmHWM"))
             rec.on = False
-            wall = time.monotonic() - t0
+            wall, t1_ns = time.monotonic() - t0, now_ns()
             procs1 = tree(launcher.pid)
-            client1 = _stat(client.pid)[2] if client else 0.0
+            client1 = _stat(client.pid)[2]
             busy1 = machine_busy()
             load1 = os.getloadavg()
             names = {p: cmdline(p) for p in procs1}
@@ -308,11 +309,13 @@ def measure(args: argparse.Namespace) -> dict:
     cpu = {p: (procs1[p][1] - procs0.get(p, (None, procs1[p][1]))[1]) / wall for p in procs1}
     boards = [p for p in procs1 if procs1[p][0] == "venus_simavr"]
     with rec.lock:
-        worlds = sorted(rec.worlds)
         truths = sorted(rec.truths)
         writes = dict(rec.writes)
-    c2w = [(t - s) / 1e6 for t, s, _, _ in worlds]
-    seqs = sorted({q for *_, q, _ in worlds})
+    got = json.loads((logdir / "worlds.json").read_text()) if (logdir / "worlds.json").exists() else []
+    shutil.rmtree(logdir, ignore_errors=True)  # (kept when the run fails: the error names it)
+    worlds = sorted(w for w in got if t0_ns <= w[0] <= t1_ns)
+    c2w = [(w[0] - w[1]) / 1e6 for w in worlds]
+    seqs = sorted({w[2] for w in worlds})
     vision_skipped = sum(b - a - 1 for a, b in zip(seqs, seqs[1:]) if b > a + 1)
     sim_skipped = sum(max(0, round((b - a) * args.fps) - 1) for a, b in zip(truths, truths[1:]))
     f2s = [(h.serial_written_ns - h.frame_published_ns) / 1e6 for h in writes.values()]
@@ -324,7 +327,8 @@ def measure(args: argparse.Namespace) -> dict:
         per_service[name] = per_service.get(name, 0.0) + c
     return {
         "label": args.label, "root": str(root), "seconds": round(wall, 1),
-        "worlds": len(worlds), "writes_seen": len(writes),
+        "worlds": len(worlds), "writes_seen": len(writes), "writes": list(writes.values()),
+        "boards": len(boards),
         "capture_to_world_ms": c2w, "frame_to_serial_ms": f2s,
         "world_hz": len(worlds) / wall, "frames_dropped": vision_skipped + sim_skipped,
         "vision_skipped": vision_skipped, "sim_skipped": sim_skipped,
@@ -389,9 +393,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--compose", default="compose/sim.yaml", help="the compose file, relative to --root")
     ap.add_argument("--robot", default="yellow-green", help="the robot the client drives (default yellow-green)")
     ap.add_argument("--no-client", dest="client", action="store_false",
-                    help="no test client (a compose file whose strategies drive the robot)")
+                    help="the test client only listens (a compose file whose strategies drive the robot)")
     ap.add_argument("--fps", type=float, default=30.0, help="the simulator's camera rate (default 30)")
     ap.add_argument("--client", dest="run_client", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--record", help=argparse.SUPPRESS)  # the client: where its world arrivals go
+    ap.add_argument("--no-commands", dest="commands", action="store_false", help=argparse.SUPPRESS)
     bus.add_session_arguments(ap)
     args = ap.parse_args(argv)
     if args.run_client:

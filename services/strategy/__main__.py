@@ -22,6 +22,8 @@ import logging
 import sys
 import time
 
+import msgspec
+
 from schemas import keys
 from schemas.messages import GroundTruth, WorldState
 from venus.strategy.config import ConfigError, load, parse_set
@@ -108,6 +110,9 @@ def run(node: bus.Node, core: Strategy, source: str) -> None:
         node.counters.add("strategy.decisions")
         node.counters.add("strategy.decision_us", int((time.perf_counter() - t0) * 1e6))
         for cmd in out.commands:
+            if w is not None and w.hops.frame_received_ns and cmd.stamp_ns == w.stamp_ns:  # it answers this frame
+                cmd.hops = msgspec.structs.replace(w.hops, capture_ns=w.stamp_ns, world_received_ns=recv_ns or 0,
+                                                   command_sent_ns=time.time_ns())
             cmd_pub.put(cmd)
         node.counters.add("strategy.commands", len(out.commands))
         if out.publish_status:

@@ -1,4 +1,4 @@
-"""`venus topic list|echo|hz|pub`: the ros2 topic verbs, over Venus's registry and Zenoh."""
+"""`venus topic list|echo|hz|delay|pub`: the ros2 topic verbs, over Venus's registry and Zenoh."""
 from __future__ import annotations
 
 import argparse
@@ -41,6 +41,13 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--window", "-w", type=int, default=10000, help="samples kept for the statistics")
     p.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
     p.set_defaults(func=cmd_hz)
+
+    p = verbs.add_parser("delay", help="how old messages are on arrival (by their stamp_ns, the capture they "
+                                       "rest on) and where the time went (their hops), as ros2 topic delay")
+    p.add_argument("key")
+    p.add_argument("--window", "-w", type=int, default=10000, help="messages kept for the statistics")
+    p.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    p.set_defaults(func=cmd_delay)
 
     p = verbs.add_parser("pub", help="publish a message given as YAML")
     p.add_argument("key")
@@ -198,6 +205,81 @@ def cmd_hz(args: argparse.Namespace) -> int:
     stats = RateStats(args.window)
     with _node(args) as node:
         sub = node.session.declare_subscriber(key_expr, lambda s: stats.add(time.monotonic()))
+        start = time.monotonic()
+        while node.sleep(1.0):
+            text = stats.report()
+            print(text if text else f"no new messages on {key_expr}", flush=True)
+            if args.duration is not None and time.monotonic() - start >= args.duration:
+                break
+        sub.undeclare()
+    return 0
+
+
+# each hop of a Hops record, named by where the time went: the field it ends at
+HOP_NAMES = {"frame_published_ns": "camera", "frame_received_ns": "to vision", "world_published_ns": "vision",
+             "world_received_ns": "to source", "command_sent_ns": "source", "command_received_ns": "to gateway",
+             "serial_written_ns": "gateway to serial"}
+
+
+class DelayStats:
+    """Ages on arrival (now - stamp_ns) and, for messages carrying hops, each hop's time, over a
+    window; a path already counted (the same capture in a later RobotStatus) is not counted again."""
+
+    def __init__(self, window: int) -> None:
+        self.ages: deque[float] = deque(maxlen=window)
+        self.hops: dict[str, deque[float]] = {name: deque(maxlen=window) for name in (*HOP_NAMES, "total")}
+        self.seen: deque[int] = deque(maxlen=64)
+        self.lock = threading.Lock()
+
+    def add(self, msg: Message, now: int) -> None:
+        with self.lock:
+            self.ages.append((now - msg.stamp_ns) / 1e9)
+            hops = getattr(msg, "hops", None)
+            if hops is None or not hops.capture_ns or hops.capture_ns in self.seen:
+                return
+            self.seen.append(hops.capture_ns)
+            prev = hops.capture_ns
+            for name in HOP_NAMES:
+                t = getattr(hops, name)
+                if t:
+                    self.hops[name].append((t - prev) / 1e9)
+                    prev = t
+            self.hops["total"].append((prev - hops.capture_ns) / 1e9)
+
+    def report(self) -> str | None:
+        with self.lock:
+            ages = list(self.ages)
+            hops = {k: statistics.median(v) for k, v in self.hops.items() if v}
+        if not ages:
+            return None
+        mean = statistics.fmean(ages)
+        std = math.sqrt(statistics.fmean([(a - mean) ** 2 for a in ages]))
+        text = (f"average delay: {mean:.3f}\n"
+                f"\tmin: {min(ages):.3f}s max: {max(ages):.3f}s std dev: {std:.5f}s window: {len(ages)}")
+        if hops:
+            total = hops.pop("total")
+            text += ("\n\thops (median ms): " + ", ".join(f"{HOP_NAMES[k]} {v * 1e3:.2f}" for k, v in hops.items())
+                     + f"; capture to the last hop {total * 1e3:.2f}")
+        return text
+
+
+def cmd_delay(args: argparse.Namespace) -> int:
+    topic, key_expr = _resolve(args)
+    if topic is None:
+        print(f"venus topic delay: {args.key!r} is not a key of the registry (see `venus topic list -v`)",
+              file=sys.stderr)
+        return 2
+    stats = DelayStats(args.window)
+
+    def on_sample(sample: zenoh.Sample) -> None:
+        now = now_ns()
+        try:
+            stats.add(codec.decode(sample.payload.to_bytes(), topic.type), now)
+        except codec.DecodeError:
+            pass  # not a message of this type: no age to tell
+
+    with _node(args) as node:
+        sub = node.session.declare_subscriber(key_expr, on_sample)
         start = time.monotonic()
         while node.sleep(1.0):
             text = stats.report()

@@ -312,8 +312,8 @@ def _motion_blur(img: np.ndarray, centre, vel_px, radius: float, exposure_s: flo
     length = math.hypot(dx, dy)
     ux, uy = dx / length, dy / length
     length = min(length, 2 * n)  # a smear longer than the kernel (a kicked ball) is cut to it
-    for t in np.linspace(-0.5, 0.5, 2 * n + 1):
-        kernel[int(round(n + t * length * uy)), int(round(n + t * length * ux))] += 1.0
+    t = np.linspace(-0.5, 0.5, 2 * n + 1)  # the path's points, rounded to the kernel's cells
+    np.add.at(kernel, (np.rint(n + t * length * uy).astype(np.intp), np.rint(n + t * length * ux).astype(np.intp)), 1.0)
     kernel /= kernel.sum()
     h, w = img.shape[:2]
     r = int(radius + n + 2)

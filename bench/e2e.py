@@ -3,12 +3,12 @@
 Runs `venus launch compose/sim.yaml` (router, simulator with four simavr boards, four gateways,
 vision; every service its own process, as `make run` starts them) in a namespace and on a
 router port of its own, plus a small test client in its own process that answers every world
-state with a MotionCommand for one robot (as a strategy would, until `--compose
-compose/match.yaml --no-client` plays the strategies instead), for `--seconds` of wall time
-after a warm-up, and prints:
+state with a MotionCommand for one robot (as a strategy would; `--driver strategy` runs one
+strategy instance for it instead, `--compose compose/match.yaml --driver none` the match's four),
+for `--seconds` of wall time after a warm-up, and prints:
 
 - capture_to_world_ms_p50/_p99: a frame's capture stamp (`stamp_ns`) -> its world state at a
-  subscriber (this process);
+  subscriber (the test client, which also records what it gets);
 - frame_to_serial_ms_p50/_p99: the frame published -> the bytes of the command that answers it
   written to the robot's serial port (the gateway's `RobotStatus.hops`, which carries every
   hop's wall clock of the last command it wrote; null where the deployment does not say);
@@ -17,7 +17,8 @@ after a warm-up, and prints:
 - deployment_cpu_cores: user + system CPU time of every process of the deployment (the
   launcher and all its descendants, boards included) over the window, in cores; each process's
   own time from /proc/<pid>/stat, so other work on the machine does not count;
-  boards_cpu_cores the four venus_simavr processes alone; client_cpu_cores the test client;
+  boards_cpu_cores the four venus_simavr processes alone; client_cpu_cores the test client
+  (and the strategy instance of `--driver strategy`);
 - deployment_rss_mb: the sum of PSS (proportional set size, /proc/<pid>/smaps_rollup) over the
   deployment's processes, the largest seen in the window; max_service_rss_mb: the largest peak
   resident set (VmHWM) of any one process;
@@ -258,8 +259,9 @@ def measure(args: argparse.Namespace) -> dict:
     env.pop("VENUS_NAMESPACE", None)
     logdir = Path(tempfile.mkdtemp(prefix="venus-e2e-"))
     bus_argv = ["--connect", ep, "--namespace", ns]
-    launcher = client = None
-    rec = Recorder(args.robot, CLIENT_SOURCE if args.client else None)
+    launcher = client = driver = None
+    source = {"client": CLIENT_SOURCE, "strategy": f"strategy-{args.robot}", "none": None}[args.driver]
+    rec = Recorder(args.robot, source)
     try:
         with open(logdir / "deployment.log", "w") as log:
             launcher = subprocess.Popen([sys.executable, "-m", "venus", "launch", args.compose, *bus_argv], cwd=root,
@@ -273,19 +275,23 @@ def measure(args: argparse.Namespace) -> dict:
             with open(logdir / "client.log", "w") as log:
                 client = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--client", "--robot",
                                            args.robot, "--record", str(logdir / "worlds.json"), *bus_argv]
-                                          + ([] if args.client else ["--no-commands"]),
+                                          + ([] if args.driver == "client" else ["--no-commands"]),
                                           cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT)
+            if args.driver == "strategy":  # one strategy instance of the deployment's checkout drives the robot
+                with open(logdir / "strategy.log", "w") as log:
+                    driver = subprocess.Popen([sys.executable, "-m", "services.strategy", "--robot", args.robot,
+                                               *bus_argv], cwd=root, env=env, stdout=log, stderr=subprocess.STDOUT)
             deadline = time.monotonic() + 90
             while not rec.link_up and time.monotonic() < deadline:
                 time.sleep(0.1)
             if not rec.link_up:
-                raise SystemExit(f"e2e: {args.robot}'s gateway never had the link up under the client's control "
+                raise SystemExit(f"e2e: {args.robot}'s gateway never had the link up under {source or 'anyone'}'s control "
                                  f"(see {logdir})")
             time.sleep(args.warmup)
             load0 = os.getloadavg()
             busy0 = machine_busy()
             procs0 = tree(launcher.pid)
-            client0 = _stat(client.pid)[2]
+            client0 = _stat(client.pid)[2] + (_stat(driver.pid)[2] if driver else 0.0)
             t0, t0_ns = time.monotonic(), now_ns()
             rec.on = True
             peak_pss, peak_hwm = 0, {}
@@ -298,11 +304,12 @@ def measure(args: argparse.Namespace) -> dict:
             rec.on = False
             wall, t1_ns = time.monotonic() - t0, now_ns()
             procs1 = tree(launcher.pid)
-            client1 = _stat(client.pid)[2]
+            client1 = _stat(client.pid)[2] + (_stat(driver.pid)[2] if driver else 0.0)
             busy1 = machine_busy()
             load1 = os.getloadavg()
             names = {p: cmdline(p) for p in procs1}
     finally:
+        stop(driver)
         stop(client)
         stop(launcher, 20.0)
 
@@ -326,7 +333,7 @@ def measure(args: argparse.Namespace) -> dict:
         name = "boards (venus_simavr)" if p in boards else names.get(p, "?")
         per_service[name] = per_service.get(name, 0.0) + c
     return {
-        "label": args.label, "root": str(root), "seconds": round(wall, 1),
+        "label": args.label, "root": str(root), "seconds": round(wall, 1), "driver": args.driver,
         "worlds": len(worlds), "writes_seen": len(writes), "writes": list(writes.values()),
         "boards": len(boards),
         "capture_to_world_ms": c2w, "frame_to_serial_ms": f2s,
@@ -376,7 +383,7 @@ def report(r: dict) -> None:
     if hops:
         print("where the time goes (medians, ms): " + ", ".join(f"{k} {v}" for k, v in hops.items()))
     print(f"CPU (own time, cores): deployment {s['deployment_cpu_cores']}, boards {s['boards_cpu_cores']}, "
-          f"test client {s['client_cpu_cores']}")
+          f"test client{' and strategy' if r['driver'] == 'strategy' else ''} {s['client_cpu_cores']}")
     print("  by service: " + ", ".join(f"{k} {v:.3f}" for k, v in sorted(r["per_service_cores"].items(),
                                                                            key=lambda kv: -kv[1])))
     print(f"memory: deployment {s['deployment_rss_mb']} MB (sum of PSS), largest process {s['max_service_rss_mb']} MB "
@@ -392,8 +399,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--label", default="this checkout", help="a name for the run in the output")
     ap.add_argument("--compose", default="compose/sim.yaml", help="the compose file, relative to --root")
     ap.add_argument("--robot", default="yellow-green", help="the robot the client drives (default yellow-green)")
-    ap.add_argument("--no-client", dest="client", action="store_false",
-                    help="the test client only listens (a compose file whose strategies drive the robot)")
+    ap.add_argument("--driver", choices=("client", "strategy", "none"), default="client",
+                    help="what answers the world states for --robot: the test client (default), one strategy "
+                         "instance (services.strategy of --root, its CPU counted as the client's), or none "
+                         "(a compose file whose own strategies drive it, e.g. compose/match.yaml)")
     ap.add_argument("--fps", type=float, default=30.0, help="the simulator's camera rate (default 30)")
     ap.add_argument("--client", dest="run_client", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--record", help=argparse.SUPPRESS)  # the client: where its world arrivals go

@@ -19,7 +19,7 @@ ORDER = ("capture_ns", "frame_published_ns", "frame_received_ns", "world_publish
 def test_every_hop_from_the_capture_to_the_serial_write_is_stamped_in_order():
     args = argparse.Namespace(
         seconds=4.0, warmup=1.0, root=str(ROOT), label="test", compose="compose/sim.yaml", robot="yellow-green",
-        client=True, fps=30.0)
+        driver="client", fps=30.0)
     r = e2e.measure(args)
     assert r["boards"] == 4 and r["worlds"] >= 60, (r["boards"], r["worlds"])
     assert r["writes_seen"] >= 3, r["writes_seen"]

@@ -5,7 +5,7 @@ import subprocess
 
 import pytest
 
-from services.strategy.config import ConfigError, StrategyConfig, load, parse_set
+from venus.strategy.config import ConfigError, StrategyConfig, load, parse_set
 from tests.conftest import PY, ROOT
 
 

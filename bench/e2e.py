@@ -251,7 +251,9 @@ def hop_breakdown(worlds, writes) -> dict[str, float | None]:
     }
 
 
-def measure(args: argparse.Namespace) -> dict:
+def measure(args: argparse.Namespace, watch=None, done=None) -> dict:
+    """One run. `watch(node)`, if given, subscribes what else a caller wants on the bench's own
+    session (bench/match.py: the referee); `done()`, if given, closes the window early when true."""
     root = Path(args.root).resolve()
     port = free_port()
     ep, ns = f"tcp/127.0.0.1:{port}", f"venus/e2e{port}"
@@ -272,6 +274,8 @@ def measure(args: argparse.Namespace) -> dict:
                       handle_signals=False) as node:
             node.subscribe(keys.TRUTH, rec.truth)
             node.subscribe(keys.ROBOT_STATUS, rec.status, robot=args.robot)
+            if watch is not None:
+                watch(node)
             with open(logdir / "client.log", "w") as log:
                 client = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--client", "--robot",
                                            args.robot, "--record", str(logdir / "worlds.json"), *bus_argv]
@@ -295,7 +299,7 @@ def measure(args: argparse.Namespace) -> dict:
             t0, t0_ns = time.monotonic(), now_ns()
             rec.on = True
             peak_pss, peak_hwm = 0, {}
-            while time.monotonic() - t0 < args.seconds:
+            while time.monotonic() - t0 < args.seconds and not (done is not None and done()):
                 time.sleep(min(2.0, args.seconds - (time.monotonic() - t0)) if args.seconds > 0 else 0)
                 pids = tree(launcher.pid)
                 peak_pss = max(peak_pss, sum(pss_kb(p) for p in pids))

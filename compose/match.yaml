@@ -2,7 +2,8 @@
 # firmware behind a pty), one gateway per robot, vision on
 # the simulator's camera, and four strategy instances: ours and our team mate (yellow, the state
 # machine of the specification's 3.4) against two chasers (blue), the field maps, and the
-# dashboard on http://127.0.0.1:8080/.
+# dashboard on http://127.0.0.1:8080/. `make run` runs it (scripts/run.sh: the router's and the
+# dashboard's ports per deployment, VENUS_ROUTER_PORT and VENUS_DASHBOARD_PORT), or
 # `venus launch compose/match.yaml`, then e.g. `venus topic echo strategy/yellow-green/status`.
 roles:
   laptop:
@@ -12,7 +13,9 @@ roles:
       delay_s: 0.5
     - name: sim
       module: services.sim
-      args: [--start]            # add --fast-firmware (--speed N) for the host build
+      # a 10-minute match from the start (VENUS_MATCH_S=120 make run: a shorter one); the boards
+      # run the AVR image in simavr, at real time (--fast-firmware --speed N: the host build, faster)
+      args: [--start, --match-s, "${VENUS_MATCH_S:-600}"]
       session: true
       delay_s: 1.0
     - {name: gateway-yellow-green, module: services.arduino_gateway, session: true,

@@ -184,14 +184,14 @@ class Recorder:
         self.source = source  # the source that must be in control before the window opens
         self.on = False
         self.lock = threading.Lock()
-        self.truths: list[float] = []  # sim_time_s of each frame the simulator made
+        self.truths: list[tuple[float, int]] = []  # (sim_time_s, capture stamp) of each frame the simulator made
         self.writes: dict[int, object] = {}  # capture stamp -> hops of the command written
         self.link_up = False
 
     def truth(self, msg, key) -> None:
         if self.on:
             with self.lock:
-                self.truths.append(msg.sim_time_s)
+                self.truths.append((msg.sim_time_s, msg.stamp_ns))
 
     def status(self, msg, key) -> None:
         self.link_up = msg.link_up and (self.source is None or msg.source_in_control == self.source)
@@ -322,9 +322,14 @@ def measure(args: argparse.Namespace) -> dict:
     shutil.rmtree(logdir, ignore_errors=True)  # (kept when the run fails: the error names it)
     worlds = sorted(w for w in got if t0_ns <= w[0] <= t1_ns)
     c2w = [(w[0] - w[1]) / 1e6 for w in worlds]
-    seqs = sorted({w[2] for w in worlds})
-    vision_skipped = sum(b - a - 1 for a, b in zip(seqs, seqs[1:]) if b > a + 1)
-    sim_skipped = sum(max(0, round((b - a) * args.fps) - 1) for a, b in zip(truths, truths[1:]))
+    # frames the simulator's camera should have made and did not (the physics loop late by a
+    # period or more: the truths' simulated times skip one), and frames made (a truth, its
+    # capture stamp) of which no world state came: the camera thread still busy with the
+    # previous one, or vision skipping to a newer frame (the latest only); the last 0.3 s of
+    # truths are left out, their worlds may come after the window
+    sim_skipped = sum(max(0, round((b - a) * args.fps) - 1) for (a, _), (b, _) in zip(truths, truths[1:]))
+    seen = {w[1] for w in got}
+    vision_skipped = sum(1 for _, stamp in truths if stamp <= t1_ns - 300_000_000 and stamp not in seen)
     f2s = [(h.serial_written_ns - h.frame_published_ns) / 1e6 for h in writes.values()]
     machine = (busy1[0] - busy0[0]) / max(1, busy1[1] - busy0[1]) * os.cpu_count()
     deployment = sum(cpu.values())
@@ -373,7 +378,7 @@ def report(r: dict) -> None:
           f"the machine's busy cores {r['machine_cores_busy']:.2f} (other work {r['others_cores']:.2f})")
     print(f"capture -> world at a subscriber: median {s['capture_to_world_ms_p50']} ms, p99 "
           f"{s['capture_to_world_ms_p99']} ms ({r['worlds']} world states, {s['world_hz']} Hz, "
-          f"{r['frames_dropped']} frames dropped: {r['sim_skipped']} by the simulator, {r['vision_skipped']} by vision)")
+          f"{r['frames_dropped']} frames dropped: {r['sim_skipped']} never made, {r['vision_skipped']} made without a world state)")
     if r["frame_to_serial_ms"]:
         print(f"frame published -> its command on the serial port: median {s['frame_to_serial_ms_p50']} ms, "
               f"p99 {s['frame_to_serial_ms_p99']} ms ({r['writes_seen']} writes seen in the gateway's status)")

@@ -34,8 +34,9 @@ import msgspec
 from schemas import keys
 from schemas.messages import CameraFrame, Hops, HsvRange, RobotStatus, VisionCalibration, VisionControl, now_ns
 from services.vision import autocal
-from services.vision.annotate import annotate, jpeg
+from services.vision.annotate import jpeg
 from services.vision.calibration import pitch_with_geometry, read_min_area
+from services.vision.feed import FeedThread
 from services.vision.pipeline import Vision, VisionConfig
 from services.vision.sources import (IMAGE_EXT, Camera, decode_frame, folder_frames, folder_sequence, shrink,
                                      video_frames)
@@ -215,6 +216,7 @@ def run_service(args: argparse.Namespace) -> int:
         elif args.source == "zenoh":
             frames = node.latest(keys.CAMERA_FRAME, camera=args.camera_id)
         feed_period = 1.0 / args.feed_hz if args.feed_hz > 0 else float("inf")
+        feed = FeedThread(feed_pub, args.camera_id, args.our_robot, node.counters)
         scale = args.decode_scale
         last_feed = 0.0
         size = None
@@ -283,16 +285,10 @@ def run_service(args: argparse.Namespace) -> int:
                 state["changed"] = False
             now = time.monotonic()
             if now - last_feed >= feed_period and feed_pub.matched:  # drawn only for someone watching
-                last_feed = now
-                whole = full() if scale != 1 else frame
-                img = annotate(whole if whole is not None else frame, vision.last, args.our_robot,
-                               scale if whole is not None else 1)
-                if vision.undistort:
-                    p = vision.config.pitch.camera.for_resolution(img.shape[1], img.shape[0])
-                    img = cv2.undistort(img, p.matrix, p.distortion)
-                feed_pub.put(CameraFrame(stamp_ns=stamp, camera_id=args.camera_id, seq=world.frame_seq,
-                                         width_px=img.shape[1], height_px=img.shape[0], encoding="jpeg",
-                                         data=jpeg(img)))
+                last_feed = now  # (drawn on the feed thread, beside the next frames)
+                feed.offer(full, vision.last, scale, frame,
+                           vision.config.pitch.camera if vision.undistort else None, stamp, world.frame_seq)
+        feed.close()
         if camera is not None:
             camera.close()
         if worker is not None:

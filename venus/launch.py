@@ -31,6 +31,14 @@ the command line's `--mode` overrides it, and without either sessions are peers.
 The launcher is generic: it starts each process in order, prefixes its output with its name,
 restarts a process that dies (doubling the wait up to 10 s, reset after 30 s of good running),
 and on SIGINT/SIGTERM/SIGHUP stops them all in reverse order, by pid (SIGTERM, then SIGKILL).
+
+It also restarts a process that hangs: every service sends a heartbeat a second (venus/bus.py,
+with its pid), and the launcher follows its own processes' heartbeats on a session of its own
+(the same bus flags, so the same login and team subtree). A process that has sent heartbeats
+and then falls silent for `--hang-s` seconds (default 5; 0: never) while the others' heartbeats
+still arrive is killed (SIGKILL: a stopped or deadlocked process cannot stop itself) and
+restarted like one that died. Judging against the others keeps a network cut (when nobody's
+heartbeat arrives) from looking like every process hung at once.
 """
 from __future__ import annotations
 
@@ -48,11 +56,13 @@ from pathlib import Path
 
 import yaml
 
+from schemas import keys
 from venus import bus
 
 log = logging.getLogger("venus.launch")
 
 STOP_GRACE_S = 5.0
+HANG_S = 5.0  # a heartbeat a second: this many missed while the others' arrive is a hung process
 
 
 @dataclass
@@ -204,6 +214,17 @@ class Supervised:
         self.next_start = now + self.backoff
         self.backoff = min(self.backoff * 2, 10.0)
 
+    def kill_hung(self, silent_s: float) -> None:
+        """Its heartbeat stopped while the process is still there: SIGKILL, then `poll` restarts it."""
+        proc = self.proc
+        if proc is None or proc.poll() is not None:
+            return
+        log.warning("%s (pid %d) sent no heartbeat for %.1f s: hung, killing it", self.spec.name, proc.pid, silent_s)
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+
     def stop(self) -> None:
         proc = self.proc
         if proc is None or proc.poll() is not None:
@@ -220,11 +241,59 @@ class Supervised:
             proc.wait()
 
 
+class HangWatch:
+    """The heartbeats of the launcher's own processes, by pid, on a session of its own; which
+    process fell silent while the others still beat (see the module's doc)."""
+
+    def __init__(self, options: bus.SessionOptions, hang_s: float) -> None:
+        self.options = options
+        self.hang_s = hang_s
+        self.lock = threading.Lock()
+        self.last: dict[int, float] = {}  # pid -> when its last heartbeat arrived (monotonic)
+
+    def on_heartbeat(self, msg, key) -> None:
+        with self.lock:
+            self.last[msg.pid] = time.monotonic()
+
+    def run(self, stop: threading.Event) -> None:
+        """Join the bus (retrying until the router, maybe our own child, is up) and listen until
+        `stop`."""
+        while not stop.is_set():
+            try:
+                with bus.Node("launcher", self.options, heartbeat=False, handle_signals=False,
+                              switch_interval_s=None) as node:
+                    node.subscribe(keys.HEARTBEAT, self.on_heartbeat, team=node.team)
+                    stop.wait()
+                    return
+            except SystemExit as exc:  # no router yet
+                log.debug("hang watch: %s", exc)
+                stop.wait(1.0)
+
+    def hung(self, pids: dict[int, "Supervised"], now: float) -> list[tuple["Supervised", float]]:
+        """(child, silent seconds) of each child whose heartbeat stopped while others' arrive."""
+        if self.hang_s <= 0:
+            return []
+        with self.lock:
+            self.last = {pid: t for pid, t in self.last.items() if pid in pids}  # forget processes gone
+            heard = dict(self.last)
+        out = []
+        for pid, t in heard.items():
+            others = max((u for p, u in heard.items() if p != pid), default=None)
+            if now - t > self.hang_s and others is not None and others - t > self.hang_s:
+                out.append((pids[pid], now - t))
+                with self.lock:
+                    self.last.pop(pid, None)
+        return out
+
+
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("launch", help="start one machine's services from a compose file")
     p.add_argument("file", help="a compose file, e.g. compose/demo.yaml")
     p.add_argument("--role", help="which machine's role to start (default: the only one)")
     p.add_argument("--list", action="store_true", help="print what would run, and exit")
+    p.add_argument("--hang-s", type=float, default=HANG_S,
+                   help=f"restart a process whose heartbeat stops this long while the others' arrive "
+                        f"(default {HANG_S:g}; 0: never)")
     bus.add_session_arguments(p)
     p.set_defaults(func=run, mode=None)  # None: the compose file's `bus: mode`, else peer
 
@@ -237,7 +306,8 @@ def run(args: argparse.Namespace) -> int:
     except (OSError, ValueError, yaml.YAMLError) as exc:
         print(f"venus launch: {exc}", file=sys.stderr)
         return 2
-    extra = bus.SessionOptions.from_args(args).to_argv()
+    options = bus.SessionOptions.from_args(args)
+    extra = options.to_argv()
     if args.list:
         for s in specs:
             print(f"{s.name}: {' '.join(s.argv + (extra if s.session else []))}")
@@ -247,6 +317,11 @@ def run(args: argparse.Namespace) -> int:
         signal.signal(sig, lambda *_: stop.set())
     children = [Supervised(s, extra) for s in specs]
     log.info("role %s: %s", role, ", ".join(s.name for s in specs))
+    watch = HangWatch(options, args.hang_s) if args.hang_s > 0 and any(s.session for s in specs) else None
+    watcher = None
+    if watch is not None:
+        watcher = threading.Thread(target=watch.run, args=(stop,), name="hang-watch", daemon=True)
+        watcher.start()
     try:
         for child in children:
             child.start()
@@ -254,12 +329,19 @@ def run(args: argparse.Namespace) -> int:
                 break
         while not stop.wait(0.2):
             now = time.monotonic()
+            if watch is not None:
+                running = {c.proc.pid: c for c in children if c.proc is not None and c.proc.poll() is None}
+                for child, silent_s in watch.hung(running, now):
+                    child.kill_hung(silent_s)
             for child in children:
                 child.poll(now)
             if all(c.proc is not None and c.proc.poll() is not None and not c.spec.restart for c in children):
                 break
     finally:
+        stop.set()
         for child in reversed(children):
             child.stop()
+        if watcher is not None:
+            watcher.join(10.0)
     log.info("all stopped")
     return 0

@@ -86,11 +86,28 @@ roles:
             assert time.monotonic() < deadline, "the demo was not restarted"
             time.sleep(0.2)
         restarted_pid = int(now[0].rsplit("-", 1)[1])
+        # a process that hangs (its heartbeat stops, the process still there) is restarted too
+        os.kill(restarted_pid, signal.SIGSTOP)
+        try:
+            again = wait_for(lambda: (a := _alive(node, "demo")) and a != now and a, timeout_s=40, period_s=0.2)
+        finally:
+            if os.path.exists(f"/proc/{restarted_pid}"):
+                os.kill(restarted_pid, signal.SIGCONT)
+        assert not _exists(restarted_pid), "the hung demo was not killed"
+        restarted_pid = int(again[0].rsplit("-", 1)[1])
     launcher.send_signal(signal.SIGINT)
     launcher.wait(15)
     assert launcher.returncode == 0
     with pytest.raises(ProcessLookupError):
         os.kill(restarted_pid, 0)
+
+
+def _exists(pid: int) -> bool:
+    """A process that is there and not a zombie (its parent has not reaped it yet)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
 
 
 def test_the_lab_file_states_its_sessions_mode_and_the_launcher_gives_it():
@@ -107,3 +124,19 @@ def test_the_lab_file_states_its_sessions_mode_and_the_launcher_gives_it():
                             capture_output=True, text=True, cwd=ROOT, timeout=60)
     assert "--mode peer" in forced.stdout
     assert launch.bus_defaults(ROOT / "compose" / "sim.yaml") == {}
+
+
+def test_a_silent_process_is_hung_only_while_the_others_still_beat():
+    watch = launch.HangWatch(bus.SessionOptions(), hang_s=5.0)
+    a, b = object(), object()
+    children = {1: a, 2: b}
+    watch.last = {1: 100.0, 2: 100.0}
+    assert watch.hung(children, 110.0) == []          # nobody heard (a network cut): nobody judged
+    watch.last = {1: 100.0, 2: 109.0}
+    assert watch.hung(children, 110.0) == [(a, 10.0)]  # 1 silent while 2 beats
+    assert watch.hung(children, 110.5) == []          # judged once (it is being restarted)
+    watch.last = {1: 100.0, 2: 104.0}
+    assert watch.hung(children, 110.0) == []          # 2 went quiet soon after: a cut, not a hang
+    watch.last = {1: 100.0, 3: 109.0}
+    assert watch.hung({1: a}, 110.0) == []            # beats of processes not ours do not count
+    assert 3 not in watch.last

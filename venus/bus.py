@@ -42,6 +42,7 @@ import time
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
+import typing
 from typing import Callable, Generic, TypeVar
 
 import msgspec
@@ -49,7 +50,7 @@ import zenoh
 
 from schemas import codec, keys
 from schemas.keys import Topic
-from schemas.messages import Heartbeat, Message, now_ns
+from schemas.messages import Heartbeat, Message, Team, now_ns
 from venus.logs import RateLimitedLog
 
 log = logging.getLogger("venus.bus")
@@ -500,11 +501,22 @@ class Node:
         self._declared.append(pub)
         return pub
 
+    def pattern(self, topic: Topic, **params: str) -> str:
+        """The key expression this node subscribes `topic` with. A session logged in as a team
+        (--user yellow) reads its own team's subtree where no team or robot is given: the lab
+        router refuses a subscriber over every team's keys as a whole to a team's publishers
+        (they never learn of it, so a team's dashboard and fieldmap saw none of its own
+        strategies), and lets a team read only its own subtree anyway."""
+        if (keys.TEAM in topic.placeholders and keys.TEAM not in params and params.get("robot") in (None, "*")
+                and self.options.user in typing.get_args(Team)):
+            params = {**params, keys.TEAM: self.options.user}
+        return topic.pattern(self.namespace, **params)
+
     def subscribe(self, topic: Topic, callback: Callable[..., None], with_info: bool = False,
                   **params: str) -> Subscription:
         """Every message of `topic`; placeholders left out match every instance. With
         `with_info` the callback also gets the sample's SampleInfo (stamp, sender)."""
-        sub = Subscription(self, topic, topic.pattern(self.namespace, **params), callback, with_info)
+        sub = Subscription(self, topic, self.pattern(topic, **params), callback, with_info)
         self._declared.append(sub)
         return sub
 
@@ -518,6 +530,8 @@ class Node:
             except Exception as exc:
                 self.counters.add("alive.errors")
                 self.ratelog.warning("alive", "liveliness callback failed: %r", exc)
+        if team == "*" and self.options.user in typing.get_args(Team):
+            team = self.options.user  # a team's login reads its own subtree (see `pattern`)
         sub = self.session.liveliness().declare_subscriber(keys.alive_pattern(self.namespace, team), on_sample,
                                                            history=True)
         self._declared.append(sub)
@@ -531,7 +545,7 @@ class Node:
         declared.undeclare()
 
     def latest(self, topic: Topic, stale_periods: float = 5.0, **params: str) -> Latest:
-        sub = Latest(self, topic, topic.pattern(self.namespace, **params), stale_periods)
+        sub = Latest(self, topic, self.pattern(topic, **params), stale_periods)
         self._declared.append(sub)
         return sub
 

@@ -232,11 +232,12 @@ def stop(proc: subprocess.Popen | None, grace_s: float = 10.0) -> None:
         proc.wait()
 
 
-def hop_breakdown(worlds, writes) -> dict[str, float | None]:
-    """Median of each hop, ms, from the messages' own stamps (all on this machine's clock).
-    `worlds`: (received, capture, seq, frame published, frame received, world published)."""
+def hop_breakdown(worlds, writes, q: float = 50) -> dict[str, float | None]:
+    """The q-th percentile (default the median) of each hop, ms, from the messages' own stamps
+    (all on this machine's clock). `worlds`: (received, capture, seq, frame published, frame
+    received, world published)."""
     def med(pairs):
-        return pct([(b - a) / 1e6 for a, b in pairs if a and b], 50)
+        return pct([(b - a) / 1e6 for a, b in pairs if a and b], q)
 
     cmds = list(writes.values())
     return {
@@ -349,6 +350,7 @@ def measure(args: argparse.Namespace) -> dict:
         "deployment_rss_mb": peak_pss / 1024, "max_service_rss_mb": max(peak_hwm.values(), default=0) / 1024,
         "rss_by_service_mb": {names.get(p, "?"): kb / 1024 for p, kb in peak_hwm.items()},
         "hops_ms_p50": hop_breakdown(worlds, writes),
+        "hops_ms_p99": hop_breakdown(worlds, writes, 99),
         "load": (load0[0], load1[0]), "machine_cores_busy": machine, "others_cores": machine - deployment
         - (client1 - client0) / wall,
     }
@@ -387,6 +389,8 @@ def report(r: dict) -> None:
     hops = {k: v for k, v in r["hops_ms_p50"].items() if v is not None}
     if hops:
         print("where the time goes (medians, ms): " + ", ".join(f"{k} {v}" for k, v in hops.items()))
+        tails = {k: v for k, v in r.get("hops_ms_p99", {}).items() if v is not None}
+        print("  and its tail (p99 of each hop, ms): " + ", ".join(f"{k} {v}" for k, v in tails.items()))
     print(f"CPU (own time, cores): deployment {s['deployment_cpu_cores']}, boards {s['boards_cpu_cores']}, "
           f"test client{' and strategy' if r['driver'] == 'strategy' else ''} {s['client_cpu_cores']}")
     print("  by service: " + ", ".join(f"{k} {v:.3f}" for k, v in sorted(r["per_service_cores"].items(),

@@ -88,7 +88,7 @@ class SessionOptions:
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> "SessionOptions":
         return cls(
-            mode=args.mode,
+            mode=args.mode or default_mode(args.user),
             connect=list(args.connect or []),
             listen=list(args.listen or []),
             namespace=keys.check_namespace(args.namespace),
@@ -144,6 +144,9 @@ class SessionOptions:
         if self.user:
             if not self.password_file:
                 raise ValueError("--user needs --password-file")
+            if self.mode == "peer":
+                log.warning("--mode peer with --user: a router's access control does not pass data between "
+                            "peers (they would link past it); a session that logs in should be a client")
             password = Path(self.password_file).read_text().strip()
             conf.insert_json5("transport/auth/usrpwd", json.dumps({"user": self.user, "password": password}))
         for path, value in self.overrides.items():
@@ -151,11 +154,19 @@ class SessionOptions:
         return conf
 
 
+def default_mode(user: str | None) -> str:
+    """The mode when --mode is not given: peer, but client for a session that logs in. A router
+    that asks for credentials checks what passes through it; peers would open links to each
+    other past it, which the lab router's peers cannot even authenticate (issue #12 item 4: 0 of
+    20 messages peer to peer under compose/zenoh/router-lab.json5, 20 of 20 as clients)."""
+    return "client" if user else "peer"
+
+
 def add_session_arguments(parser: argparse.ArgumentParser) -> None:
     """The flags every service and tool takes to join the bus."""
     g = parser.add_argument_group("bus (Zenoh session)")
-    g.add_argument("--mode", choices=("peer", "client", "router"), default="peer",
-                   help="Zenoh mode (default: peer)")
+    g.add_argument("--mode", choices=("peer", "client", "router"), default=None,
+                   help="Zenoh mode (default: peer; client with --user: see default_mode)")
     g.add_argument("--connect", "-e", action="append", metavar="ENDPOINT",
                    help=f"endpoint to connect to, repeatable (default: {DEFAULT_ROUTER}, the local router)")
     g.add_argument("--listen", "-l", action="append", metavar="ENDPOINT",

@@ -237,6 +237,23 @@ def test_session_options_from_a_config_file_with_flags_on_top(tmp_path):
     assert bus.SessionOptions.from_args(parser.parse_args(opts.to_argv())) == opts
 
 
+def test_a_session_that_logs_in_is_a_client_unless_told(tmp_path, caplog):
+    """Issue #12 item 4: with the lab router and the default peer mode no data flowed; the
+    default for a login is client (tests/foundation/test_lab_netns.py runs a tool so)."""
+    import argparse
+    parser = argparse.ArgumentParser()
+    bus.add_session_arguments(parser)
+    (tmp_path / "pw").write_text("yellow-secret\n")
+    login = ["--user", "yellow", "--password-file", str(tmp_path / "pw")]
+    assert bus.SessionOptions.from_args(parser.parse_args([])).mode == "peer"
+    assert bus.SessionOptions.from_args(parser.parse_args(login)).mode == "client"
+    told = bus.SessionOptions.from_args(parser.parse_args(["--mode", "peer", *login]))
+    assert told.mode == "peer"
+    with caplog.at_level("WARNING", logger="venus.bus"):
+        assert json.loads(told.zenoh_config().get_json("mode")) == "peer"
+    assert "should be a client" in caplog.text
+
+
 def test_samples_carry_their_publishers_clock_and_liveliness_key(router):
     """Timestamping is on for every session and a Publisher attaches its node's liveliness key:
     a receiver (the gateway) judges ages by the first and watches the second."""

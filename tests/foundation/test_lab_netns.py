@@ -61,16 +61,18 @@ def in_ns(ns: str, *argv: str) -> list[str]:
     return ["ip", "netns", "exec", ns, *argv]
 
 
-def login(user: str, secrets, endpoint: str) -> list[str]:
-    """The bus flags of a process of the lab: the mode compose/lab.yaml gives its sessions."""
+def login(user: str, secrets, endpoint: str, compose_mode: bool = True) -> list[str]:
+    """The bus flags of a process of the lab: the mode compose/lab.yaml gives its sessions, or
+    (compose_mode False) none at all, as a user running a tool by hand would."""
     mode = launch.bus_defaults(ROOT / "compose" / "lab.yaml")["mode"]
-    return ["--mode", mode, "--connect", endpoint, "--namespace", NS, "--user", user,
-            "--password-file", str(secrets / user)]
+    return [*(["--mode", mode] if compose_mode else []), "--connect", endpoint, "--namespace", NS,
+            "--user", user, "--password-file", str(secrets / user)]
 
 
-def echo(lap: str, key: str, user: str, secrets, endpoint: str, timeout_s: float = 20.0, field: str | None = None):
+def echo(lap: str, key: str, user: str, secrets, endpoint: str, timeout_s: float = 20.0, field: str | None = None,
+         compose_mode: bool = True):
     argv = in_ns(lap, PY, "-m", "venus", "topic", "echo", key, "--once", "--timeout", str(timeout_s),
-                 *(["--field", field] if field else []), *login(user, secrets, endpoint))
+                 *(["--field", field] if field else []), *login(user, secrets, endpoint, compose_mode))
     out = subprocess.run(argv, capture_output=True, text=True, cwd=ROOT, timeout=timeout_s + 30)
     out.value = out.stdout.split("---")[0].strip()  # the one message, without the separator
     return out
@@ -114,6 +116,10 @@ def test_the_lab_config_works_between_two_machines(lab, procs):
         assert control.value == "teleop", control.stderr
         world = echo(lap, "world", "yellow", secrets, endpoint, field="frame_seq")
         assert world.returncode == 0 and int(world.value) > 0, world.stderr   # vision has frames
+        # a tool run by hand with its default mode (no --mode: a session that logs in is a client;
+        # as a peer, the issue's 0 of 20) gets the same
+        by_hand = echo(lap, f"robot/{ROBOT}/status", "yellow", secrets, endpoint, field="link_up", compose_mode=False)
+        assert by_hand.returncode == 0 and by_hand.value == "True", by_hand.stderr
         # and the other team sees nothing of it
         spy = echo(lap, f"robot/{ROBOT}/status", "blue", secrets, endpoint, timeout_s=2.0)
         assert not spy.value, spy.stdout

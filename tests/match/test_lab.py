@@ -260,14 +260,15 @@ def test_the_match_runs_and_each_team_drives_and_sees_only_its_own(lab):
     cam.wait(lambda e: e["k"] == "status" and e["robot"] == "yellow-green" and e["src"] == "spoof", 20, mark,
              what="yellow's command on yellow-green")
     yel.wait(lambda e: e["k"] == "spoofed", 20)
-    # ... and sent to blue's robot under yellow's login, does nothing: blue's strategy keeps it
-    mark = cam.mark()
+    # ... and sent to blue's robot under yellow's login, never reaches its gateway: at priority 50
+    # it would take over from blue's strategy (10) at once, as it did yellow's
+    mark, spoofs = cam.mark(), yel.mark()
     yel.send("spoof blue-green 1.5")
-    yel.wait(lambda e: e["k"] == "spoofed", 20, what="the spoof's end")
-    time.sleep(0.3)  # the last command's lease (200 ms) would still hold it
+    yel.wait(lambda e: e["k"] == "spoofed", 20, spoofs, what="the spoof's end")
+    end = time.monotonic() + 0.3  # the last command's lease (200 ms) would still hold it
+    cam.wait(lambda e: e["k"] == "status" and e["robot"] == "blue-green" and e["t"] > end, 10, mark)
     during = [e for e in cam.since(mark, "status") if e["robot"] == "blue-green"]
-    sources = {e["src"] for e in during}
-    assert "spoof" not in sources and "strategy-blue-green" in sources, sources
+    assert len(during) > 50 and not [e for e in during if e["src"] == "spoof"], {e["src"] for e in during}
 
 
 @pytest.mark.timeout(300)

@@ -125,8 +125,12 @@ class Lab:
         self.net = os.getpid() % 250
 
     def net_up(self) -> None:
+        for ns in ip("netns", "list").stdout.split():   # what a run killed before its clean-up left
+            tag = ns.rsplit("-", 1)[-1]
+            if ns.startswith("vmatch-") and tag.isdigit() and (tag == self.cam.rsplit("-", 1)[1]
+                                                                 or not Path(f"/proc/{tag}").exists()):
+                ip("netns", "del", ns, check=False)
         for ns in (self.cam, self.yel, self.blu):
-            ip("netns", "del", ns, check=False)  # a leftover of a crashed run with the same pid
             ip("netns", "add", ns)
             ip("-n", ns, "link", "set", "lo", "up")
         tag = self.cam.rsplit("-", 1)[1]

@@ -69,11 +69,13 @@ roles:
       session: true
 """)
     launcher = procs.python("-m", "venus", "launch", str(compose), "--connect", f"tcp/127.0.0.1:{port}",
-                            "--namespace", ns, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                            "--namespace", ns, stdout=open(tmp_path / "launch.log", "w"), stderr=subprocess.STDOUT)
     wait_port(port)
     opts = bus.SessionOptions(connect=[f"tcp/127.0.0.1:{port}"], namespace=ns)
     with bus.Node("tester", opts, heartbeat=False) as node:
         world = node.latest(keys.WORLD)
+        beats: set[int] = set()
+        node.subscribe(keys.HEARTBEAT, lambda msg, key: beats.add(msg.pid), service="demo")
         assert world.wait(20) is not None
         first = wait_for(lambda: _alive(node, "demo"), timeout_s=10)  # (a loaded host answers late)
         assert len(first) == 1
@@ -86,10 +88,14 @@ roles:
             assert time.monotonic() < deadline, "the demo was not restarted"
             time.sleep(0.2)
         restarted_pid = int(now[0].rsplit("-", 1)[1])
-        # a process that hangs (its heartbeat stops, the process still there) is restarted too
+        # a process that hangs (its heartbeat stops, the process still there) is restarted too;
+        # (one that stops before its first heartbeat is not judged: wait until it has sent some)
+        wait_for(lambda: restarted_pid in beats, timeout_s=20)
         os.kill(restarted_pid, signal.SIGSTOP)
         try:
             again = wait_for(lambda: (a := _alive(node, "demo")) and a != now and a, timeout_s=40, period_s=0.2)
+        except TimeoutError:
+            raise AssertionError("the hung demo was not restarted:\n" + (tmp_path / "launch.log").read_text()[-3000:])
         finally:
             if os.path.exists(f"/proc/{restarted_pid}"):
                 os.kill(restarted_pid, signal.SIGCONT)

@@ -83,10 +83,11 @@ class Commander:
         moving = speed > 1e-3 or abs(turn_rate) > 1e-3
         if not moving:
             speed, turn_rate = 0.0, 0.0
-            if self.moving and not self.grabber_settled(now):
-                self.grabber_cut = True  # this stop (S) ends the grabber's M: send it again next time
-        g = "none" if (not moving and self.moving) else self._grabber_field(grabber if grabber != "none" else
-                                                                           (self.grabber if self.grabber_cut else "none"), now)
+        stopping = self.moving and not moving  # the gateway makes this an S, which stops the grabber too
+        if stopping and not self.grabber_settled(now):
+            self.grabber_cut = True  # ... cut short: send it again with the next command
+        want = grabber if grabber != "none" else (self.grabber if self.grabber_cut else "none")
+        g = "none" if stopping else self._grabber_field(want, now)
         self.moving = moving
         # the short lease even with the grabber on it: the gateway starts the M at once, and a
         # velocity must lapse soon if this instance goes quiet

@@ -68,14 +68,17 @@ class Decision:
 
 
 def kickoff_pose(cfg: StrategyConfig, geometry: Geometry, side: float, kickoff_team: str) -> tuple[float, float, float]:
-    """Our robot's kick-off place (x, y, heading): each team in its own half, the kicking
-    team's green robot just off the centre spot, everyone facing the other goal."""
+    """Our robot's kick-off place (x, y, heading), everyone facing the other goal, each team in
+    its own half. Kicking off, the green robot stands just off the centre spot and the pink one
+    upfield; receiving, the pair stands on the line from the ball to our goal, the green robot
+    in the way of a carried ball and the pink one in front of the goal (the kick-off's 1 s is
+    enough to get there from where the simulator's referee puts them)."""
     first = cfg.robot.endswith("-green")
     hl, hw = geometry.half_length, geometry.half_width
     if cfg.team == kickoff_team:
         x, y = (0.22, 0.0) if first else (0.55 * hl, 0.45 * hw)
     else:
-        x, y = (0.45 * hl, -0.35 * hw) if first else (0.75 * hl, 0.3 * hw)
+        x, y = (0.4 * hl, 0.0) if first else (0.8 * hl, 0.0)
     return side * x, y, 0.0 if side < 0 else math.pi
 
 

@@ -18,17 +18,22 @@ and four strategy cores) and one `python -m services.strategy` service deciding 
 over a router (VmHWM). Targets (issue 10): decision median <= 0.5 ms, p99 <= 2 ms; our pair
 ahead of the chasers by >= 5 goals per 10 minutes with ground truth and with vision.
 Last line: {"decision_ms_p50", "decision_ms_p99", "goals_for", "goals_against",
-"vision_goals_for", "vision_goals_against", "self_play_goal_diff", "peak_rss_mb"}.
+"vision_goals_for", "vision_goals_against", "self_play_goal_diff", "peak_rss_mb"}, then the
+decision's CPU time ("decision_cpu_ms_p50", "decision_cpu_ms_p99": on a host shared with other
+work the wall clock's tail is mostly time spent running someone else), the load average at the
+end ("load_avg") and the bench's own wall time ("bench_wall_s").
 """
 from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import os
 import resource
 import subprocess
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -40,31 +45,39 @@ from tests.strategy.headless import Match, VisionLoop, new_sim, players, strateg
 
 
 class Timed:
-    """A player whose every decision is timed, by behaviour set."""
+    """A player whose every decision is timed, by behaviour set: the wall clock (what a robot
+    waits) and this thread's CPU time (what the decision costs, which a loaded host does not
+    inflate by the time it spends running other processes)."""
 
-    def __init__(self, player, times: list[float]) -> None:
-        self.player, self.times = player, times
+    def __init__(self, player, times: list[float], cpu: list[float]) -> None:
+        self.player, self.times, self.cpu = player, times, cpu
 
     def tick(self, inputs):
+        c = time.thread_time_ns()
         t = time.perf_counter()
         out = self.player.tick(inputs)
         self.times.append((time.perf_counter() - t) * 1e3)
+        self.cpu.append((time.thread_time_ns() - c) * 1e-6)
         return out
 
 
-def play(seed: int, minutes: float, yellow: str, blue: str, vision: bool, times: dict[str, list[float]]) -> dict:
+def play(seed: int, minutes: float, yellow: str, blue: str, vision: bool) -> dict:
+    """One match; its result and every decision's wall and CPU time by behaviour set (a
+    process of its own with --jobs: everything it returns is plain data)."""
     from venus.pitch import load_pitch
 
+    times: dict[str, list[float]] = {"venus": [], "chaser": []}
+    cpu: dict[str, list[float]] = {"venus": [], "chaser": []}
     seconds = 60.0 * minutes
     sim = new_sim(seed=seed, match_s=seconds)
     sim.start_match()
     cores = players(yellow, blue)
-    timed = {rid: Timed(p, times[p.cfg.behaviour]) for rid, p in cores.items()}
+    timed = {rid: Timed(p, times[p.cfg.behaviour], cpu[p.cfg.behaviour]) for rid, p in cores.items()}
     loop = VisionLoop(sim, load_pitch(0), seed=seed) if vision else None
     t = time.perf_counter()
     res = Match(sim, timed, strategy_inputs, vision=loop).run(seconds)
     return {"seed": seed, "yellow": res.goals["yellow"], "blue": res.goals["blue"], "wall_s": time.perf_counter() - t,
-            "vision_ms_p50": float(np.median(loop.ms)) if loop else None}
+            "vision_ms_p50": float(np.median(loop.ms)) if loop else None, "times": times, "cpu": cpu}
 
 
 def pct(values, q: float) -> float:
@@ -141,12 +154,16 @@ def main() -> int:
     parser.add_argument("--first-seed", type=int, default=100, help="seeds are first-seed, first-seed + 1, ...")
     parser.add_argument("--quick", action="store_true", help="one seed of 2 minutes each (a smoke run)")
     parser.add_argument("--no-vision", action="store_true", help="leave out the vision-in-the-loop matches")
+    parser.add_argument("--jobs", type=int, default=1, help="matches played at once, each in a process of its own "
+                        "(default 1: one after another; the decision times are then the least disturbed)")
     args = parser.parse_args()
     if args.quick:
         args.seeds, args.minutes = 1, 2.0
     seeds = [args.first_seed + k for k in range(args.seeds)]
     scale = 10.0 / args.minutes  # goals per 10 simulated minutes
     times: dict[str, list[float]] = {"venus": [], "chaser": []}
+    cpu: dict[str, list[float]] = {"venus": [], "chaser": []}
+    started = time.monotonic()
     configs = [("ground truth: venus vs chaser", "venus", "chaser", False)]
     if not args.no_vision:
         configs.append(("vision in the loop: venus vs chaser", "venus", "chaser", True))
@@ -154,13 +171,27 @@ def main() -> int:
     results: dict[str, list[dict]] = {}
     print(f"{args.seeds} seed(s) x {args.minutes:g} simulated minutes per configuration "
           f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
-    for name, yellow, blue, vision in configs:
-        results[name] = []
-        for seed in seeds:
-            r = play(seed, args.minutes, yellow, blue, vision, times)
-            results[name].append(r)
-            extra = f", vision {r['vision_ms_p50']:.1f} ms a frame" if vision else ""
-            print(f"  {name}: seed {seed}: yellow {r['yellow']} - blue {r['blue']} ({r['wall_s']:.0f} s wall{extra})")
+    matches = [(name, seed, yellow, blue, vision) for name, yellow, blue, vision in configs for seed in seeds]
+    matches.sort(key=lambda m: not m[4])  # the longest (vision in the loop) first, for a pool to pack
+    if args.jobs > 1:
+        pool = ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("spawn"))
+        pending = [pool.submit(play, seed, args.minutes, yellow, blue, vision) for _, seed, yellow, blue, vision in matches]
+        played = (f.result() for f in pending)
+    else:
+        pool = None
+        played = (play(seed, args.minutes, yellow, blue, vision) for _, seed, yellow, blue, vision in matches)
+    for (name, seed, yellow, blue, vision), r in zip(matches, played):
+        results.setdefault(name, []).append(r)
+        wall_ms, cpu_ms = r.pop("times"), r.pop("cpu")
+        for kind in times:
+            times[kind] += wall_ms[kind]
+            cpu[kind] += cpu_ms[kind]
+        extra = f", vision {r['vision_ms_p50']:.1f} ms a frame" if vision else ""
+        print(f"  {name}: seed {seed}: yellow {r['yellow']} - blue {r['blue']} ({r['wall_s']:.0f} s wall{extra})",
+              flush=True)
+    if pool is not None:
+        pool.shutdown()
+    for name, *_ in configs:
         ys = np.mean([r["yellow"] for r in results[name]]) * scale
         bs = np.mean([r["blue"] for r in results[name]]) * scale
         print(f"{name}: {ys:.1f} for, {bs:.1f} against per 10 minutes (difference {ys - bs:+.1f})")
@@ -172,6 +203,9 @@ def main() -> int:
     print(f"decision per world update, venus: median {pct(v, 50):.3f} ms, p99 {pct(v, 99):.3f} ms, "
           f"max {max(v):.2f} ms ({len(v)} decisions); chaser (baseline): median {pct(times['chaser'], 50):.3f} ms, "
           f"p99 {pct(times['chaser'], 99):.3f} ms; ratio of medians {pct(v, 50) / pct(times['chaser'], 50):.1f}")
+    vc = cpu["venus"]
+    print(f"  the same in CPU time (the decision's own cost, whatever the load): median {pct(vc, 50):.3f} ms, "
+          f"p99 {pct(vc, 99):.3f} ms, max {max(vc):.2f} ms")
     own = rss_mb_self()
     service = service_rss_mb()
     print(f"peak memory: the strategy service {service:.0f} MB resident (VmHWM); this process (simulator, "
@@ -181,7 +215,9 @@ def main() -> int:
            "goals_for": per10(gt, "yellow"), "goals_against": per10(gt, "blue"),
            "vision_goals_for": per10(vis, "yellow"), "vision_goals_against": per10(vis, "blue"),
            "self_play_goal_diff": round(per10(sp, "yellow") - per10(sp, "blue"), 2),
-           "peak_rss_mb": round(service, 1)}
+           "peak_rss_mb": round(service, 1),
+           "decision_cpu_ms_p50": round(pct(vc, 50), 4), "decision_cpu_ms_p99": round(pct(vc, 99), 4),
+           "load_avg": round(os.getloadavg()[0], 1), "bench_wall_s": round(time.monotonic() - started)}
     print(json.dumps({k: (None if isinstance(v, float) and v != v else v) for k, v in out.items()}))
     return 0
 

@@ -22,8 +22,10 @@ for `--seconds` of wall time after a warm-up, and prints:
 - deployment_rss_mb: the sum of PSS (proportional set size, /proc/<pid>/smaps_rollup) over the
   deployment's processes, the largest seen in the window; max_service_rss_mb: the largest peak
   resident set (VmHWM) of any one process;
-- where the time goes: the median of each hop (simulator, vision, client, gateway) when the
-  messages carry their hops.
+- where the time goes: the median and p99 of each hop (simulator, vision, client, gateway)
+  when the messages carry their hops; and, after the run, the path's own work per frame, stage
+  by stage (CPU time on one thread: waiting for a core does not count, so other work on a shared
+  machine inflates it far less than the latencies: `path_cpu_ms`, its sum, in the JSON; `path_cpu_ms()`).
 
     .venv/bin/python bench/e2e.py [--seconds 60] [--root DIR] [--label NAME]
 
@@ -252,6 +254,61 @@ def hop_breakdown(worlds, writes, q: float = 50) -> dict[str, float | None]:
     }
 
 
+PATH_STAGES = ("sim_render", "sim_jpeg", "frame_codec", "vision_decode", "vision_pipeline", "world_codec")
+
+
+def path_cpu_ms(seconds: float = 4.0, seed: int = 3) -> dict[str, float]:
+    """The work of the path itself, CPU milliseconds per frame on one thread (time.thread_time:
+    waiting for a core does not count, but work beside it on the machine still slows it through
+    the caches, by 40 % on this shared 2-core host at load 17): each stage as the deployment runs it, with
+    its defaults (the simulator's renderer and JPEG quality, vision's decode scale, calibration
+    and pipeline), over `seconds` of simulated play at 30 fps (four robots roaming and chasing:
+    vision tracks them as it does live). Their sum is the least capture -> world can take on
+    an idle machine, before the transfers between processes and their wake-ups. Medians."""
+    import cv2
+
+    from schemas import codec
+    from schemas.messages import CameraFrame, WorldState
+    from services.sim.render import RenderOptions, Renderer
+    from services.sim.scenes import Role, play_sequence
+    from services.sim.service import ServiceOptions
+    from services.vision.__main__ import build
+    from services.vision.sources import decode_frame
+    from venus.pitch import BUNDLED, load_pitch
+
+    opts = ServiceOptions()
+    pitch = load_pitch(opts.pitch)
+    renderer = Renderer(pitch, options=RenderOptions(seed=opts.seed + 7))
+    rng = np.random.default_rng(seed)
+    truths = play_sequence(seed, seconds, {"yellow-green": Role("chase"), "blue-pink": Role("chase")}, pitch=pitch)
+    vision = build(argparse.Namespace(calibration=str(BUNDLED), pitch=opts.pitch, our_robot="yellow-green",
+                                      camera_id=opts.camera_id, no_thresholds=False))
+    scale = 2  # services.vision's --decode-scale default
+    cpu: dict[str, list[float]] = {k: [] for k in PATH_STAGES}
+    clock = time.thread_time_ns
+    for i, truth in enumerate(truths):
+        t0 = clock()
+        image = renderer.render(truth, rng).image
+        t1 = clock()
+        data = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, opts.jpeg_quality])[1].tobytes()
+        t2 = clock()
+        msg = codec.decode(codec.encode(CameraFrame(stamp_ns=i + 1, camera_id=opts.camera_id, seq=i,
+                                                    width_px=image.shape[1], height_px=image.shape[0],
+                                                    encoding="jpeg", data=data)), CameraFrame)
+        t3 = clock()
+        frame = decode_frame(msg, scale)
+        t4 = clock()
+        world = vision.process(frame, int(truth.sim_time_s * 1e9) + 1, scale)
+        t5 = clock()
+        codec.decode(codec.encode(world), WorldState)
+        t6 = clock()
+        for k, a, b in zip(PATH_STAGES, (t0, t1, t2, t3, t4, t5), (t1, t2, t3, t4, t5, t6)):
+            cpu[k].append((b - a) / 1e6)
+    out = {k: round(float(np.median(v[15:])), 3) for k, v in cpu.items()}  # (the first frames: tracks starting)
+    out["sum"] = round(sum(out[k] for k in PATH_STAGES), 3)
+    return out
+
+
 def measure(args: argparse.Namespace, watch=None, done=None) -> dict:
     """One run. `watch(node)`, if given, subscribes what else a caller wants on the bench's own
     session (bench/match.py: the referee); `done()`, if given, closes the window early when true."""
@@ -417,6 +474,9 @@ def main(argv: list[str] | None = None) -> int:
                          "instance (services.strategy of --root, its CPU counted as the client's), or none "
                          "(a compose file whose own strategies drive it, e.g. compose/match.yaml)")
     ap.add_argument("--fps", type=float, default=30.0, help="the simulator's camera rate (default 30)")
+    ap.add_argument("--no-path-cpu", dest="path_cpu", action="store_false",
+                    help="skip the path's own CPU per frame, stage by stage (measured after the run, in this "
+                         "process: a few seconds; only for the deployment of this checkout)")
     ap.add_argument("--client", dest="run_client", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--record", help=argparse.SUPPRESS)  # the client: where its world arrivals go
     ap.add_argument("--no-commands", dest="commands", action="store_false", help=argparse.SUPPRESS)
@@ -426,7 +486,14 @@ def main(argv: list[str] | None = None) -> int:
         return run_client(args)
     r = measure(args)
     report(r)
-    print(json.dumps({k: v for k, v in summary(r).items()}))
+    out = summary(r)
+    if args.path_cpu and Path(args.root).resolve() == ROOT:
+        stages = path_cpu_ms(4.0)
+        print("the path's own work per frame (CPU ms on one thread, waits for a core not counted; medians): "
+              + ", ".join(f"{k} {stages[k]}" for k in PATH_STAGES)
+              + f"; {stages['sum']} in all: the least capture -> world takes here before the hops between processes")
+        out["path_cpu_ms"] = stages["sum"]
+    print(json.dumps(out))
     return 0
 
 

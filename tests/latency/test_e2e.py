@@ -21,7 +21,8 @@ def test_every_hop_from_the_capture_to_the_serial_write_is_stamped_in_order():
         seconds=4.0, warmup=1.0, root=str(ROOT), label="test", compose="compose/sim.yaml", robot="yellow-green",
         driver="client", fps=30.0)
     r = e2e.measure(args)
-    assert r["boards"] == 4 and r["worlds"] >= 60, (r["boards"], r["worlds"])
+    # (30 Hz for 4 s on a quiet machine; at load 17 the world came at 15 Hz: the rate is the bench's)
+    assert r["boards"] == 4 and r["worlds"] >= 20, (r["boards"], r["worlds"])
     assert r["writes_seen"] >= 3, r["writes_seen"]
     for h in r["writes"]:
         stamps = [getattr(h, name) for name in ORDER]

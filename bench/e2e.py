@@ -264,7 +264,9 @@ def path_cpu_ms(seconds: float = 4.0, seed: int = 3) -> dict[str, float]:
     its defaults (the simulator's renderer and JPEG quality, vision's decode scale, calibration
     and pipeline), over `seconds` of simulated play at 30 fps (four robots roaming and chasing:
     vision tracks them as it does live). Their sum is the least capture -> world can take on
-    an idle machine, before the transfers between processes and their wake-ups. Medians."""
+    an idle machine, before the transfers between processes and their wake-ups. Medians;
+    `vision_after` (the work vision does after publishing, for later frames: not in the sum)
+    a mean."""
     import cv2
 
     from schemas import codec
@@ -302,9 +304,12 @@ def path_cpu_ms(seconds: float = 4.0, seed: int = 3) -> dict[str, float]:
         t5 = clock()
         codec.decode(codec.encode(world), WorldState)
         t6 = clock()
-        for k, a, b in zip(PATH_STAGES, (t0, t1, t2, t3, t4, t5), (t1, t2, t3, t4, t5, t6)):
-            cpu[k].append((b - a) / 1e6)
+        vision.settle()  # (as the service does once the world is out: for later frames only)
+        t7 = clock()
+        for k, a, b in zip(PATH_STAGES + ("vision_after",), (t0, t1, t2, t3, t4, t5, t6), (t1, t2, t3, t4, t5, t6, t7)):
+            cpu.setdefault(k, []).append((b - a) / 1e6)
     out = {k: round(float(np.median(v[15:])), 3) for k, v in cpu.items()}  # (the first frames: tracks starting)
+    out["vision_after"] = round(float(np.mean(cpu["vision_after"][15:])), 3)  # (every few frames: the mean)
     out["sum"] = round(sum(out[k] for k in PATH_STAGES), 3)
     return out
 
@@ -491,7 +496,8 @@ def main(argv: list[str] | None = None) -> int:
         stages = path_cpu_ms(4.0)
         print("the path's own work per frame (CPU ms on one thread, waits for a core not counted; medians): "
               + ", ".join(f"{k} {stages[k]}" for k in PATH_STAGES)
-              + f"; {stages['sum']} in all: the least capture -> world takes here before the hops between processes")
+              + f"; {stages['sum']} in all: the least capture -> world takes here before the hops between "
+              f"processes (and after publishing, vision's work for later frames: {stages['vision_after']})")
         out["path_cpu_ms"] = stages["sum"]
     print(json.dumps(out))
     return 0

@@ -274,12 +274,15 @@ def run_service(args: argparse.Namespace) -> int:
                     worker.submit(whole, vision.config.pitch.for_resolution(whole.shape[1], whole.shape[0]),
                                   auto.generation)
             world = vision.process(frame, stamp, scale)
-            if state["auto"] and auto.after(vision, frame) and auto.adapter.updates % 10 == 1:
-                state["changed"] = True  # adapted: published now and then
             hops.world_published_ns = now_ns()
             world.hops = hops
             world_pub.put(world)
             node.counters.add("frames.processed")
+            # what is for the next frames only, after the world is out: the robots' looks, the
+            # colours' adaptation
+            vision.settle()
+            if state["auto"] and auto.after(vision, frame) and auto.adapter.updates % 10 == 1:
+                state["changed"] = True  # adapted: published now and then
             if state["changed"]:
                 cal_pub.put(calibration_message(vision, state["auto"], state["source"]))
                 state["changed"] = False

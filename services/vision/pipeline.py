@@ -2,6 +2,7 @@
 
     vision = Vision(VisionConfig.from_pitch(load_pitch(0)))
     world = vision.process(frame_bgr, stamp_ns)
+    vision.settle()   # optional: the bookkeeping for later frames, after the world is out
 
 Positions are pitch metres, always from undistorted spot centres cut with the plane of the
 plate (robots) or of the ball's centre; `px`/`py` are the raw image's pixels. Velocities come
@@ -87,6 +88,7 @@ class Vision:
         self._pitch_for: tuple[int, int] = tuple(config.pitch.camera.size)
         self._pitch = config.pitch
         self._region: tuple | None = None
+        self._later: list[tuple] = []  # work for later frames only (`settle`)
 
     # -- settings
     def set_thresholds(self, thresholds: Thresholds) -> None:
@@ -156,6 +158,7 @@ class Vision:
         """One frame's world state. `pixel_scale`: the frame is the camera's image shrunk by this
         (a JPEG decoded at half size: 2), so `px`/`py` are given in the camera's own pixels."""
         stamp_ns = now_ns() if stamp_ns is None else stamp_ns
+        self.settle()
         pitch = self.pitch_for(frame)
         spots = self.finder.find(frame, self._region_for(pitch))
         # every spot undistorted at once, each cut with its own plane (plates, or the ball's centre)
@@ -176,6 +179,15 @@ class Vision:
         b = self.ball
         self.last = FrameResult(spots, fits, world, (b.px, b.py) if b.visible and not b.imaginary else None)
         return world
+
+    def settle(self) -> None:
+        """What the last frame left for later frames only (how each well-seen robot's spots looked,
+        for finding it when it is seen badly), done now if not yet: the service calls this once
+        the world state is published, so it is off the frame's latency; otherwise the next
+        `process` does it first. Either way every frame's world state is the same."""
+        later, self._later = self._later, []
+        for args in later:
+            self._remember_looks(*args)
 
     def _robots(self, frame: np.ndarray, spots: Spots, metres: np.ndarray, pitch: Pitch, stamp_ns: int):
         """Robots from the frame's spots: first each recently seen robot from the spots around
@@ -248,7 +260,7 @@ class Vision:
             r.px, r.py = float(pix_of[ident][0]), float(pix_of[ident][1])
             r.visible, r.ghost = True, lifted
             if sample and len(f.spots) >= 3 and f.cost < 4.0 * len(f.spots) and 0.8 < f.spacing < 1.25:
-                self._remember_looks(frame, spots, f, tr)
+                self._later.append((frame, spots, f, tr))  # (read from the next frame on: `settle`)
         for ident, r in self.robots.items():
             if ident in fits:
                 continue

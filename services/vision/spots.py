@@ -123,6 +123,7 @@ class SpotFinder:
         self.scale = scale
         self.max_per_colour = max_per_colour
         self.contrast = contrast
+        self._buffers: tuple | None = None  # (blurred, hsv, planes) of the last frame's size
         self.set_thresholds(thresholds)
 
     def set_thresholds(self, thresholds: Thresholds) -> None:
@@ -205,7 +206,7 @@ class SpotFinder:
     def _find_whole(self, frame_bgr: np.ndarray, region: "Region | None", area_k: float) -> Spots:
         """Small frames (a JPEG decoded at half size, say): one pass at full resolution, the
         blobs measured where they are found."""
-        planes = cv2.split(cv2.cvtColor(cv2.GaussianBlur(frame_bgr, (3, 3), 0), cv2.COLOR_BGR2HSV))
+        planes = self._hsv_planes(frame_bgr)
         bits, _ = self._classify(planes, CONTRAST_RING_PX * np.sqrt(area_k), region, 1)
         cols: list = []
         xs: list = []
@@ -219,6 +220,20 @@ class SpotFinder:
             lo_a = self.min_area[name] * area_k
             _contour_blobs(mask, lo_a, lo_a * MAX_AREA_FACTOR, COLOUR_INDEX[name], 0, 0, cols, xs, ys, areas)
         return _found(cols, xs, ys, areas, region, self.max_per_colour)
+
+    def _hsv_planes(self, frame_bgr: np.ndarray) -> list[np.ndarray]:
+        """The frame blurred (3x3), in HSV, split into its planes: into buffers kept from frame to
+        frame (the same values; fresh arrays each frame cost a third more, in page faults).
+        They are overwritten by the next frame: nothing found keeps them."""
+        shape = frame_bgr.shape
+        if self._buffers is None or self._buffers[0].shape != shape:
+            self._buffers = (np.empty(shape, np.uint8), np.empty(shape, np.uint8),
+                             [np.empty(shape[:2], np.uint8) for _ in range(shape[2])])
+        blurred, hsv, planes = self._buffers
+        cv2.GaussianBlur(frame_bgr, (3, 3), 0, dst=blurred)
+        cv2.cvtColor(blurred, cv2.COLOR_BGR2HSV, dst=hsv)
+        cv2.split(hsv, planes)
+        return planes
 
     def _measure(self, hsv: np.ndarray, name: str, x0: int, y0: int, area_k: float,
                  cols: list, xs: list, ys: list, areas: list, bright: np.ndarray | None = None) -> None:

@@ -16,8 +16,8 @@ gateways' status comes at 50 Hz (VENUS_STATUS_HZ) so the stop is timed to 20 ms.
 - cutting yellow's link (its veth down) stops yellow's robots within 300 ms (blue plays on);
   restoring it gives them back to their strategies within 2 s, and no command issued during the
   cut reaches a board;
-- a killed service is restarted by its launcher and the others run on; a hung one (SIGSTOP:
-  its heartbeat stops, the process is still there) is restarted too.
+- a killed service (a strategy, the lab router itself) is restarted by its launcher and the others
+  run on; a hung one (SIGSTOP: its heartbeat stops, the process is still there) is restarted too.
 """
 from __future__ import annotations
 
@@ -337,6 +337,17 @@ def test_a_killed_and_a_hung_service_are_restarted(lab):
     # the others ran on: every other process of every machine is the one there before
     for machine, pids in before.items():
         gone = [cmd for pid, cmd in pids.items() if pid != victim and pid not in lab.children(machine)]
+        assert not gone, (machine, gone)
+    # even the lab router: its launcher starts it again, every session logs in again, play resumes
+    router = lab.pid_of("camera", "services.router")
+    mark = cam.mark()
+    kill_ns = time.time_ns()
+    os.kill(router, signal.SIGKILL)
+    for robot in ROBOTS:   # on a command sent after the router died
+        cam.wait(lambda e, r=robot: e["k"] == "status" and e["robot"] == r and e["src"] == f"strategy-{r}"
+                 and e["sent"] > kill_ns, 90, mark, what=f"{robot} under its strategy after the router's restart")
+    for machine, pids in before.items():
+        gone = [cmd for pid, cmd in pids.items() if pid not in (victim, router) and pid not in lab.children(machine)]
         assert not gone, (machine, gone)
     # vision hangs (SIGSTOP): its heartbeat stops, the camera PC's launcher kills and restarts it
     hung = lab.pid_of("camera", "services.vision")

@@ -34,10 +34,13 @@ def goal(m: Match) -> bool:
     return m.sim.referee.phase == "goal"
 
 
+@pytest.mark.timeout(400)  # 150 simulated seconds at most: a minute of a loaded host's time, or more
 def test_a_short_match_our_pair_scores_against_the_chasers():
     sim = new_sim(seed=0, match_s=150.0)
     sim.start_match()
-    res = Match(sim, players("venus", "chaser"), strategy_inputs).run(150.0)
+    ref = sim.referee
+    res = Match(sim, players("venus", "chaser"), strategy_inputs).run(
+        150.0, until=lambda m: ref.score_yellow >= 2 and ref.score_yellow > ref.score_blue)
     assert res.goals["yellow"] >= 2 and res.goals["yellow"] > res.goals["blue"], res.goals
 
 

@@ -71,7 +71,10 @@ class StrategyConfig:
     kick_speed_mps: float = 1.1
     kick_range_m: float = 1.0  # shoot from no further than this from the goal
     aim_tolerance_deg: float = 6.0
-    hold_shoot_s: float = 2.0  # holding the ball this long without a safe shot: shoot anyway
+    # holding the ball this long without a safe shot: a riskier one (twice as long: any kick; by our
+    # own goal three times as long). Long: a held ball is carried to a shot, and a shot from afar only
+    # gives the ball away (services/strategy/README.md, Figures)
+    hold_shoot_s: float = 10.0
     fields: FieldParams = field(default_factory=FieldParams)
 
     def __post_init__(self) -> None:

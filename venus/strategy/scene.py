@@ -147,9 +147,10 @@ def facts(scene: Scene, cfg: StrategyConfig, mate_fetching: bool = False, hold_s
     me, mate = scene.me, scene.mate
     venus_has, mate_has, enemy_has = possession(scene, cfg)
     defenders = scene.enemy_points
-    # held this long with no shot: take a riskier one, from further (never by our own goal)
+    # held this long with no shot: take a riskier one, from further
     by_own_goal = abs(me.x - scene.own_goal[0]) < 0.7 and abs(me.y) < 0.6
-    pressed = hold_s > cfg.hold_shoot_s and not by_own_goal
+    # by our goal only once pinned there for long: a clearance upfield beats losing the ball there
+    pressed = hold_s > (3 * cfg.hold_shoot_s if by_own_goal else cfg.hold_shoot_s)
     angle = math.radians(cfg.safe_kick_deg) * (0.5 if pressed else 1.0)
     goal_safe, aim = False, scene.their_goal
     in_front = abs(me.y) <= scene.geometry.goal_half + 0.3  # a shot at a fair angle
@@ -159,7 +160,7 @@ def facts(scene: Scene, cfg: StrategyConfig, mate_fetching: bool = False, hold_s
             if pr.is_safe_kick(me.xy, point, defenders, angle, KICK_CLEARANCE_M):
                 goal_safe, aim = True, point
                 break
-        if hold_s > 2 * cfg.hold_shoot_s:  # pinned (and not by our goal): any kick beats none
+        if hold_s > 2 * cfg.hold_shoot_s:  # pinned: any kick beats none
             goal_safe = True
     pass_angle = math.radians(cfg.safe_pass_deg)
     pass_safe = venus_has and mate is not None and pr.is_safe_kick(me.xy, mate.xy, defenders, pass_angle, KICK_CLEARANCE_M) \

@@ -171,9 +171,12 @@ class MotionCommand(Message, kw_only=True):
     the gateway's deadman (250 ms), so a source sends it again at 10 Hz or more. Beyond what the
     robot can do, the motion is scaled down keeping its direction and RobotStatus says
     `saturated`. `stop` holds the robot still for the lease. The primitive moves (`move_cm`,
-    `rotate_deg`, `kick`) and `grabber` run once per (source, seq) and keep the lease they ask
-    for. `release` (or `lease_ms` 0) hands control back at once; RobotStatus.released acknowledges
-    it. Refused commands are counted by reason in RobotStatus.refused.
+    `rotate_deg`, `kick`) and `grabber` start once per (source, seq) and run to their end unless
+    a rule of schemas/README.md "Primitives" cancels them (a grabber move: only a newer grabber
+    command or kick, or an e-stop; a velocity or a stop after it leave it running);
+    RobotStatus.primitives says how each ended. `release` (or `lease_ms` 0) hands control back
+    at once; RobotStatus.released acknowledges it. Refused commands are counted by reason in
+    RobotStatus.refused.
     """
 
     schema_version: doc(int, "2: source is required, direction is -pi..pi, release and lease_ms 0 added") = 2
@@ -190,7 +193,9 @@ class MotionCommand(Message, kw_only=True):
                           "(wrap with math.remainder(angle, math.tau))", ge=-math.pi, le=math.pi) = 0.0
     speed: doc(float, "speed of travel over the pitch, m/s (0: turn on the spot)", ge=0.0, le=5.0) = 0.0
     turn_rate: doc(float, "turn rate, rad/s, anticlockwise positive", ge=-50.0, le=50.0) = 0.0
-    grabber: doc(Grabber, "open or close the grabber (a timed run of motor 4), once per seq") = "none"
+    grabber: doc(Grabber, "open or close the grabber: a timed run of motor 4 (600 ms by default), once per "
+                          "seq; it runs to its end whatever velocity or stop follows, and only a newer grabber "
+                          "command, a kick or an e-stop cuts it short (RobotStatus.primitives)") = "none"
     kick: doc(Kick, "the spin kick: open the grabber and spin about 200 encoder units this way, once per seq") = "none"
     move_cm: doc(float, "drive straight forward (negative: back) this far, centimetres, on the encoders, once "
                         "per seq", ge=-500.0, le=500.0) = 0.0
@@ -202,6 +207,31 @@ class MotionCommand(Message, kw_only=True):
 
 
 MOTOR_NAMES = ("back_right", "back_left", "front_left", "front_right", "grabber", "unused")
+
+PrimitiveKind = Literal["move_cm", "rotate_deg", "kick", "grabber"]
+PrimitivePart = Literal["drive", "grabber"]
+PrimitiveState = Literal["running", "done", "cancelled"]
+GrabberState = Literal["unknown", "open", "closed", "opening", "closing"]
+
+
+class PrimitiveStatus(Struct, kw_only=True, omit_defaults=False):
+    """One part of a primitive the gateway accepted, and what became of it (RobotStatus.primitives).
+
+    A command's primitive has up to two parts, each on its own motors: `drive` (motors 0..3: a
+    move_cm, rotate_deg or the kick's spin, on the encoders) and `grabber` (motor 4: a grabber
+    command, or the kick's opening, timed). Once accepted a part runs to its end, unless one of
+    the rules of schemas/README.md "Primitives" cancels it; `why` says which."""
+
+    kind: doc(PrimitiveKind, "what the command asked: move_cm, rotate_deg, kick or grabber") = "grabber"
+    part: doc(PrimitivePart, "drive (motors 0..3, on the encoders) or grabber (motor 4, timed)") = "grabber"
+    source: doc(str, "the command's source") = ""
+    seq: doc(NonNeg, "the command's seq") = 0
+    action: doc(str, "what this part does, e.g. 'close', 'open', 'forward 30 cm', 'rotate -90 deg', "
+                     "'spin anticlockwise'") = ""
+    state: doc(PrimitiveState, "running; done: it ran to its end; cancelled: a rule stopped it (why)") = "running"
+    why: doc(str, "how it ended, in words (empty while running)") = ""
+    started_ns: doc(NonNeg, "when the gateway accepted it, UNIX nanoseconds") = 0
+    ended_ns: doc(NonNeg, "when it ended, UNIX nanoseconds (0 while running)") = 0
 
 
 class RobotStatus(Message, kw_only=True):
@@ -243,6 +273,12 @@ class RobotStatus(Message, kw_only=True):
     clock_warning: doc(str, "the lab's clocks disagree with this gateway's by more than the freshness bound "
                             "(measured from the samples' Zenoh timestamps), or a source's every command "
                             "arrives older than it: who, by how much and what to do; empty when all is well") = ""
+    primitives: doc(list[PrimitiveStatus], "the primitive parts running now and the last ones that ended (8 "
+                                           "at most), oldest first: did my grabber command (source, seq) run "
+                                           "to its end, and if not, what cancelled it") = field(default_factory=list)
+    grabber: doc(GrabberState, "the grabber as the gateway knows it: open / closed after a complete timed run, "
+                               "opening / closing while one runs, unknown before the first and after one was "
+                               "cut short (e-stop, board reset)") = "unknown"
 
 
 class StrategyStatus(Message, kw_only=True):
@@ -328,6 +364,8 @@ class Referee(Message, kw_only=True):
                               "at x = -length_m/2") = "right"
     blue_attacks: doc(Side, "the goal blue scores in (the other one)") = "left"
     pitch: doc(Pitch, "the pitch's geometry in metres") = field(default_factory=Pitch)
+    resumes: doc(NonNeg, "times the match was taken back up after its simulator restarted (score, clock and "
+                         "kick-off kept, play going on from a kick-off); 0: never interrupted") = 0
 
 
 class Heartbeat(Message, kw_only=True):

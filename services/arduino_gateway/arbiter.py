@@ -78,6 +78,13 @@ class Arbiter:
         src.ended = why
         return True
 
+    def hold(self, name: str, until: float) -> None:
+        """Keep `name`'s lease live until at least `until` (its primitive still runs), unless
+        its lease was ended on purpose (a release, valid false, its process gone)."""
+        src = self.sources.get(name)
+        if src is not None and not src.ended and src.expires < until:
+            src.expires = until
+
     def gone(self, sender: str, now: float) -> list[str]:
         """The process behind `sender` went away: every source it spoke for loses control now.
         Returns their names."""

@@ -26,12 +26,15 @@ from services.arduino_gateway.arbiter import Arbiter, is_primitive
 from services.arduino_gateway.freshness import DEFAULT_MAX_AGE_S, Freshness
 from services.arduino_gateway.link import Link, Request
 from services.arduino_gateway.protocol import ProtocolError
+from services.arduino_gateway.running import Book, GrabberMove
 from venus.drive import DriveSpec
 from venus.holonomic import Mix
 from venus.logs import RateLimitedLog
 
 log = RateLimitedLog(logging.getLogger("venus.arduino_gateway"))
-IDLE_POLL_S = 0.05  # how often a running primitive is asked whether it has finished (I)
+IDLE_POLL_S = 0.05  # how often a running drive primitive is asked whether it has finished (Y)
+GRAB_POLL_S = 0.01  # ... while a grabber move runs beside it (its stop-all stops the grabber too)
+HOLD_S = 0.1  # a source's lease is kept at least this far ahead while its drive primitive runs
 GONE_MEMORY_S = 60.0  # a vanished sender's later commands are refused for this long
 
 
@@ -109,6 +112,12 @@ class Gateway:
         self._now = 0.0
         self._fed = 0.0  # when the core last sent the board a line
         self._estops_done: set[tuple[str, int]] = set()  # e-stops (source, seq) the board acked
+        # the accepted primitives (RobotStatus.primitives) and the grabber's timed move
+        self.book = Book()
+        self.grab: GrabberMove | None = None
+        self.grabber = "unknown"  # RobotStatus.grabber
+        self._prim_motor = 0  # the drive motor Y asks about while an R runs
+        self._drive_seen = 0.0  # when the board last said that R still ran
 
     # -- input
     def offer(self, cmd: MotionCommand, now: float, arrival: Arrival | None = None) -> str | None:
@@ -190,6 +199,7 @@ class Gateway:
         if not self.link.up:
             self._drive_pending = False
             self._ball_pending = False
+            self._cut("the link went down")
             if self.link.detected != "original":
                 # Venus firmware: out of reach, its own watchdog stops every motion
                 self.powers = [0] * len(self.powers)
@@ -198,6 +208,8 @@ class Gateway:
             return
         if self.link.generation != self._generation:
             self._link_came_up()
+        if "drive" in self.book.running:  # a drive primitive keeps its source in control to its end
+            self.arbiter.hold(self._prim_owner, now + HOLD_S)
         decision = self.arbiter.decide(now)
         self.reason = decision.reason
         src = decision.source
@@ -209,30 +221,76 @@ class Gateway:
         for s in self.arbiter.sources.values():  # primitives of sources not in control are dropped
             if s is not src and is_primitive(s.cmd):
                 self._done_keys.add((s.name, s.cmd.seq))
-        self._drive(src.cmd if src else None, now)
+        self._drive(src.cmd if src else None, now, decision.reason)
+        self._tend_grabber(now)
         self._poll_ball(now)
         self._keep_fed(now)
         if len(self._done_keys) > 10_000:
             self._done_keys.clear()
 
-    def _drive(self, cmd: MotionCommand | None, now: float) -> None:
+    def _drive(self, cmd: MotionCommand | None, now: float, reason: str = "") -> None:
+        """The command in control (None: nobody) -> what the board should do.
+
+        Primitives (schemas/README.md "Primitives"): a (source, seq) not seen before starts its
+        parts; a running drive primitive is cancelled by a newer drive primitive, a velocity or a
+        stop from the source in control, another source taking control, or its source's lease
+        ending early (release, valid false, its process gone); a grabber move only by an e-stop
+        or a newer grabber command (a kick opens). Both end with a board reset or a lost link."""
         if cmd is not None and cmd.stop and cmd.priority >= PRIORITY_ESTOP:
             self.mix = None
+            self._cut(f"e-stop from {cmd.source}")
             return self._estop(cmd)
-        if cmd is None or cmd.stop:
-            self.mix = None
-            return self._want_stop()
-        key = (cmd.source, cmd.seq)
-        if is_primitive(cmd) and key not in self._done_keys:
+        key = (cmd.source, cmd.seq) if cmd is not None else None
+        fresh = cmd is not None and is_primitive(cmd) and key not in self._done_keys
+        if fresh:
             self._done_keys.add(key)
+        if fresh and cmd.kick != "none":
+            self._start_grabber(cmd)  # the kick: open, then spin (the next line, ~3.5 ms later)
+        self._drive_part(cmd, fresh, now, reason)
+        if fresh and cmd.grabber != "none" and cmd.kick == "none":
+            self._start_grabber(cmd)  # after the drive's line: a stop (S) in it must not cut this
+
+    def _drive_part(self, cmd: MotionCommand | None, fresh: bool, now: float, reason: str) -> None:
+        running = self.book.running.get("drive")
+        if cmd is None:
+            self.mix = None
+            if running is not None:
+                self._end_drive(f"{reason}")
+            return self._want_stop()
+        by = f"{cmd.source} (seq {cmd.seq})"
+        if running is not None and running.source != cmd.source:
+            self._end_drive(f"{cmd.source} took control")
+            running = None
+        if cmd.stop:
+            self.mix = None
+            if running is not None:
+                self._end_drive(f"a stop from {by}")
+            return self._want_stop()
+        if fresh and (cmd.move_cm or cmd.rotate_deg or cmd.kick != "none"):
+            if running is not None:
+                self._end_drive(f"replaced by a newer primitive from {by}")
+            self.mix = None
             return self._run_primitive(cmd, now)
         if cmd.speed > 0 or cmd.turn_rate != 0:
+            if running is not None:
+                self._end_drive(f"a velocity command from {by}")
             self.mix = prim.velocity(self.drive, cmd.direction, cmd.speed, cmd.turn_rate)
             return self._want_velocity(self.mix.powers, now)
         self.mix = None
-        if self._mode == "primitive" and self._prim_owner == cmd.source:
-            return self._poll_idle(now)
+        if running is not None and self._mode == "primitive":
+            return self._poll_idle(now)  # no motion asked: the primitive runs on
         self._want_stop()
+
+    def _end_drive(self, why: str, state: str = "cancelled") -> None:
+        self.book.end("drive", state, why)
+
+    def _cut(self, why: str) -> None:
+        """Whatever runs is over (e-stop, board reset, lost link): every part is cancelled."""
+        if self.book.running:
+            self.book.cancel_all(why)
+        if self.grab is not None:
+            self.grab = None
+            self.grabber = "unknown"
 
     def _estop(self, cmd: MotionCommand) -> None:
         """An e-stop always writes S to the board, whatever the core believes is running (a
@@ -276,36 +334,86 @@ class Gateway:
         self._submit(prim.run_forever(powers), drive=True)
 
     def _run_primitive(self, cmd: MotionCommand, now: float) -> None:
-        drive: list[prim.Cmd] = []
+        """A drive primitive: one R, which the board ends by itself (and stops every motor)."""
         if cmd.move_cm:
-            drive = prim.move_cm(self.cal, cmd.move_cm)
+            kind, drive = "move_cm", prim.move_cm(self.cal, cmd.move_cm)
+            action = f"{'forward' if cmd.move_cm > 0 else 'back'} {abs(cmd.move_cm):g} cm"
         elif cmd.rotate_deg:
-            drive = prim.rotate_deg(self.cal, cmd.rotate_deg)
-        elif cmd.kick != "none":
-            drive = prim.kick(self.cal, cmd.kick)
-        if cmd.grabber != "none":
-            self._submit(prim.grabber(self.cal, cmd.grabber), drive=False)
-        if drive:
-            self._mode = "primitive"
-            self._prim_owner = cmd.source
-            self._sent_powers = None
-            self._next_idle_poll = now + IDLE_POLL_S
-            self._submit(drive, drive=True)
+            kind, drive, action = "rotate_deg", prim.rotate_deg(self.cal, cmd.rotate_deg), f"rotate {cmd.rotate_deg:+g} deg"
+        else:
+            kind, drive, action = "kick", prim.kick_spin(self.cal, cmd.kick), f"spin {cmd.kick}"
+        self.book.start("drive", kind, cmd.source, cmd.seq, action)
+        if not drive:  # too small to move at all
+            return self._end_drive("nothing to do (below the calibration's smallest move)", "done")
+        self._mode = "primitive"
+        self._prim_owner = cmd.source
+        params = drive[0][1]
+        self._prim_motor = next((m for m, p in zip(params[1::2], params[2::2]) if p), params[1])
+        self._sent_powers = None
+        self._drive_seen = now
+        self._next_idle_poll = now + IDLE_POLL_S
+        self._submit(drive, drive=True)
+
+    def _start_grabber(self, cmd: MotionCommand) -> None:
+        """A grabber move (or a kick's opening): it replaces the one running, if any."""
+        action = "open" if cmd.kick != "none" else cmd.grabber
+        kind = "kick" if cmd.kick != "none" else "grabber"
+        if self.grab is not None:
+            self.book.end("grabber", "cancelled", f"replaced by a newer grabber command from {cmd.source} (seq {cmd.seq})")
+        self.book.start("grabber", kind, cmd.source, cmd.seq, action)
+        (letter, params), = prim.grabber(self.cal, action)
+        self.grab = GrabberMove(action, params[2], params[0] / 1000.0)
+        self.grabber = "opening" if action == "open" else "closing"
+        self._send_grabber(self.grab, params[0])
+
+    def _send_grabber(self, move: GrabberMove, ms: int) -> None:
+        move.pending = True
+
+        def done(result: str | None) -> None:
+            if self.grab is not move:
+                return  # replaced or cut meanwhile
+            if result == "done":
+                move.powered(self._now)
+            else:
+                self.grab, self.grabber = None, "unknown"
+                self.book.end("grabber", "cancelled", "the board did not take it")
+
+        self._submit([("M", (ms, self.link.spec.grabber_motor, move.power))], drive=False, then=done)
+
+    def _tend_grabber(self, now: float) -> None:
+        """A grabber move ends when it has had its time; after the board stopped every motor
+        under it (a stop's S, an R's end) the rest of its time is sent again."""
+        g = self.grab
+        if g is None or g.pending:
+            return
+        if g.finished(now):
+            self.grab = None
+            self.grabber = "open" if g.action == "open" else "closed"
+            self.book.end("grabber", "done", f"ran its {g.total_s * 1000:.0f} ms")
+        elif g.resume:
+            self._send_grabber(g, max(1, int(round(g.remaining(now) * 1000))))
 
     def _poll_idle(self, now: float) -> None:
+        """Ask whether the R has ended (Y on one of its motors: an I would wait for the grabber)."""
         if self._drive_pending or now < self._next_idle_poll:
             return
-        self._next_idle_poll = now + IDLE_POLL_S
+        self._next_idle_poll = now + (GRAB_POLL_S if self.grab is not None else IDLE_POLL_S)
 
         def done(result: str | None) -> None:
             self._drive_pending = False
-            if result == "done" and self._mode == "primitive":
+            if self._mode != "primitive":
+                return
+            if result == "no":
+                self._drive_seen = self._now
+            elif result == "done":  # the board's stop-all ended the R, and stopped every motor
                 self._mode = "stopped"
-                for m in self.link.spec.drive_motors:
-                    self.powers[m] = 0
+                self.powers[:] = [0] * len(self.powers)
+                self._end_drive("ran to its end (the board stopped it on its encoders)", "done")
+                if self.grab is not None:
+                    self.grab.stopped(self._drive_seen)
 
         self._drive_pending = True
-        self._send(Request("I", on_done=done))
+        self._send(Request("Y", (self._prim_motor,), on_done=done))
 
     def _poll_ball(self, now: float) -> None:
         if self._ball_pending or now < self._next_ball:
@@ -364,6 +472,9 @@ class Gateway:
     def _in_force(self, letter: str, params: tuple[int, ...]) -> None:
         if letter == "S":
             self.powers = [0] * len(self.powers)
+            self._timed_until = [0.0] * len(self._timed_until)
+            if self.grab is not None:  # a plain stop: the grabber's rest goes again
+                self.grab.stopped(self._now)
             return
         head = {"V": 0, "R": 1, "M": 1}.get(letter)
         if head is None:
@@ -389,6 +500,7 @@ class Gateway:
             self._mode, self._sent_powers = "unknown", None  # restore the commanded state
         elif self._mode == "primitive":
             self._mode = "stopped"  # a move cut by a reset is not resumed
+        self._cut("the board reset (or the link came up again) before it ended")
         self._next_ball = 0.0
 
     # -- output
@@ -410,7 +522,8 @@ class Gateway:
             motor_powers=list(self.powers), ball_sensor=self.ball, ball_sensor_stamp_ns=self.ball_stamp_ns,
             source_in_control=self.in_control, control_reason=self.reason, rejected_commands=rejected,
             refused=refused, released=dict(self.released), saturated=bool(self.mix and self.mix.saturated),
-            command_scale=self.mix.scale if self.mix else 1.0, clock_warning=self._clock_warning())
+            command_scale=self.mix.scale if self.mix else 1.0, clock_warning=self._clock_warning(),
+            primitives=self.book.snapshot(), grabber=self.grabber)
 
     def _clock_warning(self) -> str:
         with self._lock:

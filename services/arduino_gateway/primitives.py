@@ -123,12 +123,20 @@ def grabber(cal: Calibration, action: str) -> list[Cmd]:
     return [("M", (cal.grabber_ms, load_spec().grabber_motor, power))]
 
 
-def kick(cal: Calibration, direction: str) -> list[Cmd]:
-    """The spin kick: open the grabber, then spin ~kick_spin_units clockwise or anticlockwise."""
+def kick_spin(cal: Calibration, direction: str) -> list[Cmd]:
+    """The kick's spin: an R of kick_spin_units on the four wheels, clockwise or anticlockwise."""
     if direction == "none":
         return []
     p = abs(cal.kick_spin_power) * (1 if direction == "anticlockwise" else -1)
-    return grabber(cal, "open") + [("R", (cal.kick_spin_units, *_drive([p] * 4)))]
+    return [("R", (cal.kick_spin_units, *_drive([p] * 4)))]
+
+
+def kick(cal: Calibration, direction: str) -> list[Cmd]:
+    """The spin kick (MotionCommand.kick): the grabber opens and the robot spins at once, so the
+    ball leaves the mouth with the spin's speed (the core sends the two as separate parts)."""
+    if direction == "none":
+        return []
+    return grabber(cal, "open") + kick_spin(cal, direction)
 
 
 def stop() -> list[Cmd]:

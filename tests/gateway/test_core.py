@@ -76,7 +76,10 @@ def test_primitives_run_once_per_seq():
     for _ in range(5):
         gw.offer(MotionCommand(source="strategy", seq=7, move_cm=10, grabber="open", lease_ms=2000), w.now)
         run(gw, w, 0.02)
-    assert len(lines(w, "R")) == 1 and len(lines(w, "M")) == 1
+    # the fake board's R ends at once, and its stop-all stops the grabber: the rest of the
+    # grabber's time goes again once, never the whole move a second time
+    assert len(lines(w, "R")) == 1 and [int(m.split()[3]) for m in lines(w, "M")][:1] == [600]
+    assert len(lines(w, "M")) <= 2 and gw.status().primitives[0].seq == 7
     gw.offer(MotionCommand(source="strategy", seq=8, kick="clockwise", lease_ms=2000), w.now)
     run(gw, w, 0.05)
     assert len(lines(w, "R")) == 2 and lines(w, "R")[-1].endswith(b"3 -100")

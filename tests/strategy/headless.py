@@ -6,7 +6,7 @@ simulation's clock, as fast as the host allows.
 Each robot's MotionCommands go through the real `services.arduino_gateway.core.Gateway` (its
 arbiter, leases and deadman, its calibration and `primitives`, i.e. venus/holonomic.py's
 mixing), which submits protocol requests to a `DirectLink`; the link hands them, one line at a
-time, to a `Firmware`: a stand-in for the board that does with V, R, M, S, I, A and W what
+time, to a `Firmware`: a stand-in for the board that does with V, R, M, S, I, Y, A and W what
 firmware/src does (motor modes, R's encoder goal on the sum of the four drive wheels and its
 stop-all, M's timed float, the V watchdog, the light sensor's threshold), on the simulated
 motors, encoders and light sensor. It is a stand-in, and says so: the real firmware behind a
@@ -76,6 +76,8 @@ class Firmware:
             self._stop_all()
         elif letter == "I":
             return "done" if all(m == IDLE for m in self.mode) else "no"
+        elif letter == "Y":
+            return "done" if self.mode[params[0]] == IDLE else "no"
         elif letter == "A":
             return "done" if self.sim.light_reading(self.robot) > params[0] else "no"
         elif letter == "W":

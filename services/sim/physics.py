@@ -13,6 +13,11 @@ bodies, scalar maths beats numpy's per-call overhead by a wide margin.
   a wall or between robots) stops the robot driving into it. If that robot cannot give way
   either (a wall or a pile behind it), the ball is squeezed out of it and the robots on its
   other side give way instead: the ball is never left inside a robot, even crushed into a corner.
+- A squeezed ball (touching two bodies in one step: two robots, a robot and a wall) does not
+  bounce between them: from its second body on a step's contacts are inelastic (the ball takes
+  the surface's normal speed), and it leaves no faster than the fastest surface that squeezed
+  it. (Bouncing elastically between two closing surfaces 5 ms apart, a ball pinched between
+  two robots at full power once gained ~0.1 m/s a step and shot out at 3-4 m/s.)
 - The grabber (motor 4) sits at the front. Closed, its arms are a solid box in front of the
   chassis; open, the ball can reach the chassis's front face. Closing with the ball's centre in
   the mouth holds the ball (where it was caught, drawn in to HOLD_X; a robot that runs into a
@@ -179,6 +184,9 @@ class World:
         self._goal_x, self._goal_half = f.half_length + f.goal_depth, f.goal_half
         self._pairs_key: tuple[int, ...] = ()
         self._pairs: list[tuple[Robot, Robot]] = []
+        # the bodies the ball touched this step -> their surface speed at the ball [m/s] (walls 0)
+        self._touched: dict[object, float] = {}
+        self.squeezed_steps = 0  # steps in which the ball was squeezed (touched two bodies)
 
     def robot(self, robot_id: str) -> Robot:
         for r in self.robots:
@@ -198,6 +206,8 @@ class World:
     def step(self, dt: float) -> None:
         """Advance by dt seconds (keep dt <= 10 ms; the ball is sub-stepped when fast)."""
         active = [r for r in self.robots if not r.lifted]
+        if self._touched:
+            self._touched = {}
         for r in self.robots:
             r.drive.step(dt)
         for r in active:
@@ -212,6 +222,13 @@ class World:
             for _ in range(n):
                 self._move_ball(dt / n, active)
         self._ball_pushes_back(active)
+        if len(self._touched) > 1 and b.held_by is None:  # squeezed: no faster than what squeezed it
+            self.squeezed_steps += 1
+            cap = max(self._touched.values())
+            sp = b.speed
+            if sp > cap:
+                b.vx *= cap / sp
+                b.vy *= cap / sp
         for r in active:
             r.vx, r.vy = (r.x - r._x0) / dt, (r.y - r._y0) / dt  # what the robot actually did
         self.time_s += dt
@@ -354,10 +371,12 @@ class World:
         x0, y0 = b.x, b.y
         b.x += nx * depth
         b.y += ny * depth
+        self._touch(deepest, deepest.robot_id, b.x, b.y)
         wd, wx, wy = self._ball_wall_overlap()
         if wd > 0.0:
             b.x += wx * wd
             b.y += wy * wd
+            self._touched.setdefault("wall", 0.0)
         self._contain()
         return abs(b.x - x0) + abs(b.y - y0)
 
@@ -498,6 +517,19 @@ class World:
             self._ball_robot(r)
         self._ball_walls()
 
+    def _touch(self, r: Robot | None, key: object, x: float, y: float) -> float:
+        """Note a body the ball touches this step; returns the restitution of this contact: the
+        robot's (or a wall's `e`) for the first body, 0 once it has touched another (squeezed)."""
+        touched = self._touched
+        if r is None:
+            speed = 0.0
+        else:
+            pvx, pvy = r.vx - r.omega * (y - r.y), r.vy + r.omega * (x - r.x)
+            speed = math.sqrt(pvx * pvx + pvy * pvy)
+        if touched.get(key, -1.0) < speed:
+            touched[key] = speed
+        return len(touched) > 1
+
     def _ball_robot(self, r: Robot) -> None:
         b = self.ball
         c, s = r._c, r._s
@@ -523,11 +555,13 @@ class World:
             nx, ny = c * ex - s * ey, s * ex + c * ey  # normal in the world frame
             b.x += nx * pen
             b.y += ny * pen
+            squeezed = self._touch(r, r.robot_id, b.x, b.y)
             pvx, pvy = r.vx - r.omega * (b.y - r.y), r.vy + r.omega * (b.x - r.x)  # r.point_velocity
             rel = (b.vx - pvx) * nx + (b.vy - pvy) * ny
             if rel < 0.0:
-                b.vx -= (1 + BALL_ROBOT_E) * rel * nx
-                b.vy -= (1 + BALL_ROBOT_E) * rel * ny
+                k = 1.0 if squeezed else 1.0 + BALL_ROBOT_E
+                b.vx -= k * rel * nx
+                b.vy -= k * rel * ny
                 self._clamp_ball_speed()
             dx, dy = b.x - r.x, b.y - r.y
             lx, ly = c * dx + s * dy, -s * dx + c * dy
@@ -556,10 +590,12 @@ class World:
             pen = BALL_RADIUS - d if d < BALL_RADIUS else 0.0
             b.x += nx * pen
             b.y += ny * pen
+            squeezed = self._touch(None, "wall", b.x, b.y)
             rel = b.vx * nx + b.vy * ny
             if rel < 0.0:
-                b.vx -= (1 + e) * rel * nx
-                b.vy -= (1 + e) * rel * ny
+                k = 1.0 if squeezed else 1.0 + e
+                b.vx -= k * rel * nx
+                b.vy -= k * rel * ny
         self._contain()
 
     def _inside(self, x: float, y: float) -> bool:

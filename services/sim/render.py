@@ -163,7 +163,7 @@ class Renderer:
                                                 extra=spin))
         for job in blur_jobs:
             if job is not None:
-                _motion_blur(img, *job, self.options.exposure_s)
+                _motion_blur(img, *job)
         self._noise(img, rng)
         return Frame(img, spots)
 
@@ -196,12 +196,18 @@ class Renderer:
 
     def _blur_job(self, x: float, y: float, vx: float, vy: float, height: float, radius_px: float,
                   extra: float = 0.0):
+        """(centre px, smear px, radius px) of an object at (x, y) moving at (vx, vy) [m/s]: the
+        smear is the image of the distance it moves over the exposure, projected where it is.
+        (Projecting the point a whole second ahead put a fast ball metres outside the lens
+        model's field, where its distortion folds back: smears hundreds of pixels long, the
+        wrong way, and an index past the blur kernel.)"""
+        t = self.options.exposure_s
         speed = math.hypot(vx, vy) + extra
-        if speed * self.options.exposure_s < 0.004:  # under a pixel or so: nothing to see
+        if not speed * t >= 0.004:  # under a pixel or so (or not a number): nothing to see
             return None
         if math.hypot(vx, vy) < 1e-6:
             vx, vy = extra, 0.0
-        p = self._project(np.array([[x, y], [x + vx, y + vy]]), height)
+        p = self._project(np.array([[x, y], [x + vx * t, y + vy * t]]), height)
         return p[0], p[1] - p[0], radius_px
 
     def _noise(self, img: np.ndarray, rng: np.random.Generator) -> None:
@@ -261,20 +267,23 @@ def _fill(img: np.ndarray, pts_px: np.ndarray, colour) -> None:
     cv2.fillConvexPoly(img, np.round(pts_px * k).astype(np.int32), colour, cv2.LINE_AA, _SHIFT)
 
 
-def _motion_blur(img: np.ndarray, centre, vel_px, radius: float, exposure_s: float) -> None:
-    """Smear the pixels around `centre` along `vel_px` (pixels per second) over the exposure."""
-    dx, dy = vel_px[0] * exposure_s, vel_px[1] * exposure_s
-    n = int(math.ceil(math.hypot(dx, dy)))
-    if n < 2:
+MAX_SMEAR_PX = 61  # a longer smear is drawn this long (a ball at 6 m/s smears ~18 px at 640x480)
+
+
+def _motion_blur(img: np.ndarray, centre, smear_px, radius: float) -> None:
+    """Smear the pixels around `centre` along `smear_px` (the image distance moved over the
+    exposure). The kernel is sized from the smear's length, so every tap falls inside it."""
+    dx, dy = float(smear_px[0]), float(smear_px[1])
+    length = math.hypot(dx, dy)
+    if not 2.0 <= length < math.inf or not (math.isfinite(centre[0]) and math.isfinite(centre[1])):
         return
-    n = min(n, 31)
+    if length > MAX_SMEAR_PX:
+        dx, dy, length = dx * MAX_SMEAR_PX / length, dy * MAX_SMEAR_PX / length, float(MAX_SMEAR_PX)
+    n = int(math.ceil(length / 2))  # the kernel's half size: the smear runs from -length/2 to +length/2
     size = 2 * n + 1
     kernel = np.zeros((size, size), np.float32)
-    length = math.hypot(dx, dy)
-    ux, uy = dx / length, dy / length
-    length = min(length, 2 * n)  # a smear longer than the kernel (a kicked ball) is cut to it
-    for t in np.linspace(-0.5, 0.5, 2 * n + 1):
-        kernel[int(round(n + t * length * uy)), int(round(n + t * length * ux))] += 1.0
+    for t in np.linspace(-0.5, 0.5, 2 * int(math.ceil(length)) + 1):
+        kernel[int(round(n + t * dy)), int(round(n + t * dx))] += 1.0
     kernel /= kernel.sum()
     h, w = img.shape[:2]
     r = int(radius + n + 2)

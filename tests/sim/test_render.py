@@ -172,3 +172,27 @@ def test_the_background_does_not_depend_on_its_band_height(pitch, monkeypatch):
         assert np.array_equal(getattr(whole, name), getattr(banded, name)), name
     assert whole.noise_pos.dtype == np.uint8 and whole.noise_pos.shape == (4, 120 + 48, 160, 3)
     assert 0.5 < whole.noise_pos.std() < 4 and whole.image.std() > 5
+
+
+def red_width(img: np.ndarray, row: int) -> int:
+    """Pixels of the row clearly redder than its background."""
+    px = img[row].astype(int)
+    redness = px[:, 2] - np.maximum(px[:, 0], px[:, 1])
+    return int((redness > max(0, int(np.median(redness))) + 15).sum())
+
+
+@pytest.mark.parametrize("x,y,vx,vy", [(1.0, 0.5, 3.3, 1.0), (1.1, -0.6, 6.0, 0.0), (0.9, 0.75, 4.5, -1.0), (-1.2, -0.7, -3.0, -2.0)])
+def test_a_fast_ball_near_the_edge_is_smeared_by_what_it_moves_over_the_exposure(x, y, vx, vy, pitch):
+    """The smear was the image of the point a whole second ahead: metres outside the lens
+    model's field, where its distortion folds back, so hundreds of pixels the wrong way (the
+    IndexError, then a smear cut to the kernel's 62 px). It is now the image of the distance
+    moved over the exposure: ~11-18 px for these balls (issue #18: a ball squeezed out at
+    3.3 m/s crashed the simulator in render._motion_blur)."""
+    opts = RenderOptions(noise_sigma=0.0, blur=True)
+    still = render(GroundTruth(ball=Ball(x=x, y=y)), pitch, np.random.default_rng(0), opts)
+    moving = render(GroundTruth(ball=Ball(x=x, y=y, vx=vx, vy=vy)), pitch, np.random.default_rng(0), opts)
+    (u, v), = pitch.pitch_to_pixel([[x, y]], 0.025)
+    ahead = pitch.pitch_to_pixel([[x + vx * opts.exposure_s, y + vy * opts.exposure_s]], 0.025)[0]
+    smear_u = abs(ahead[0] - u)
+    grown = red_width(moving.image, int(round(v))) - red_width(still.image, int(round(v)))
+    assert smear_u > 5 and 0.4 * smear_u <= grown <= 1.3 * smear_u + 2, (grown, smear_u)

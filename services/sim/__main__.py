@@ -65,6 +65,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--battery-drain", type=float, default=0.0, metavar="FRACTION_PER_S",
                    help="speed lost per second of driving, e.g. 0.0004 (about 20%% over a match; default off)")
     p.add_argument("--start", action="store_true", help="start the match (kick-off) at once")
+    p.add_argument("--new-match", action="store_true",
+                   help="do not take up the match a simulator before this one left in this namespace (by default "
+                        "a restarted simulator keeps its score, clock and kick-off: services/sim/matchstate.py)")
+    p.add_argument("--state-dir", help="where the match is kept across restarts (default /tmp/venus-sim/<namespace>)")
     bus.add_session_arguments(p)
     args = p.parse_args(argv)
     if args.fast_firmware:
@@ -92,7 +96,8 @@ def main(argv: list[str] | None = None) -> int:
                           link_dir=args.link_dir, seed=args.seed, match_s=args.match_s,
                           left_team=args.left_team, render=not args.no_render, start=args.start,
                           ideal_motors=args.ideal_motors, battery_drain_per_s=args.battery_drain,
-                          camera_profile=args.camera_profile)
+                          camera_profile=args.camera_profile, state_dir=args.state_dir,
+                          new_match=args.new_match)
     with bus.Node("sim", session_options(args), instance="main", unique=True) as node:  # one simulator a namespace
         SimService(node, opts).run()
     return 0

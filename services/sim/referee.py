@@ -2,7 +2,8 @@
 
 Phases (schemas.messages.Referee): pre_game -> kickoff -> play -> goal -> kickoff -> ... -> ended;
 `paused` stops the clock. After a goal the team that conceded kicks off. The caller (engine.py)
-places the ball and robots when `update` reports "kickoff".
+places the ball and robots when `update` reports "kickoff". `state()` / `take_up()` carry a match
+across a restart of the simulator (services/sim/matchstate.py keeps it per namespace).
 """
 from __future__ import annotations
 
@@ -27,6 +28,7 @@ class Referee:
     match_time_s: float = 0.0
     kickoff_team: str = "yellow"
     last_goal_team: str | None = None
+    resumes: int = 0  # times this match was taken back up by a restarted simulator
     _phase_s: float = 0.0
     _before_pause: str = "play"
 
@@ -43,6 +45,7 @@ class Referee:
         self.score_yellow = self.score_blue = 0
         self.match_time_s = 0.0
         self.last_goal_team = None
+        self.resumes = 0
         self.kickoff_team = kickoff_team or self.kickoff_team
         self._enter("kickoff")
         return "kickoff"
@@ -95,6 +98,36 @@ class Referee:
             return "kickoff"
         return None
 
+    # ------------------------------------------------------------------ surviving a restart
+
+    KEPT = ("match_s", "left_team", "phase", "score_yellow", "score_blue", "match_time_s", "kickoff_team",
+            "last_goal_team", "resumes")
+
+    def state(self) -> dict:
+        """What a restarted simulator needs to take the match back up (services/sim/matchstate.py)."""
+        out = {k: getattr(self, k) for k in self.KEPT}
+        out["before_pause"] = self._before_pause
+        return out
+
+    def take_up(self, state: dict) -> bool:
+        """Take a match back up from `state()` of a simulator that stopped: score, clock and who
+        kicks off as they were; play goes on from a kick-off (the ball and robots were lost with
+        the old process), a paused match stays paused. A match that had not started or had ended,
+        or was for another match length or side, is not taken up. Returns whether it was."""
+        if state.get("phase") in (None, "pre_game", "ended") or state.get("match_s") != self.match_s \
+                or state.get("left_team") != self.left_team:
+            return False
+        self.score_yellow, self.score_blue = int(state["score_yellow"]), int(state["score_blue"])
+        self.match_time_s = min(float(state["match_time_s"]), self.match_s)
+        self.kickoff_team = state["kickoff_team"]
+        self.last_goal_team = state.get("last_goal_team")
+        self.resumes = int(state.get("resumes", 0)) + 1
+        if state["phase"] == "paused":
+            self.phase, self._before_pause = "paused", "kickoff"
+        else:
+            self._enter("kickoff")
+        return True
+
     @property
     def remaining_s(self) -> float:
         return max(0.0, self.match_s - self.match_time_s)
@@ -109,4 +142,4 @@ class Referee:
                           score_blue=self.score_blue, match_time_s=self.match_time_s,
                           remaining_s=self.remaining_s, kickoff_team=self.kickoff_team,
                           last_goal_team=self.last_goal_team, yellow_attacks=self.attacks("yellow"),
-                          blue_attacks=self.attacks("blue"), pitch=pitch or Pitch())
+                          blue_attacks=self.attacks("blue"), pitch=pitch or Pitch(), resumes=self.resumes)

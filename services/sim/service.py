@@ -22,6 +22,7 @@ from services.sim.boards import Boards, BoardSpec
 from services.sim.camera_profile import ProfiledCamera
 from services.sim.engine import SimConfig, Simulation
 from services.sim.field import Field
+from services.sim.matchstate import MatchStore, default_dir
 from services.sim.motors import MotorParams
 from services.sim.render import RenderOptions, Renderer
 from services.sim.runner import Runner
@@ -51,6 +52,8 @@ class ServiceOptions:
     ideal_motors: bool = False
     battery_drain_per_s: float = 0.0
     camera_profile: str = "clean"  # or "recording" (services/sim/camera_profile.py)
+    state_dir: str | None = None  # where the match is kept across restarts (default /tmp/venus-sim/<ns>)
+    new_match: bool = False  # do not take up a match a simulator before this one left
 
 
 class SimService:
@@ -79,6 +82,7 @@ class SimService:
                 raise SystemExit(f"sim: {exc}: run this one in another --namespace (or --link-dir)") from None
             self.boards = Boards(self.sim, spec, link_dir=link_dir, ratelog=node.ratelog)
         self.runner = Runner(self.sim, self.boards, speed=opts.speed)
+        self.match = MatchStore(opts.state_dir or default_dir(node.namespace))
         self.controls: queue.SimpleQueue[SimControl] = queue.SimpleQueue()
         self.frame_pub = node.publisher(keys.CAMERA_FRAME, camera=opts.camera_id)
         self.truth_pub = node.publisher(keys.TRUTH)
@@ -95,7 +99,7 @@ class SimService:
     def run(self) -> None:
         if self.boards is not None:
             self.boards.start()
-        if self.opts.start:
+        if not self.resume_match() and self.opts.start:
             self.sim.start_match()
         self.runner.rebase()
         self._next_frame = self.sim.time_s
@@ -105,6 +109,21 @@ class SimService:
         finally:
             if self.boards is not None:
                 self.boards.stop()
+
+    def resume_match(self) -> bool:
+        """Take up the match a simulator before this one left in this namespace (matchstate.py),
+        unless --new-match; says so in the log, the counters and Referee.resumes."""
+        state = None if self.opts.new_match else self.match.load()
+        ref = self.sim.referee
+        if state is None or not ref.take_up(state):
+            return False
+        self.sim.place_kickoff(ref.kickoff_team)
+        self.node.counters.add("sim.match_resumed")
+        log.warning("took the match back up from %s: yellow %d - blue %d, %.0f s played, %s (resumed %d time%s; "
+                    "--new-match starts afresh)", self.match.path, ref.score_yellow, ref.score_blue, ref.match_time_s,
+                    f"kick-off {ref.kickoff_team}" if ref.phase == "kickoff" else ref.phase, ref.resumes,
+                    "" if ref.resumes == 1 else "s")
+        return True
 
     def _idle(self, wait_s: float) -> None:
         """Between physics steps: orders, the camera, the referee, board status; then sleep."""
@@ -121,6 +140,7 @@ class SimService:
         if now >= self._next_ref:
             self._next_ref = now + 1.0 / keys.REFEREE.rate_hz
             self.referee_pub.put(self.sim.referee_message(now_ns()))
+            self.match.keep(self.sim.referee.state(), now)
         self._publish_boards(now)
         rest = deadline - time.monotonic()
         if rest > 0:
@@ -133,18 +153,32 @@ class SimService:
         if self.renderer is None:
             return
         w, h = self.pitch.camera.size
-        if self.camera is not None:  # a camera profile: its own JPEG
-            data = self.camera.shoot(truth, truth.sim_time_s).jpeg
-        else:
-            frame = self.renderer.render(truth, self.rng)
-            ok, jpeg = cv2.imencode(".jpg", frame.image, [cv2.IMWRITE_JPEG_QUALITY, self.opts.jpeg_quality])
-            if not ok:
-                self.node.counters.add("sim.jpeg_errors")
-                return
-            data = jpeg.tobytes()
+        data = self._frame_jpeg(truth)
+        if data is None:
+            return
         self.frame_pub.put(CameraFrame(stamp_ns=stamp, camera_id=self.opts.camera_id, seq=self.frame_seq,
                                        width_px=w, height_px=h, encoding="jpeg", data=data))
         self.frame_seq += 1
+
+    def _frame_jpeg(self, truth) -> bytes | None:
+        """The camera's JPEG of `truth`, or None. A frame the renderer cannot draw is logged
+        (rate-limited) and counted (`sim.render_errors`) and skipped: the physics, the truth and
+        the referee go on, and the next frame is tried afresh."""
+        try:
+            if self.camera is not None:  # a camera profile: its own JPEG
+                return self.camera.shoot(truth, truth.sim_time_s).jpeg
+            frame = self.renderer.render(truth, self.rng)
+            ok, jpeg = cv2.imencode(".jpg", frame.image, [cv2.IMWRITE_JPEG_QUALITY, self.opts.jpeg_quality])
+        except Exception as exc:  # noqa: BLE001 - whatever the renderer hit, the match goes on
+            self.node.counters.add("sim.render_errors")
+            self.node.ratelog.warning("render", "sim: frame at %.3f s not drawn (%d so far): %r", truth.sim_time_s,
+                                      self.node.counters.get("sim.render_errors"), exc)
+            log.debug("render traceback", exc_info=True)
+            return None
+        if not ok:
+            self.node.counters.add("sim.jpeg_errors")
+            return None
+        return jpeg.tobytes()
 
     def _publish_boards(self, now: float) -> None:
         periodic = now >= self._next_board

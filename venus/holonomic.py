@@ -30,6 +30,8 @@ from dataclasses import dataclass
 
 from venus.drive import DriveSpec
 
+NOISE = 1e-6  # a speed [m/s] or turn rate [rad/s] below this is rounding noise of a zero, not a wish
+
 # Rows of the specification's matrix, one per motor 0..3.
 MATRIX = ((1.0, 0.0), (0.0, -1.0), (-1.0, 0.0), (0.0, 1.0))
 
@@ -68,13 +70,58 @@ def velocity(drive: DriveSpec, direction_rad: float, speed_mps: float, turn_rate
     specification's matrix, normalised by direction: a diagonal takes two wheels, an axis all
     four), then its power from the motor model (lifted above the dead band). A command beyond
     what the wheels can do is scaled down as a whole, so it keeps its direction and its
-    turn-to-speed ratio, and says `saturated`.
+    turn-to-speed ratio, and says `saturated`. A non-zero turn_rate always turns the robot, and
+    a non-zero speed always moves it, in the sense asked: at least one power step of the wheels,
+    whatever else the command asks (the smallest turn: 0.087 rad/s on the spot, ~0.02-0.04
+    rad/s beside a speed, with the default drive); below NOISE a value is taken as 0.
     """
-    speed_mps = max(speed_mps, 0.0)
-    vx, vy = speed_mps * math.cos(direction_rad), speed_mps * math.sin(direction_rad)
-    wheels = drive.wheel_speeds(vx, vy, turn_rate_rps)
-    peak = max(abs(s) for s in wheels)
+    speed_mps = speed_mps if speed_mps >= NOISE else 0.0
+    turn_rate_rps = turn_rate_rps if abs(turn_rate_rps) >= NOISE else 0.0
+    c, s = math.cos(direction_rad), math.sin(direction_rad)
+    wheels = drive.wheel_speeds(speed_mps * c, speed_mps * s, turn_rate_rps)
+    peak = max(abs(w) for w in wheels)
     scale = 1.0
     if peak > drive.max_wheel_speed_mps * (1 + 1e-9):
         scale = drive.max_wheel_speed_mps / peak
-    return Mix([drive.power_for(s * scale) for s in wheels], scale < 1.0, scale)
+    wanted = [w * scale for w in wheels]
+    powers = [drive.power_for(w) for w in wanted]
+    # Whole powers round each wheel on its own: a small turn (or speed) beside a larger motion
+    # can round away (0.02 rad/s at 0.3 m/s straight ahead gave four powers that do not turn).
+    # A motion asked keeps its sense: the fewest, least costly one-step changes that restore it.
+    dirs = drive.wheel_dirs
+    sxx, syy = sum(ux * ux for ux, _ in dirs), sum(uy * uy for _, uy in dirs)
+    if turn_rate_rps:
+        _keep_sense(drive, wanted, powers, [1.0] * len(dirs), math.copysign(1.0, turn_rate_rps))
+    if speed_mps > 0:
+        _keep_sense(drive, wanted, powers, [ux * c / sxx + uy * s / syy for ux, uy in dirs], 1.0)
+    return Mix(powers, scale < 1.0, scale)
+
+
+def _keep_sense(drive: DriveSpec, wanted: list[float], powers: list[int], grad: list[float], sense: float) -> None:
+    """Step wheels one power at a time (over the dead band) until the component of the motion
+    whose gradient over the wheel speeds is `grad` has the sign `sense`; each step is the one
+    adding the least rounding error for what it gains. Changes `powers` in place."""
+    def component() -> float:
+        return sense * sum(g * drive.speed_of(p) for g, p in zip(grad, powers))
+
+    for _ in range(2 * len(powers)):
+        if component() > 1e-12:
+            return
+        best, best_cost = None, math.inf
+        for i, (g, p) in enumerate(zip(grad, powers)):
+            step = 1 if g * sense > 0 else -1
+            if abs(g) < 1e-9 or abs(p + step) > 100:
+                continue
+            q = p + step
+            if abs(q) <= drive.dead_band_pct:  # across the dead band: to the first power that turns
+                q = 0 if abs(p) > drive.dead_band_pct else int(math.copysign(drive.min_power, step))
+            gain = abs(g) * abs(drive.speed_of(q) - drive.speed_of(p))
+            if gain <= 0:
+                continue
+            target = wanted[i]
+            cost = (abs(drive.speed_of(q) - target) - abs(drive.speed_of(p) - target)) / gain
+            if cost < best_cost:
+                best, best_cost = (i, q), cost
+        if best is None:
+            return
+        powers[best[0]] = best[1]

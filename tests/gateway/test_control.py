@@ -6,7 +6,7 @@ import math
 import pytest
 from hypothesis import given, strategies as st
 
-from schemas.messages import PRIORITY_ESTOP, PRIORITY_STRATEGY, PRIORITY_TELEOP, MotionCommand
+from schemas.messages import MIN_TURN_RATE_RPS, PRIORITY_ESTOP, PRIORITY_STRATEGY, PRIORITY_TELEOP, MotionCommand
 from services.arduino_gateway import primitives as prim
 from venus import holonomic as mixing
 from venus.drive import DriveSpec
@@ -83,6 +83,24 @@ def test_small_commands_are_lifted_above_the_dead_band():
     assert mixing.velocity(D, 0.0, 0.01, 0.0).powers == [6, -6, -6, 6]
     assert mixing.velocity(D, 0.0, 0.0, 0.05).powers == [6, 6, 6, 6]
     assert D.power_for(0.0) == 0 and D.speed_of(D.min_power) > 0 and D.speed_of(D.min_power - 1) == 0
+
+
+@given(d=st.floats(-math.pi, math.pi), s=st.floats(0.0, 1.0), t=st.floats(-0.3, 0.3).filter(lambda t: abs(t) >= mixing.NOISE))
+def test_a_small_turn_beside_any_speed_still_turns_the_robot_its_way(d, s, t):
+    """Issue #18: whole powers round each wheel on its own, and 0.02 rad/s beside 0.3 m/s gave
+    four powers that did not turn. A non-zero turn rate turns the robot in its sense, and a
+    non-zero speed moves it along its direction, whatever else the command asks."""
+    mix = mixing.velocity(D, d, s, t)
+    vx, vy, w = D.twist([D.speed_of(p) for p in mix.powers])
+    assert w * t > 0, (mix.powers, w)
+    if s >= mixing.NOISE:
+        assert vx * math.cos(d) + vy * math.sin(d) > 0, (mix.powers, vx, vy)
+
+
+def test_the_smallest_documented_turn_rate_is_the_default_drives():
+    assert D.speed_of(D.min_power) / D.wheel_base_m == pytest.approx(MIN_TURN_RATE_RPS, abs=5e-4)
+    assert mixing.velocity(D, 0.0, 0.0, MIN_TURN_RATE_RPS).powers == [D.min_power] * 4
+    assert mixing.velocity(D, 0.0, 0.0, -MIN_TURN_RATE_RPS / 10).powers == [-D.min_power] * 4
 
 
 @given(d=st.floats(-math.pi, math.pi), s=st.floats(0, 5), t=st.floats(-50, 50))

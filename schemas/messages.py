@@ -145,6 +145,17 @@ class GroundTruth(Message, kw_only=True):
 Grabber = Literal["none", "open", "close"]
 Kick = Literal["none", "clockwise", "anticlockwise"]
 
+# The spin kick (MotionCommand.kick) of the default robot (robots/default.yaml: the grabber opens
+# at power 100 for 600 ms and, on the next line, the four wheels spin at 100 for 200 encoder
+# units), measured in the simulator through the gateway and the firmware (tests/gateway/test_kick.py
+# holds the simulator to them). Angles are in the spin's sense: + for anticlockwise, - for
+# clockwise. A real robot's figures depend on its grabber and floor: measure them.
+KICK_BALL_SPEED_MPS = 1.08  # the ball's speed as it leaves the mouth
+KICK_BALL_ANGLE_RAD = 2.06  # its direction from the robot's heading when the kick began (118 deg)
+KICK_RELEASE_S = 0.145  # the command's start -> the arms let go of the ball
+KICK_RELEASE_TURN_RAD = 0.52  # how far the robot has turned then (30 deg): the ball leaves from there
+KICK_TURN_RAD = 2.56  # the robot's whole turn (147 deg); it ends still, the grabber open
+
 PRIORITY_STRATEGY = 10
 PRIORITY_TELEOP = 50
 PRIORITY_ESTOP = 100
@@ -205,7 +216,14 @@ class MotionCommand(Message, kw_only=True):
     grabber: doc(Grabber, "open or close the grabber: a timed run of motor 4 (600 ms by default), once per "
                           "seq; it runs to its end whatever velocity or stop follows, and only a newer grabber "
                           "command, a kick or an e-stop cuts it short (RobotStatus.primitives)") = "none"
-    kick: doc(Kick, "the spin kick: open the grabber and spin about 200 encoder units this way, once per seq") = "none"
+    kick: doc(Kick, "the spin kick, once per seq: the grabber opens (a 600 ms run of motor 4) and, on the next "
+                    "line, the robot spins on the spot this way (200 encoder units at full power: about 147 degrees "
+                    "in all, ending still with the grabber open). The arms let go of the ball about 0.15 s in, the "
+                    "robot turned about 30 degrees, and the ball leaves the mouth at about 1.1 m/s in the direction "
+                    "118 degrees (2.06 rad) round from the robot's heading when the kick began, the spin's way "
+                    "(anticlockwise: behind and to the left): to send the ball along bearing b, start it facing "
+                    "b - 2.06 rad (anticlockwise) or b + 2.06 rad (clockwise). Figures of the default robot: "
+                    "KICK_* in schemas/messages.py") = "none"
     move_cm: doc(float, "drive straight forward (negative: back) this far, centimetres, on the encoders, once "
                         "per seq", ge=-500.0, le=500.0) = 0.0
     rotate_deg: doc(float, "rotate on the spot this far, degrees, anticlockwise positive, on the encoders, once "

@@ -30,7 +30,8 @@ grabber_open_power: 100
 grabber_close_power: -100
 grabber_ms: 600
 
-# Spin kick: open the grabber, then spin this many encoder units
+# Spin kick: open the grabber, then (next line) spin this many encoder units; the ball's speed and
+# direction in MotionCommand.kick (schemas/messages.py KICK_*) are those of these values
 kick_spin_units: 200
 kick_spin_power: 100
 

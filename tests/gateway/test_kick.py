@@ -1,0 +1,66 @@
+"""Issue #18, 3: the kick was documented two ways (the gateway README: open, then spin; the
+simulator README: spin, then open) and in practice the ball left at about 1.08 m/s, backwards-
+sideways, while the robot turned a lot. What it does is now in the schema (MotionCommand.kick,
+the KICK_* figures); here the simulated kick, through the real gateway core, link and serial
+driver and the AVR firmware in simavr, is held to them, both ways round and from any heading."""
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+from schemas.messages import (KICK_BALL_ANGLE_RAD, KICK_BALL_SPEED_MPS, KICK_RELEASE_S, KICK_RELEASE_TURN_RAD,
+                              KICK_TURN_RAD)
+from services.sim.physics import HOLD_X
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from simrig import SimRig  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def rig():
+    r = SimRig("simavr", pose=(0.0, 0.0, 0.0))
+    try:
+        r.wait_link()
+        yield r
+    finally:
+        r.close()
+
+
+@pytest.mark.parametrize("way,heading", [("anticlockwise", 0.3), ("clockwise", -2.0)])
+def test_the_simulated_kick_does_what_the_schema_says(rig, way, heading):
+    r, sense = rig.robot, (1.0 if way == "anticlockwise" else -1.0)
+    rig.sim.place_robot(r.robot_id, 0.0, 0.0, heading)
+    r.drive.grabber = 0.0
+    rig.sim.place_ball(*r.to_world(HOLD_X, 0.0))
+    rig.run(0.3)
+    assert rig.sim.world.ball.held_by == r.robot_id
+    t0, h0, seen = rig.sim.time_s, r.heading, {}
+    turned, last = [0.0], [r.heading]
+
+    def watch():
+        b = rig.sim.world.ball
+        turned[0] += math.remainder(r.heading - last[0], math.tau)
+        last[0] = r.heading
+        if "release" not in seen and b.held_by is None:
+            seen["release"] = (rig.sim.time_s - t0, turned[0], (b.x, b.y))
+        elif "release" in seen and "ball" not in seen and rig.sim.time_s > t0 + seen["release"][0] + 0.02:
+            seen["ball"] = (b.speed, math.remainder(math.atan2(b.vy, b.vx) - h0, math.tau))
+
+    kick = rig.command(kick=way)
+    rig.run(1.2, every=watch)
+    release_s, release_turn, (bx, by) = seen["release"]
+    speed, angle = seen["ball"]
+    assert release_s == pytest.approx(KICK_RELEASE_S, abs=0.03)
+    assert sense * release_turn == pytest.approx(KICK_RELEASE_TURN_RAD, abs=math.radians(6))
+    assert speed == pytest.approx(KICK_BALL_SPEED_MPS, rel=0.1)
+    assert sense * angle == pytest.approx(KICK_BALL_ANGLE_RAD, abs=math.radians(6))
+    # the ball leaves from the mouth, the robot turned by the release turn
+    assert math.remainder(math.atan2(by, bx) - h0, math.tau) * sense == pytest.approx(KICK_RELEASE_TURN_RAD, abs=0.15)
+    assert sense * turned[0] == pytest.approx(KICK_TURN_RAD, abs=math.radians(10))
+    assert r.drive.power[:4] == [0, 0, 0, 0] and r.drive.grabber == 1.0  # still, the grabber open
+    parts = {e.part: e for e in rig.gw.status().primitives if e.seq == kick.seq}
+    assert {p: e.state for p, e in parts.items()} == {"drive": "done", "grabber": "done"}
+    assert parts["drive"].kind == parts["grabber"].kind == "kick"

@@ -162,9 +162,9 @@ PRIORITY_ESTOP = 100
 DEADMAN_MS = 250  # the gateway's cap on a velocity command's lease (its --deadman-ms)
 # The smallest turn on the spot of the default robot (venus/robots/default.yaml): every wheel one
 # power step above the motors' 5 % dead band. A smaller non-zero turn_rate turns it at this rate;
-# beside a speed the turn goes in steps of one wheel's power step (about 0.02 rad/s). A robot
-# with its own drive description has its own figure (venus.drive.DriveSpec: speed_of(min_power)
-# / wheel_base_m).
+# beside a speed the turn goes in steps of one wheel's power step (about 0.022 rad/s: the mixer
+# picks the whole powers whose motion is nearest the one asked). A robot with its own drive
+# description has its own figure (venus.drive.DriveSpec: speed_of(min_power) / wheel_base_m).
 MIN_TURN_RATE_RPS = 0.087
 
 # Why a gateway refused a command: the keys of RobotStatus.refused (append-only).
@@ -209,10 +209,11 @@ class MotionCommand(Message, kw_only=True):
     direction: doc(float, "direction of travel relative to the robot's front, radians anticlockwise, -pi..pi "
                           "(wrap with math.remainder(angle, math.tau))", ge=-math.pi, le=math.pi) = 0.0
     speed: doc(float, "speed of travel over the pitch, m/s (0: turn on the spot)", ge=0.0, le=5.0) = 0.0
-    turn_rate: doc(float, "turn rate, rad/s, anticlockwise positive; any non-zero value turns the robot its way "
-                          "(lifted over the motors' dead band): the smallest turn on the spot is MIN_TURN_RATE_RPS, "
-                          "0.087 rad/s with the default drive (a smaller value turns at that rate), and beside a "
-                          "speed the turn goes in steps of about 0.02 rad/s", ge=-50.0, le=50.0) = 0.0
+    turn_rate: doc(float, "turn rate, rad/s, anticlockwise positive; on the spot any non-zero value turns the "
+                          "robot its way (lifted over the motors' dead band): the smallest turn is MIN_TURN_RATE_RPS, "
+                          "0.087 rad/s with the default drive (a smaller value turns at that rate); beside a speed "
+                          "the turn goes in steps of about 0.022 rad/s, the nearest the wheels can do",
+                   ge=-50.0, le=50.0) = 0.0
     grabber: doc(Grabber, "open or close the grabber: a timed run of motor 4 (600 ms by default), once per "
                           "seq; it runs to its end whatever velocity or stop follows, and only a newer grabber "
                           "command, a kick or an e-stop cuts it short (RobotStatus.primitives)") = "none"

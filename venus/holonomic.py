@@ -25,6 +25,7 @@ services/arduino_gateway (commands -> powers) and services/sim (headless control
 """
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -70,10 +71,11 @@ def velocity(drive: DriveSpec, direction_rad: float, speed_mps: float, turn_rate
     specification's matrix, normalised by direction: a diagonal takes two wheels, an axis all
     four), then its power from the motor model (lifted above the dead band). A command beyond
     what the wheels can do is scaled down as a whole, so it keeps its direction and its
-    turn-to-speed ratio, and says `saturated`. A non-zero turn_rate always turns the robot, and
-    a non-zero speed always moves it, in the sense asked: at least one power step of the wheels,
-    whatever else the command asks (the smallest turn: 0.087 rad/s on the spot, ~0.02-0.04
-    rad/s beside a speed, with the default drive); below NOISE a value is taken as 0.
+    turn-to-speed ratio, and says `saturated`. The whole powers are those whose motion is nearest
+    the one asked (a small turn beside a speed is not rounded away): the smallest turn is
+    0.087 rad/s on the spot (every wheel one step over the dead band), and beside a speed the
+    turn goes in steps of ~0.022 rad/s (one wheel's power step), with the default drive. Below
+    NOISE a speed or turn rate is taken as 0.
     """
     speed_mps = speed_mps if speed_mps >= NOISE else 0.0
     turn_rate_rps = turn_rate_rps if abs(turn_rate_rps) >= NOISE else 0.0
@@ -83,45 +85,35 @@ def velocity(drive: DriveSpec, direction_rad: float, speed_mps: float, turn_rate
     scale = 1.0
     if peak > drive.max_wheel_speed_mps * (1 + 1e-9):
         scale = drive.max_wheel_speed_mps / peak
-    wanted = [w * scale for w in wheels]
-    powers = [drive.power_for(w) for w in wanted]
-    # Whole powers round each wheel on its own: a small turn (or speed) beside a larger motion
-    # can round away (0.02 rad/s at 0.3 m/s straight ahead gave four powers that do not turn).
-    # A motion asked keeps its sense: the fewest, least costly one-step changes that restore it.
-    dirs = drive.wheel_dirs
-    sxx, syy = sum(ux * ux for ux, _ in dirs), sum(uy * uy for _, uy in dirs)
-    if turn_rate_rps:
-        _keep_sense(drive, wanted, powers, [1.0] * len(dirs), math.copysign(1.0, turn_rate_rps))
-    if speed_mps > 0:
-        _keep_sense(drive, wanted, powers, [ux * c / sxx + uy * s / syy for ux, uy in dirs], 1.0)
-    return Mix(powers, scale < 1.0, scale)
+    return Mix(_nearest_powers(drive, [w * scale for w in wheels]), scale < 1.0, scale)
 
 
-def _keep_sense(drive: DriveSpec, wanted: list[float], powers: list[int], grad: list[float], sense: float) -> None:
-    """Step wheels one power at a time (over the dead band) until the component of the motion
-    whose gradient over the wheel speeds is `grad` has the sign `sense`; each step is the one
-    adding the least rounding error for what it gains. Changes `powers` in place."""
-    def component() -> float:
-        return sense * sum(g * drive.speed_of(p) for g, p in zip(grad, powers))
+def _nearest_powers(drive: DriveSpec, wanted: list[float]) -> list[int]:
+    """Whole powers for the wanted wheel speeds [m/s] whose motion (drive.twist) is nearest the
+    wanted one: each wheel rounds down or up (never into the dead band: a wheel asked to turn
+    turns, drive.power_for), the 16 combinations compared by the error of the robot's velocity
+    and of its turn (as the wheels' surface speed, x wheel_base_m).
 
-    for _ in range(2 * len(powers)):
-        if component() > 1e-12:
-            return
-        best, best_cost = None, math.inf
-        for i, (g, p) in enumerate(zip(grad, powers)):
-            step = 1 if g * sense > 0 else -1
-            if abs(g) < 1e-9 or abs(p + step) > 100:
-                continue
-            q = p + step
-            if abs(q) <= drive.dead_band_pct:  # across the dead band: to the first power that turns
-                q = 0 if abs(p) > drive.dead_band_pct else int(math.copysign(drive.min_power, step))
-            gain = abs(g) * abs(drive.speed_of(q) - drive.speed_of(p))
-            if gain <= 0:
-                continue
-            target = wanted[i]
-            cost = (abs(drive.speed_of(q) - target) - abs(drive.speed_of(p) - target)) / gain
-            if cost < best_cost:
-                best, best_cost = (i, q), cost
-        if best is None:
-            return
-        powers[best[0]] = best[1]
+    Rounding each wheel on its own can round a small part of the motion away: 0.02 rad/s beside
+    0.3 m/s straight ahead gave four powers that do not turn (the nearest turn the wheels can
+    make there is 0.022 rad/s, which this picks)."""
+    options = []
+    for w in wanted:
+        p = drive.power_for(w)
+        if p == 0:
+            options.append((0,))
+            continue
+        frac = min(abs(w) / drive.max_wheel_speed_mps, 1.0)
+        exact = drive.dead_band_pct + frac * (100.0 - drive.dead_band_pct)
+        lo = max(int(math.floor(exact)), drive.min_power)
+        hi = min(max(int(math.ceil(exact)), drive.min_power), 100)
+        options.append(tuple(sorted({int(math.copysign(lo, w)), int(math.copysign(hi, w))}, key=lambda q: q != p)))
+    vx, vy, om = drive.twist(wanted)
+    b = drive.wheel_base_m
+    best, best_err = None, math.inf
+    for combo in itertools.product(*options):
+        tx, ty, tw = drive.twist([drive.speed_of(q) for q in combo])
+        err = (tx - vx) ** 2 + (ty - vy) ** 2 + ((tw - om) * b) ** 2
+        if err < best_err - 1e-15:  # ties: the first, each wheel's own rounding
+            best, best_err = combo, err
+    return list(best)

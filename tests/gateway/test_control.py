@@ -62,9 +62,12 @@ def test_speeds_are_metres_per_second_in_every_direction():
         vx, vy, w = D.twist([D.speed_of(p) for p in mix.powers])
         assert math.hypot(vx, vy) == pytest.approx(0.3, rel=0.03) and abs(w) < 0.02
         assert math.atan2(vy, vx) == pytest.approx(direction, abs=math.radians(2))
-    # 1 rad/s on the spot: 0.085 m/s at each wheel -> 5 + 95 * 0.085 / 0.7 = 16.5
-    assert mixing.velocity(D, 0.0, 0.0, 1.0).powers == [17, 17, 17, 17]
-    assert mixing.velocity(D, 0.0, 0.0, -1.0).powers == [-17, -17, -17, -17]
+    # 1 rad/s on the spot: 0.085 m/s at each wheel -> 5 + 95 * 0.085 / 0.7 = 16.5: two opposite
+    # wheels at 17 and the other two at 16 turn at 0.997 rad/s, with no drift (issue #18: the
+    # powers whose motion is nearest the one asked; each wheel rounded alone gave 1.03 rad/s)
+    assert mixing.velocity(D, 0.0, 0.0, 1.0).powers == [17, 16, 17, 16]
+    assert mixing.velocity(D, 0.0, 0.0, -1.0).powers == [-17, -16, -17, -16]
+    assert twist(mixing.velocity(D, 0.0, 0.0, 1.0).powers) == pytest.approx((0.0, 0.0, 1.0), abs=0.004)
 
 
 def test_commands_beyond_the_robot_keep_their_direction_and_say_saturated():
@@ -85,16 +88,33 @@ def test_small_commands_are_lifted_above_the_dead_band():
     assert D.power_for(0.0) == 0 and D.speed_of(D.min_power) > 0 and D.speed_of(D.min_power - 1) == 0
 
 
-@given(d=st.floats(-math.pi, math.pi), s=st.floats(0.0, 1.0), t=st.floats(-0.3, 0.3).filter(lambda t: abs(t) >= mixing.NOISE))
-def test_a_small_turn_beside_any_speed_still_turns_the_robot_its_way(d, s, t):
-    """Issue #18: whole powers round each wheel on its own, and 0.02 rad/s beside 0.3 m/s gave
-    four powers that did not turn. A non-zero turn rate turns the robot in its sense, and a
-    non-zero speed moves it along its direction, whatever else the command asks."""
+def twist(powers):
+    return D.twist([D.speed_of(p) for p in powers])
+
+
+@given(d=st.floats(-math.pi, math.pi), s=st.floats(0.0, 1.0).filter(lambda s: s == 0 or s >= mixing.NOISE),
+       t=st.floats(-3.0, 3.0).filter(lambda t: t == 0 or abs(t) >= mixing.NOISE))
+def test_the_powers_make_the_motion_nearest_the_one_asked(d, s, t):
+    """Issue #18: whole powers rounded each wheel on its own, and 0.02 rad/s beside 0.3 m/s gave
+    four powers that did not turn. The mixer now picks, among each wheel's two roundings, the
+    powers whose motion is nearest the one asked: never farther than the wheels rounded alone."""
     mix = mixing.velocity(D, d, s, t)
-    vx, vy, w = D.twist([D.speed_of(p) for p in mix.powers])
-    assert w * t > 0, (mix.powers, w)
-    if s >= mixing.NOISE:
-        assert vx * math.cos(d) + vy * math.sin(d) > 0, (mix.powers, vx, vy)
+    want = (s * math.cos(d) * mix.scale, s * math.sin(d) * mix.scale, t * mix.scale)
+    alone = [D.power_for(w * mix.scale) for w in D.wheel_speeds(s * math.cos(d), s * math.sin(d), t)]
+
+    def err(powers):
+        vx, vy, w = twist(powers)
+        return (vx - want[0]) ** 2 + (vy - want[1]) ** 2 + ((w - want[2]) * D.wheel_base_m) ** 2
+    assert err(mix.powers) <= err(alone) + 1e-12
+    assert all(abs(p - q) <= 1 for p, q in zip(mix.powers, alone))  # one step at most from the plain rounding
+    assert all((p == 0) == (q == 0) for p, q in zip(mix.powers, alone))  # never into the dead band, nor out
+
+
+def test_a_small_turn_beside_a_speed_is_not_rounded_away():
+    assert twist(mixing.velocity(D, 0.0, 0.3, 0.0).powers)[2] == 0.0
+    for t in (0.02, -0.02, 0.05):  # the wheels' nearest turns beside 0.3 m/s: 0.022 and 0.043 rad/s
+        vx, vy, w = twist(mixing.velocity(D, 0.0, 0.3, t).powers)
+        assert w * t > 0 and abs(w - t) < 0.011 and vx == pytest.approx(0.3, abs=0.01) and abs(vy) < 0.01
 
 
 def test_the_smallest_documented_turn_rate_is_the_default_drives():

@@ -3,10 +3,10 @@ the right-hand goal): walls, goals and defence boxes, and which end a team defen
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import numpy as np
-
-from venus.pitch import Pitch, load_pitch
+if TYPE_CHECKING:
+    from venus.pitch import Pitch  # OpenCV's: imported by load() only, so a viewer needs no OpenCV
 
 
 @dataclass(frozen=True)
@@ -21,6 +21,7 @@ class Geometry:
     def from_pitch(cls, pitch: Pitch) -> "Geometry":
         """One calibrated pitch (venus.pitch): the outline, the goal posts (first and last goal
         point), the defence polygons' depth and width, each averaged over both ends."""
+        import numpy as np  # here: a viewer of the pitch's size needs neither numpy nor OpenCV
         posts = [abs(float(g[0][1] - g[-1][1])) / 2 for g in (pitch.left_goal_m, pitch.right_goal_m)]
         depth, half = [], []
         for poly, side in ((np.asarray(pitch.left_defence_m), -1.0), (np.asarray(pitch.right_defence_m), 1.0)):
@@ -46,6 +47,7 @@ class Geometry:
 
     @classmethod
     def load(cls, number: int) -> "Geometry":
+        from venus.pitch import load_pitch
         return cls.from_pitch(load_pitch(number))
 
     @property
@@ -67,3 +69,9 @@ class Geometry:
         """The nearest point at least `margin` inside the walls."""
         hx, hy = self.half_length - margin, self.half_width - margin
         return max(-hx, min(hx, x)), max(-hy, min(hy, y))
+
+
+def defended_side(attacks: str) -> float:
+    """The end a team defends (-1 left, +1 right) when it attacks `attacks` (the Referee's
+    `yellow_attacks` / `blue_attacks`: left or right)."""
+    return 1.0 if attacks == "left" else -1.0

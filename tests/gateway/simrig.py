@@ -29,9 +29,10 @@ from services.arduino_gateway.primitives import Calibration
 from services.arduino_gateway.serial_link import SerialDriver
 from services.sim.boards import Boards, BoardSpec
 from services.sim.engine import ROBOT_IDS, SimConfig, Simulation
-from services.sim.runner import Runner
+from services.sim.runner import MAX_CATCH_UP_S, Runner
 
 RID = ROBOT_IDS[0]
+TICK_S = 0.001  # the serial driver's longest wait for a byte
 
 
 class SimRig:
@@ -49,10 +50,11 @@ class SimRig:
         self.boards.start()
         self.link = Link(firmware="venus")
         self.gw = Gateway(RID, cal or Calibration.for_robot(RID)[0], self.link)
-        self.driver = SerialDriver(self.link, str(Path(self._dir.name) / RID), tick=self.gw.step, tick_s=0.001)
+        self.driver = SerialDriver(self.link, str(Path(self._dir.name) / RID), tick=self.gw.step, tick_s=TICK_S)
         self.runner = Runner(self.sim, self.boards)
         self.seq = 0
         self.last: MotionCommand | None = None
+        self.behind_s = 0.0  # the most the physics was behind the wall clock (a loaded host)
 
     @property
     def robot(self):
@@ -67,10 +69,26 @@ class SimRig:
 
     def run(self, wall_s: float, every: Callable[[], object] | None = None,
             until: Callable[[], bool] | None = None) -> bool:
-        """Run for `wall_s` (or until `until()` holds: returns whether it did)."""
+        """Run for `wall_s` (or until `until()` holds: returns whether it did). The serial side
+        is pumped between every two physics steps, also while the physics catches up with the
+        wall clock on a loaded host, so a line is never held back for a burst of steps."""
         end = time.monotonic() + wall_s
+        dt = self.sim.config.dt
         while time.monotonic() < end:
-            self.runner.tick(idle=self._pump)
+            behind = self.runner.due_s()
+            if behind > MAX_CATCH_UP_S:  # as Runner.tick: give up what cannot be caught up
+                self.runner.dropped_s += behind - dt
+                self.runner._sim0 -= behind - dt
+                behind = dt
+            self.behind_s = max(self.behind_s, behind)
+            if behind >= dt:
+                self.runner.step()
+                self.driver.tick_s = 0.0  # a turn that does not wait
+                self.driver.turn()
+                self.driver.tick_s = TICK_S
+            else:
+                self._pump(dt - behind)
+                continue
             if every is not None:
                 every()
             if until is not None and until():

@@ -29,9 +29,9 @@ def rig():
         r.close()
 
 
-@pytest.mark.parametrize("way,heading", [("anticlockwise", 0.3), ("clockwise", -2.0)])
-def test_the_simulated_kick_does_what_the_schema_says(rig, way, heading):
-    r, sense = rig.robot, (1.0 if way == "anticlockwise" else -1.0)
+def kick_once(rig, way: str, heading: float) -> dict:
+    """One kick from `heading`, the ball held: what the schema's figures describe."""
+    r = rig.robot
     rig.sim.place_robot(r.robot_id, 0.0, 0.0, heading)
     r.drive.grabber = 0.0
     rig.sim.place_ball(*r.to_world(HOLD_X, 0.0))
@@ -45,22 +45,33 @@ def test_the_simulated_kick_does_what_the_schema_says(rig, way, heading):
         turned[0] += math.remainder(r.heading - last[0], math.tau)
         last[0] = r.heading
         if "release" not in seen and b.held_by is None:
-            seen["release"] = (rig.sim.time_s - t0, turned[0], (b.x, b.y))
+            seen["release"] = (rig.sim.time_s - t0, turned[0], math.remainder(math.atan2(b.y, b.x) - h0, math.tau))
         elif "release" in seen and "ball" not in seen and rig.sim.time_s > t0 + seen["release"][0] + 0.02:
             seen["ball"] = (b.speed, math.remainder(math.atan2(b.vy, b.vx) - h0, math.tau))
 
-    kick = rig.command(kick=way)
+    rig.behind_s = 0.0
+    seen["seq"] = rig.command(kick=way).seq
     rig.run(1.2, every=watch)
-    release_s, release_turn, (bx, by) = seen["release"]
+    seen["turned"], seen["lag_s"] = turned[0], rig.behind_s
+    return seen
+
+
+@pytest.mark.parametrize("way,heading", [("anticlockwise", 0.3), ("clockwise", -2.0)])
+def test_the_simulated_kick_does_what_the_schema_says(rig, way, heading):
+    sense = 1.0 if way == "anticlockwise" else -1.0
+    for _ in range(3):  # a host too loaded to keep the physics at the firmware's real time: again
+        seen = kick_once(rig, way, heading)
+        if seen["lag_s"] < 0.02:
+            break
+    release_s, release_turn, from_angle = seen["release"]
     speed, angle = seen["ball"]
     assert release_s == pytest.approx(KICK_RELEASE_S, abs=0.03)
     assert sense * release_turn == pytest.approx(KICK_RELEASE_TURN_RAD, abs=math.radians(6))
     assert speed == pytest.approx(KICK_BALL_SPEED_MPS, rel=0.1)
     assert sense * angle == pytest.approx(KICK_BALL_ANGLE_RAD, abs=math.radians(6))
-    # the ball leaves from the mouth, the robot turned by the release turn
-    assert math.remainder(math.atan2(by, bx) - h0, math.tau) * sense == pytest.approx(KICK_RELEASE_TURN_RAD, abs=0.15)
-    assert sense * turned[0] == pytest.approx(KICK_TURN_RAD, abs=math.radians(10))
-    assert r.drive.power[:4] == [0, 0, 0, 0] and r.drive.grabber == 1.0  # still, the grabber open
-    parts = {e.part: e for e in rig.gw.status().primitives if e.seq == kick.seq}
+    assert sense * from_angle == pytest.approx(KICK_RELEASE_TURN_RAD, abs=0.15)  # from the mouth, turned so far
+    assert sense * seen["turned"] == pytest.approx(KICK_TURN_RAD, abs=math.radians(10))
+    assert rig.robot.drive.power[:4] == [0, 0, 0, 0] and rig.robot.drive.grabber == 1.0  # still, the grabber open
+    parts = {e.part: e for e in rig.gw.status().primitives if e.seq == seen["seq"]}
     assert {p: e.state for p, e in parts.items()} == {"drive": "done", "grabber": "done"}
     assert parts["drive"].kind == parts["grabber"].kind == "kick"

@@ -20,7 +20,7 @@ from collections import deque
 from dataclasses import dataclass
 
 from schemas.messages import (PRIORITY_ESTOP, REFUSAL_REASONS, REFUSED_INVALID, REFUSED_LOWER_PRIORITY,
-                              REFUSED_STALE, MotionCommand, RobotStatus, now_ns)
+                              REFUSED_STALE, Hops, MotionCommand, RobotStatus, now_ns)
 from services.arduino_gateway import primitives as prim
 from services.arduino_gateway.arbiter import Arbiter, is_primitive
 from services.arduino_gateway.freshness import DEFAULT_MAX_AGE_S, Freshness
@@ -118,6 +118,11 @@ class Gateway:
         self.grabber = "unknown"  # RobotStatus.grabber
         self._prim_motor = 0  # the drive motor Y asks about while an R runs
         self._drive_seen = 0.0  # when the board last said that R still ran
+        # latency (RobotStatus.hops): the command in force last seen by _drive, the hops of a new
+        # one until its line is submitted, and the whole path of the last one written
+        self._driven: MotionCommand | None = None
+        self._hops_pending: Hops | None = None
+        self.last_hops = Hops()
 
     # -- input
     def offer(self, cmd: MotionCommand, now: float, arrival: Arrival | None = None) -> str | None:
@@ -141,6 +146,8 @@ class Gateway:
             if gone:
                 return self.refuse(REFUSED_STALE, f"its sender {sender} has gone (liveliness token vanished)")
             issued = now - max(verdict.age_s, 0.0)  # the lease counts from the stamp
+            if cmd.hops.capture_ns:
+                cmd.hops.command_received_ns = arrival.wall_ns
         with self._lock:
             self._inbox.append((cmd, issued, sender))
         return None
@@ -236,6 +243,9 @@ class Gateway:
         stop from the source in control, another source taking control, or its source's lease
         ending early (release, valid false, its process gone); a grabber move only by an e-stop
         or a newer grabber command (a kick opens). Both end with a board reset or a lost link."""
+        if cmd is not self._driven:  # a new command in force: its line, if one goes, carries its hops
+            self._driven = cmd
+            self._hops_pending = cmd.hops if cmd is not None and cmd.hops.capture_ns else None
         if cmd is not None and cmd.stop and cmd.priority >= PRIORITY_ESTOP:
             self.mix = None
             self._cut(f"e-stop from {cmd.source}")
@@ -325,6 +335,7 @@ class Gateway:
         if self._drive_pending:
             return
         if self._mode == "velocity" and powers == self._sent_powers and now - self._last_v < self.cal.refresh_s:
+            self._hops_pending = None  # nothing to write for it: the next refresh is not its consequence
             return
         if not any(powers):
             return self._want_stop()
@@ -460,8 +471,9 @@ class Gateway:
                 if last and then is not None:
                     then(result)
 
+            hops, self._hops_pending = (self._hops_pending, None) if drive and last else (None, self._hops_pending)
             try:
-                self._send(Request(letter, params, on_done=done))
+                self._send(Request(letter, params, on_done=done, hops=hops))
             except ProtocolError as exc:  # a calibration that asks for what the board refuses
                 self.send_errors += 1
                 log.warning(f"refused:{letter}", "not sent to the board: %s", exc)
@@ -503,6 +515,13 @@ class Gateway:
         self._cut("the board reset (or the link came up again) before it ended")
         self._next_ball = 0.0
 
+    def written(self, req: Request | None, wall_ns: int) -> None:
+        """The driver wrote `req`'s line to the port at `wall_ns`: the first copy of a line that
+        answers a command with hops completes them (RobotStatus.hops)."""
+        if req is not None and req.hops is not None and req.sends == 1 and not req.hops.serial_written_ns:
+            req.hops.serial_written_ns = wall_ns
+            self.last_hops = req.hops
+
     # -- output
     def status(self, dropped: dict[str, int] | None = None) -> RobotStatus:
         """The RobotStatus now; `dropped`: the payloads the bus refused before they were commands
@@ -523,7 +542,8 @@ class Gateway:
             source_in_control=self.in_control, control_reason=self.reason, rejected_commands=rejected,
             refused=refused, released=dict(self.released), saturated=bool(self.mix and self.mix.saturated),
             command_scale=self.mix.scale if self.mix else 1.0, clock_warning=self._clock_warning(),
-            primitives=self.book.snapshot(), grabber=self.grabber)
+            primitives=self.book.snapshot(), grabber=self.grabber,
+            hops=self.last_hops)
 
     def _clock_warning(self) -> str:
         with self._lock:

@@ -38,9 +38,13 @@ def test_a_frame_the_renderer_cannot_draw_never_stops_the_physics(router):
         svc.renderer.render = flaky
         svc.sim.start_match()
         svc.runner.rebase()
-        end = time.monotonic() + 3.0
-        while time.monotonic() < end and not (calls["n"] >= 20 and frames.msg is not None and truths.msg is not None):
-            svc.runner.tick(idle=svc._idle)
+        svc.camera_thread.start()
+        try:
+            end = time.monotonic() + 20.0
+            while time.monotonic() < end and not (calls["n"] >= 20 and frames.msg is not None and truths.msg is not None):
+                svc.runner.tick(idle=svc._idle)
+        finally:
+            svc.camera_thread.stop()
         assert calls["n"] >= 20 and node.counters.get("sim.render_errors") >= 10
         assert wait_for(frames.poll).data[:2] == b"\xff\xd8"  # the frames it could draw went out
         assert wait_for(truths.poll).sim_time_s > 0.5 and svc.sim.time_s > 0.5

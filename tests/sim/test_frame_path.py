@@ -21,9 +21,11 @@ from tests.conftest import wait_for
 
 # SHA-256 over 12 seeded frames (image bytes and spots) as the renderer drew them with one
 # projection call per point (before the batching); a change meant to change the frames updates
-# them on purpose (python -c "from tests.sim.test_frame_path import digest; ...").
+# them on purpose (python -c "from tests.sim.test_frame_path import digest; ..."). "default"
+# changed with issue #18's smear (the distance moved over the exposure, not a second ahead): the
+# same digest as that smear drawn with one projection call per point.
 DIGESTS = {
-    "default": "157cfb1f72ba389ccd929806736a20f504e0629807d9d2ea9417615689daeecc",
+    "default": "38052863d3c718bd9cf9f8c30dc60ffd7ed3a03e2527191c148b2234196fef3d",
     "no_noise_no_blur": "7c8b162baa707be5d9bcfcc0ef426d641e8e8a9f5f0c6375770130345f3eb65a",
 }
 

@@ -89,7 +89,8 @@ def test_sources_hand_over_and_motors_stop_when_the_last_goes_quiet(rig):
     assert board.wait_for("stopall", count=stops + 1, timeout=1.0)
     stopped = board.arrived[board.events().index(board.events("stopall")[stops])]
     assert stopped - quiet < 0.3, f"motors stopped {stopped - quiet:.3f} s after the last command"
-    s = fresh_status(status, lambda m: m.source_in_control == "")
+    # (a status may go out between the lapse and the stop's ack: the powers follow the ack)
+    s = fresh_status(status, lambda m: m.source_in_control == "" and not any(m.motor_powers))
     assert s.motor_powers == [0] * 6 and "lapsed" in s.control_reason and s.acks > 10
 
 

@@ -99,15 +99,15 @@ def test_a_restarted_simulator_takes_the_match_back_up(router, procs, tmp_path):
         wait_for(lambda: (r := referee.poll()) is not None and r.phase == "play", 15.0)
         control.put(SimControl(action="place_ball", x=1.25, y=0.0, vx=2.0))  # into the right goal: yellow scores
         before = wait_for(lambda: (r := referee.poll()) is not None and r.score_yellow == 1 and r, 10.0)
-        time.sleep(1.2)  # the clock is saved once a second
-        before = referee.poll()
+        store = MatchStore(tmp_path)  # the clock is saved once a second: wait for a save after `before`
+        wait_for(lambda: (st := store.load()) is not None and st["match_time_s"] >= before.match_time_s, 10.0)
         sim.send_signal(signal.SIGKILL)
         sim.wait(10)
         referee.msg = None
         sim = start_sim()
         after = wait_for(referee.poll, 15.0)
         assert (after.score_yellow, after.score_blue, after.resumes) == (1, 0, 1)
-        assert after.phase in ("kickoff", "play") and after.match_time_s >= before.match_time_s - 1.1
+        assert after.phase in ("kickoff", "play") and after.match_time_s >= before.match_time_s - 0.01
         sim.send_signal(signal.SIGTERM)
         sim.wait(10)
         referee.msg = None

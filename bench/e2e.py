@@ -22,8 +22,10 @@ for `--seconds` of wall time after a warm-up, and prints:
 - deployment_rss_mb: the sum of PSS (proportional set size, /proc/<pid>/smaps_rollup) over the
   deployment's processes, the largest seen in the window; max_service_rss_mb: the largest peak
   resident set (VmHWM) of any one process;
-- where the time goes: the median of each hop (simulator, vision, client, gateway) when the
-  messages carry their hops.
+- where the time goes: the median and p99 of each hop (simulator, vision, client, gateway)
+  when the messages carry their hops; and, after the run, the path's own work per frame, stage
+  by stage (CPU time on one thread: waiting for a core does not count, so other work on a shared
+  machine inflates it far less than the latencies: `path_cpu_ms`, its sum, in the JSON; `path_cpu_ms()`).
 
     .venv/bin/python bench/e2e.py [--seconds 60] [--root DIR] [--label NAME]
 
@@ -184,14 +186,14 @@ class Recorder:
         self.source = source  # the source that must be in control before the window opens
         self.on = False
         self.lock = threading.Lock()
-        self.truths: list[float] = []  # sim_time_s of each frame the simulator made
+        self.truths: list[tuple[float, int]] = []  # (sim_time_s, capture stamp) of each frame the simulator made
         self.writes: dict[int, object] = {}  # capture stamp -> hops of the command written
         self.link_up = False
 
     def truth(self, msg, key) -> None:
         if self.on:
             with self.lock:
-                self.truths.append(msg.sim_time_s)
+                self.truths.append((msg.sim_time_s, msg.stamp_ns))
 
     def status(self, msg, key) -> None:
         self.link_up = msg.link_up and (self.source is None or msg.source_in_control == self.source)
@@ -232,11 +234,12 @@ def stop(proc: subprocess.Popen | None, grace_s: float = 10.0) -> None:
         proc.wait()
 
 
-def hop_breakdown(worlds, writes) -> dict[str, float | None]:
-    """Median of each hop, ms, from the messages' own stamps (all on this machine's clock).
-    `worlds`: (received, capture, seq, frame published, frame received, world published)."""
+def hop_breakdown(worlds, writes, q: float = 50) -> dict[str, float | None]:
+    """The q-th percentile (default the median) of each hop, ms, from the messages' own stamps
+    (all on this machine's clock). `worlds`: (received, capture, seq, frame published, frame
+    received, world published)."""
     def med(pairs):
-        return pct([(b - a) / 1e6 for a, b in pairs if a and b], 50)
+        return pct([(b - a) / 1e6 for a, b in pairs if a and b], q)
 
     cmds = list(writes.values())
     return {
@@ -251,7 +254,69 @@ def hop_breakdown(worlds, writes) -> dict[str, float | None]:
     }
 
 
-def measure(args: argparse.Namespace) -> dict:
+PATH_STAGES = ("sim_render", "sim_jpeg", "frame_codec", "vision_decode", "vision_pipeline", "world_codec")
+
+
+def path_cpu_ms(seconds: float = 4.0, seed: int = 3) -> dict[str, float]:
+    """The work of the path itself, CPU milliseconds per frame on one thread (time.thread_time:
+    waiting for a core does not count, but work beside it on the machine still slows it through
+    the caches, by 40 % on this shared 2-core host at load 17): each stage as the deployment runs it, with
+    its defaults (the simulator's renderer and JPEG quality, vision's decode scale, calibration
+    and pipeline), over `seconds` of simulated play at 30 fps (four robots roaming and chasing:
+    vision tracks them as it does live). Their sum is the least capture -> world can take on
+    an idle machine, before the transfers between processes and their wake-ups. Medians;
+    `vision_after` (the work vision does after publishing, for later frames: not in the sum)
+    a mean."""
+    import cv2
+
+    from schemas import codec
+    from schemas.messages import CameraFrame, WorldState
+    from services.sim.render import RenderOptions, Renderer
+    from services.sim.scenes import Role, play_sequence
+    from services.sim.service import ServiceOptions
+    from services.vision.__main__ import build
+    from services.vision.sources import decode_frame
+    from venus.pitch import BUNDLED, load_pitch
+
+    opts = ServiceOptions()
+    pitch = load_pitch(opts.pitch)
+    renderer = Renderer(pitch, options=RenderOptions(seed=opts.seed + 7))
+    rng = np.random.default_rng(seed)
+    truths = play_sequence(seed, seconds, {"yellow-green": Role("chase"), "blue-pink": Role("chase")}, pitch=pitch)
+    vision = build(argparse.Namespace(calibration=str(BUNDLED), pitch=opts.pitch, our_robot="yellow-green",
+                                      camera_id=opts.camera_id, no_thresholds=False))
+    scale = 2  # services.vision's --decode-scale default
+    cpu: dict[str, list[float]] = {k: [] for k in PATH_STAGES}
+    clock = time.thread_time_ns
+    for i, truth in enumerate(truths):
+        t0 = clock()
+        image = renderer.render(truth, rng).image
+        t1 = clock()
+        data = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, opts.jpeg_quality])[1].tobytes()
+        t2 = clock()
+        msg = codec.decode(codec.encode(CameraFrame(stamp_ns=i + 1, camera_id=opts.camera_id, seq=i,
+                                                    width_px=image.shape[1], height_px=image.shape[0],
+                                                    encoding="jpeg", data=data)), CameraFrame)
+        t3 = clock()
+        frame = decode_frame(msg, scale)
+        t4 = clock()
+        world = vision.process(frame, int(truth.sim_time_s * 1e9) + 1, scale)
+        t5 = clock()
+        codec.decode(codec.encode(world), WorldState)
+        t6 = clock()
+        vision.settle()  # (as the service does once the world is out: for later frames only)
+        t7 = clock()
+        for k, a, b in zip(PATH_STAGES + ("vision_after",), (t0, t1, t2, t3, t4, t5, t6), (t1, t2, t3, t4, t5, t6, t7)):
+            cpu.setdefault(k, []).append((b - a) / 1e6)
+    out = {k: round(float(np.median(v[15:])), 3) for k, v in cpu.items()}  # (the first frames: tracks starting)
+    out["vision_after"] = round(float(np.mean(cpu["vision_after"][15:])), 3)  # (every few frames: the mean)
+    out["sum"] = round(sum(out[k] for k in PATH_STAGES), 3)
+    return out
+
+
+def measure(args: argparse.Namespace, watch=None, done=None) -> dict:
+    """One run. `watch(node)`, if given, subscribes what else a caller wants on the bench's own
+    session (bench/match.py: the referee); `done()`, if given, closes the window early when true."""
     root = Path(args.root).resolve()
     port = free_port()
     ep, ns = f"tcp/127.0.0.1:{port}", f"venus/e2e{port}"
@@ -272,6 +337,8 @@ def measure(args: argparse.Namespace) -> dict:
                       handle_signals=False) as node:
             node.subscribe(keys.TRUTH, rec.truth)
             node.subscribe(keys.ROBOT_STATUS, rec.status, robot=args.robot)
+            if watch is not None:
+                watch(node)
             with open(logdir / "client.log", "w") as log:
                 client = subprocess.Popen([sys.executable, str(Path(__file__).resolve()), "--client", "--robot",
                                            args.robot, "--record", str(logdir / "worlds.json"), *bus_argv]
@@ -295,7 +362,7 @@ def measure(args: argparse.Namespace) -> dict:
             t0, t0_ns = time.monotonic(), now_ns()
             rec.on = True
             peak_pss, peak_hwm = 0, {}
-            while time.monotonic() - t0 < args.seconds:
+            while time.monotonic() - t0 < args.seconds and not (done is not None and done()):
                 time.sleep(min(2.0, args.seconds - (time.monotonic() - t0)) if args.seconds > 0 else 0)
                 pids = tree(launcher.pid)
                 peak_pss = max(peak_pss, sum(pss_kb(p) for p in pids))
@@ -322,9 +389,14 @@ def measure(args: argparse.Namespace) -> dict:
     shutil.rmtree(logdir, ignore_errors=True)  # (kept when the run fails: the error names it)
     worlds = sorted(w for w in got if t0_ns <= w[0] <= t1_ns)
     c2w = [(w[0] - w[1]) / 1e6 for w in worlds]
-    seqs = sorted({w[2] for w in worlds})
-    vision_skipped = sum(b - a - 1 for a, b in zip(seqs, seqs[1:]) if b > a + 1)
-    sim_skipped = sum(max(0, round((b - a) * args.fps) - 1) for a, b in zip(truths, truths[1:]))
+    # frames the simulator's camera should have made and did not (the physics loop late by a
+    # period or more: the truths' simulated times skip one), and frames made (a truth, its
+    # capture stamp) of which no world state came: the camera thread still busy with the
+    # previous one, or vision skipping to a newer frame (the latest only); the last 0.3 s of
+    # truths are left out, their worlds may come after the window
+    sim_skipped = sum(max(0, round((b - a) * args.fps) - 1) for (a, _), (b, _) in zip(truths, truths[1:]))
+    seen = {w[1] for w in got}
+    vision_skipped = sum(1 for _, stamp in truths if stamp <= t1_ns - 300_000_000 and stamp not in seen)
     f2s = [(h.serial_written_ns - h.frame_published_ns) / 1e6 for h in writes.values()]
     machine = (busy1[0] - busy0[0]) / max(1, busy1[1] - busy0[1]) * os.cpu_count()
     deployment = sum(cpu.values())
@@ -344,6 +416,7 @@ def measure(args: argparse.Namespace) -> dict:
         "deployment_rss_mb": peak_pss / 1024, "max_service_rss_mb": max(peak_hwm.values(), default=0) / 1024,
         "rss_by_service_mb": {names.get(p, "?"): kb / 1024 for p, kb in peak_hwm.items()},
         "hops_ms_p50": hop_breakdown(worlds, writes),
+        "hops_ms_p99": hop_breakdown(worlds, writes, 99),
         "load": (load0[0], load1[0]), "machine_cores_busy": machine, "others_cores": machine - deployment
         - (client1 - client0) / wall,
     }
@@ -373,7 +446,7 @@ def report(r: dict) -> None:
           f"the machine's busy cores {r['machine_cores_busy']:.2f} (other work {r['others_cores']:.2f})")
     print(f"capture -> world at a subscriber: median {s['capture_to_world_ms_p50']} ms, p99 "
           f"{s['capture_to_world_ms_p99']} ms ({r['worlds']} world states, {s['world_hz']} Hz, "
-          f"{r['frames_dropped']} frames dropped: {r['sim_skipped']} by the simulator, {r['vision_skipped']} by vision)")
+          f"{r['frames_dropped']} frames dropped: {r['sim_skipped']} never made, {r['vision_skipped']} made without a world state)")
     if r["frame_to_serial_ms"]:
         print(f"frame published -> its command on the serial port: median {s['frame_to_serial_ms_p50']} ms, "
               f"p99 {s['frame_to_serial_ms_p99']} ms ({r['writes_seen']} writes seen in the gateway's status)")
@@ -382,6 +455,8 @@ def report(r: dict) -> None:
     hops = {k: v for k, v in r["hops_ms_p50"].items() if v is not None}
     if hops:
         print("where the time goes (medians, ms): " + ", ".join(f"{k} {v}" for k, v in hops.items()))
+        tails = {k: v for k, v in r.get("hops_ms_p99", {}).items() if v is not None}
+        print("  and its tail (p99 of each hop, ms): " + ", ".join(f"{k} {v}" for k, v in tails.items()))
     print(f"CPU (own time, cores): deployment {s['deployment_cpu_cores']}, boards {s['boards_cpu_cores']}, "
           f"test client{' and strategy' if r['driver'] == 'strategy' else ''} {s['client_cpu_cores']}")
     print("  by service: " + ", ".join(f"{k} {v:.3f}" for k, v in sorted(r["per_service_cores"].items(),
@@ -404,6 +479,9 @@ def main(argv: list[str] | None = None) -> int:
                          "instance (services.strategy of --root, its CPU counted as the client's), or none "
                          "(a compose file whose own strategies drive it, e.g. compose/match.yaml)")
     ap.add_argument("--fps", type=float, default=30.0, help="the simulator's camera rate (default 30)")
+    ap.add_argument("--no-path-cpu", dest="path_cpu", action="store_false",
+                    help="skip the path's own CPU per frame, stage by stage (measured after the run, in this "
+                         "process: a few seconds; only for the deployment of this checkout)")
     ap.add_argument("--client", dest="run_client", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--record", help=argparse.SUPPRESS)  # the client: where its world arrivals go
     ap.add_argument("--no-commands", dest="commands", action="store_false", help=argparse.SUPPRESS)
@@ -413,7 +491,15 @@ def main(argv: list[str] | None = None) -> int:
         return run_client(args)
     r = measure(args)
     report(r)
-    print(json.dumps({k: v for k, v in summary(r).items()}))
+    out = summary(r)
+    if args.path_cpu and Path(args.root).resolve() == ROOT:
+        stages = path_cpu_ms(4.0)
+        print("the path's own work per frame (CPU ms on one thread, waits for a core not counted; medians): "
+              + ", ".join(f"{k} {stages[k]}" for k in PATH_STAGES)
+              + f"; {stages['sum']} in all: the least capture -> world takes here before the hops between "
+              f"processes (and after publishing, vision's work for later frames: {stages['vision_after']})")
+        out["path_cpu_ms"] = stages["sum"]
+    print(json.dumps(out))
     return 0
 
 

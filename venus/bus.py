@@ -42,6 +42,7 @@ import time
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
+import typing
 from typing import Callable, Generic, TypeVar
 
 import msgspec
@@ -49,7 +50,7 @@ import zenoh
 
 from schemas import codec, keys
 from schemas.keys import Topic
-from schemas.messages import Heartbeat, Message, now_ns
+from schemas.messages import Heartbeat, Message, Team, now_ns
 from venus.logs import RateLimitedLog
 
 log = logging.getLogger("venus.bus")
@@ -88,7 +89,7 @@ class SessionOptions:
     @classmethod
     def from_args(cls, args: argparse.Namespace) -> "SessionOptions":
         return cls(
-            mode=args.mode,
+            mode=args.mode or default_mode(args.user),
             connect=list(args.connect or []),
             listen=list(args.listen or []),
             namespace=keys.check_namespace(args.namespace),
@@ -144,6 +145,9 @@ class SessionOptions:
         if self.user:
             if not self.password_file:
                 raise ValueError("--user needs --password-file")
+            if self.mode == "peer":
+                log.warning("--mode peer with --user: a router's access control does not pass data between "
+                            "peers (they would link past it); a session that logs in should be a client")
             password = Path(self.password_file).read_text().strip()
             conf.insert_json5("transport/auth/usrpwd", json.dumps({"user": self.user, "password": password}))
         for path, value in self.overrides.items():
@@ -151,11 +155,19 @@ class SessionOptions:
         return conf
 
 
+def default_mode(user: str | None) -> str:
+    """The mode when --mode is not given: peer, but client for a session that logs in. A router
+    that asks for credentials checks what passes through it; peers would open links to each
+    other past it, which the lab router's peers cannot even authenticate (issue #12 item 4: 0 of
+    20 messages peer to peer under compose/zenoh/router-lab.json5, 20 of 20 as clients)."""
+    return "client" if user else "peer"
+
+
 def add_session_arguments(parser: argparse.ArgumentParser) -> None:
     """The flags every service and tool takes to join the bus."""
     g = parser.add_argument_group("bus (Zenoh session)")
-    g.add_argument("--mode", choices=("peer", "client", "router"), default="peer",
-                   help="Zenoh mode (default: peer)")
+    g.add_argument("--mode", choices=("peer", "client", "router"), default=None,
+                   help="Zenoh mode (default: peer; client with --user: see default_mode)")
     g.add_argument("--connect", "-e", action="append", metavar="ENDPOINT",
                    help=f"endpoint to connect to, repeatable (default: {DEFAULT_ROUTER}, the local router)")
     g.add_argument("--listen", "-l", action="append", metavar="ENDPOINT",
@@ -500,11 +512,22 @@ class Node:
         self._declared.append(pub)
         return pub
 
+    def pattern(self, topic: Topic, **params: str) -> str:
+        """The key expression this node subscribes `topic` with. A session logged in as a team
+        (--user yellow) reads its own team's subtree where no team or robot is given: the lab
+        router refuses a subscriber over every team's keys as a whole to a team's publishers
+        (they never learn of it, so a team's dashboard and fieldmap saw none of its own
+        strategies), and lets a team read only its own subtree anyway."""
+        if (keys.TEAM in topic.placeholders and keys.TEAM not in params and params.get("robot") in (None, "*")
+                and self.options.user in typing.get_args(Team)):
+            params = {**params, keys.TEAM: self.options.user}
+        return topic.pattern(self.namespace, **params)
+
     def subscribe(self, topic: Topic, callback: Callable[..., None], with_info: bool = False,
                   **params: str) -> Subscription:
         """Every message of `topic`; placeholders left out match every instance. With
         `with_info` the callback also gets the sample's SampleInfo (stamp, sender)."""
-        sub = Subscription(self, topic, topic.pattern(self.namespace, **params), callback, with_info)
+        sub = Subscription(self, topic, self.pattern(topic, **params), callback, with_info)
         self._declared.append(sub)
         return sub
 
@@ -518,6 +541,8 @@ class Node:
             except Exception as exc:
                 self.counters.add("alive.errors")
                 self.ratelog.warning("alive", "liveliness callback failed: %r", exc)
+        if team == "*" and self.options.user in typing.get_args(Team):
+            team = self.options.user  # a team's login reads its own subtree (see `pattern`)
         sub = self.session.liveliness().declare_subscriber(keys.alive_pattern(self.namespace, team), on_sample,
                                                            history=True)
         self._declared.append(sub)
@@ -531,7 +556,7 @@ class Node:
         declared.undeclare()
 
     def latest(self, topic: Topic, stale_periods: float = 5.0, **params: str) -> Latest:
-        sub = Latest(self, topic, topic.pattern(self.namespace, **params), stale_periods)
+        sub = Latest(self, topic, self.pattern(topic, **params), stale_periods)
         self._declared.append(sub)
         return sub
 

@@ -41,7 +41,8 @@ def test_a_frame_the_renderer_cannot_draw_never_stops_the_physics(router):
         svc.camera_thread.start()
         try:
             end = time.monotonic() + 20.0
-            while time.monotonic() < end and not (calls["n"] >= 20 and frames.msg is not None and truths.msg is not None):
+            while time.monotonic() < end and not (calls["n"] >= 20 and frames.poll() is not None
+                                                  and truths.poll() is not None):
                 svc.runner.tick(idle=svc._idle)
         finally:
             svc.camera_thread.stop()

@@ -171,10 +171,27 @@ class GroundTruth(Message, kw_only=True):
 Grabber = Literal["none", "open", "close"]
 Kick = Literal["none", "clockwise", "anticlockwise"]
 
+# The spin kick (MotionCommand.kick) of the default robot (robots/default.yaml: the grabber opens
+# at power 100 for 600 ms and, on the next line, the four wheels spin at 100 for 200 encoder
+# units), measured in the simulator through the gateway and the firmware (tests/gateway/test_kick.py
+# holds the simulator to them). Angles are in the spin's sense: + for anticlockwise, - for
+# clockwise. A real robot's figures depend on its grabber and floor: measure them.
+KICK_BALL_SPEED_MPS = 1.08  # the ball's speed as it leaves the mouth
+KICK_BALL_ANGLE_RAD = 2.06  # its direction from the robot's heading when the kick began (118 deg)
+KICK_RELEASE_S = 0.145  # the command's start -> the arms let go of the ball
+KICK_RELEASE_TURN_RAD = 0.52  # how far the robot has turned then (30 deg): the ball leaves from there
+KICK_TURN_RAD = 2.56  # the robot's whole turn (147 deg); it ends still, the grabber open
+
 PRIORITY_STRATEGY = 10
 PRIORITY_TELEOP = 50
 PRIORITY_ESTOP = 100
 DEADMAN_MS = 250  # the gateway's cap on a velocity command's lease (its --deadman-ms)
+# The smallest turn on the spot of the default robot (venus/robots/default.yaml): every wheel one
+# power step above the motors' 5 % dead band. A smaller non-zero turn_rate turns it at this rate;
+# beside a speed the turn goes in steps of one wheel's power step (about 0.022 rad/s: the mixer
+# picks the whole powers whose motion is nearest the one asked). A robot with its own drive
+# description has its own figure (venus.drive.DriveSpec: speed_of(min_power) / wheel_base_m).
+MIN_TURN_RATE_RPS = 0.087
 
 # Why a gateway refused a command: the keys of RobotStatus.refused (append-only).
 REFUSED_UNDECODABLE = "undecodable"  # not a MessagePack map
@@ -197,9 +214,12 @@ class MotionCommand(Message, kw_only=True):
     the gateway's deadman (250 ms), so a source sends it again at 10 Hz or more. Beyond what the
     robot can do, the motion is scaled down keeping its direction and RobotStatus says
     `saturated`. `stop` holds the robot still for the lease. The primitive moves (`move_cm`,
-    `rotate_deg`, `kick`) and `grabber` run once per (source, seq) and keep the lease they ask
-    for. `release` (or `lease_ms` 0) hands control back at once; RobotStatus.released acknowledges
-    it. Refused commands are counted by reason in RobotStatus.refused.
+    `rotate_deg`, `kick`) and `grabber` start once per (source, seq) and run to their end unless
+    a rule of schemas/README.md "Primitives" cancels them (a grabber move: only a newer grabber
+    command or kick, or an e-stop; a velocity or a stop after it leave it running);
+    RobotStatus.primitives says how each ended. `release` (or `lease_ms` 0) hands control back
+    at once; RobotStatus.released acknowledges it. Refused commands are counted by reason in
+    RobotStatus.refused.
     """
 
     schema_version: doc(int, "2: source is required, direction is -pi..pi, release and lease_ms 0 added") = 2
@@ -215,9 +235,22 @@ class MotionCommand(Message, kw_only=True):
     direction: doc(float, "direction of travel relative to the robot's front, radians anticlockwise, -pi..pi "
                           "(wrap with math.remainder(angle, math.tau))", ge=-math.pi, le=math.pi) = 0.0
     speed: doc(float, "speed of travel over the pitch, m/s (0: turn on the spot)", ge=0.0, le=5.0) = 0.0
-    turn_rate: doc(float, "turn rate, rad/s, anticlockwise positive", ge=-50.0, le=50.0) = 0.0
-    grabber: doc(Grabber, "open or close the grabber (a timed run of motor 4), once per seq") = "none"
-    kick: doc(Kick, "the spin kick: open the grabber and spin about 200 encoder units this way, once per seq") = "none"
+    turn_rate: doc(float, "turn rate, rad/s, anticlockwise positive; on the spot any non-zero value turns the "
+                          "robot its way (lifted over the motors' dead band): the smallest turn is MIN_TURN_RATE_RPS, "
+                          "0.087 rad/s with the default drive (a smaller value turns at that rate); beside a speed "
+                          "the turn goes in steps of about 0.022 rad/s, the nearest the wheels can do",
+                   ge=-50.0, le=50.0) = 0.0
+    grabber: doc(Grabber, "open or close the grabber: a timed run of motor 4 (600 ms by default), once per "
+                          "seq; it runs to its end whatever velocity or stop follows, and only a newer grabber "
+                          "command, a kick or an e-stop cuts it short (RobotStatus.primitives)") = "none"
+    kick: doc(Kick, "the spin kick, once per seq: the grabber opens (a 600 ms run of motor 4) and, on the next "
+                    "line, the robot spins on the spot this way (200 encoder units at full power: about 147 degrees "
+                    "in all, ending still with the grabber open). The arms let go of the ball about 0.15 s in, the "
+                    "robot turned about 30 degrees, and the ball leaves the mouth at about 1.1 m/s in the direction "
+                    "118 degrees (2.06 rad) round from the robot's heading when the kick began, the spin's way "
+                    "(anticlockwise: behind and to the left): to send the ball along bearing b, start it facing "
+                    "b - 2.06 rad (anticlockwise) or b + 2.06 rad (clockwise). Figures of the default robot: "
+                    "KICK_* in schemas/messages.py") = "none"
     move_cm: doc(float, "drive straight forward (negative: back) this far, centimetres, on the encoders, once "
                         "per seq", ge=-500.0, le=500.0) = 0.0
     rotate_deg: doc(float, "rotate on the spot this far, degrees, anticlockwise positive, on the encoders, once "
@@ -230,6 +263,31 @@ class MotionCommand(Message, kw_only=True):
 
 
 MOTOR_NAMES = ("back_right", "back_left", "front_left", "front_right", "grabber", "unused")
+
+PrimitiveKind = Literal["move_cm", "rotate_deg", "kick", "grabber"]
+PrimitivePart = Literal["drive", "grabber"]
+PrimitiveState = Literal["running", "done", "cancelled"]
+GrabberState = Literal["unknown", "open", "closed", "opening", "closing"]
+
+
+class PrimitiveStatus(Struct, kw_only=True, omit_defaults=False):
+    """One part of a primitive the gateway accepted, and what became of it (RobotStatus.primitives).
+
+    A command's primitive has up to two parts, each on its own motors: `drive` (motors 0..3: a
+    move_cm, rotate_deg or the kick's spin, on the encoders) and `grabber` (motor 4: a grabber
+    command, or the kick's opening, timed). Once accepted a part runs to its end, unless one of
+    the rules of schemas/README.md "Primitives" cancels it; `why` says which."""
+
+    kind: doc(PrimitiveKind, "what the command asked: move_cm, rotate_deg, kick or grabber") = "grabber"
+    part: doc(PrimitivePart, "drive (motors 0..3, on the encoders) or grabber (motor 4, timed)") = "grabber"
+    source: doc(str, "the command's source") = ""
+    seq: doc(NonNeg, "the command's seq") = 0
+    action: doc(str, "what this part does, e.g. 'close', 'open', 'forward 30 cm', 'rotate -90 deg', "
+                     "'spin anticlockwise'") = ""
+    state: doc(PrimitiveState, "running; done: it ran to its end; cancelled: a rule stopped it (why)") = "running"
+    why: doc(str, "how it ended, in words (empty while running)") = ""
+    started_ns: doc(NonNeg, "when the gateway accepted it, UNIX nanoseconds") = 0
+    ended_ns: doc(NonNeg, "when it ended, UNIX nanoseconds (0 while running)") = 0
 
 
 class RobotStatus(Message, kw_only=True):
@@ -273,6 +331,12 @@ class RobotStatus(Message, kw_only=True):
                             "arrives older than it: who, by how much and what to do; empty when all is well") = ""
     hops: doc(Hops, "the whole path of the last command written to the serial port that carried one, from "
                     "its frame's capture to the write (Hops; zeros before the first)") = field(default_factory=Hops)
+    primitives: doc(list[PrimitiveStatus], "the primitive parts running now and the last ones that ended (8 "
+                                           "at most), oldest first: did my grabber command (source, seq) run "
+                                           "to its end, and if not, what cancelled it") = field(default_factory=list)
+    grabber: doc(GrabberState, "the grabber as the gateway knows it: open / closed after a complete timed run, "
+                               "opening / closing while one runs, unknown before the first and after one was "
+                               "cut short (e-stop, board reset)") = "unknown"
 
 
 class StrategyStatus(Message, kw_only=True):
@@ -361,6 +425,8 @@ class Referee(Message, kw_only=True):
                               "at x = -length_m/2") = "right"
     blue_attacks: doc(Side, "the goal blue scores in (the other one)") = "left"
     pitch: doc(Pitch, "the pitch's geometry in metres") = field(default_factory=Pitch)
+    resumes: doc(NonNeg, "times the match was taken back up after its simulator restarted (score, clock and "
+                         "kick-off kept, play going on from a kick-off); 0: never interrupted") = 0
 
 
 class Heartbeat(Message, kw_only=True):

@@ -25,10 +25,13 @@ services/arduino_gateway (commands -> powers) and services/sim (headless control
 """
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
 from venus.drive import DriveSpec
+
+NOISE = 1e-6  # a speed [m/s] or turn rate [rad/s] below this is rounding noise of a zero, not a wish
 
 # Rows of the specification's matrix, one per motor 0..3.
 MATRIX = ((1.0, 0.0), (0.0, -1.0), (-1.0, 0.0), (0.0, 1.0))
@@ -68,13 +71,49 @@ def velocity(drive: DriveSpec, direction_rad: float, speed_mps: float, turn_rate
     specification's matrix, normalised by direction: a diagonal takes two wheels, an axis all
     four), then its power from the motor model (lifted above the dead band). A command beyond
     what the wheels can do is scaled down as a whole, so it keeps its direction and its
-    turn-to-speed ratio, and says `saturated`.
+    turn-to-speed ratio, and says `saturated`. The whole powers are those whose motion is nearest
+    the one asked (a small turn beside a speed is not rounded away): the smallest turn is
+    0.087 rad/s on the spot (every wheel one step over the dead band), and beside a speed the
+    turn goes in steps of ~0.022 rad/s (one wheel's power step), with the default drive. Below
+    NOISE a speed or turn rate is taken as 0.
     """
-    speed_mps = max(speed_mps, 0.0)
-    vx, vy = speed_mps * math.cos(direction_rad), speed_mps * math.sin(direction_rad)
-    wheels = drive.wheel_speeds(vx, vy, turn_rate_rps)
-    peak = max(abs(s) for s in wheels)
+    speed_mps = speed_mps if speed_mps >= NOISE else 0.0
+    turn_rate_rps = turn_rate_rps if abs(turn_rate_rps) >= NOISE else 0.0
+    c, s = math.cos(direction_rad), math.sin(direction_rad)
+    wheels = drive.wheel_speeds(speed_mps * c, speed_mps * s, turn_rate_rps)
+    peak = max(abs(w) for w in wheels)
     scale = 1.0
     if peak > drive.max_wheel_speed_mps * (1 + 1e-9):
         scale = drive.max_wheel_speed_mps / peak
-    return Mix([drive.power_for(s * scale) for s in wheels], scale < 1.0, scale)
+    return Mix(_nearest_powers(drive, [w * scale for w in wheels]), scale < 1.0, scale)
+
+
+def _nearest_powers(drive: DriveSpec, wanted: list[float]) -> list[int]:
+    """Whole powers for the wanted wheel speeds [m/s] whose motion (drive.twist) is nearest the
+    wanted one: each wheel rounds down or up (never into the dead band: a wheel asked to turn
+    turns, drive.power_for), the 16 combinations compared by the error of the robot's velocity
+    and of its turn (as the wheels' surface speed, x wheel_base_m).
+
+    Rounding each wheel on its own can round a small part of the motion away: 0.02 rad/s beside
+    0.3 m/s straight ahead gave four powers that do not turn (the nearest turn the wheels can
+    make there is 0.022 rad/s, which this picks)."""
+    options = []
+    for w in wanted:
+        p = drive.power_for(w)
+        if p == 0:
+            options.append((0,))
+            continue
+        frac = min(abs(w) / drive.max_wheel_speed_mps, 1.0)
+        exact = drive.dead_band_pct + frac * (100.0 - drive.dead_band_pct)
+        lo = max(int(math.floor(exact)), drive.min_power)
+        hi = min(max(int(math.ceil(exact)), drive.min_power), 100)
+        options.append(tuple(sorted({int(math.copysign(lo, w)), int(math.copysign(hi, w))}, key=lambda q: q != p)))
+    vx, vy, om = drive.twist(wanted)
+    b = drive.wheel_base_m
+    best, best_err = None, math.inf
+    for combo in itertools.product(*options):
+        tx, ty, tw = drive.twist([drive.speed_of(q) for q in combo])
+        err = (tx - vx) ** 2 + (ty - vy) ** 2 + ((tw - om) * b) ** 2
+        if err < best_err - 1e-15:  # ties: the first, each wheel's own rounding
+            best, best_err = combo, err
+    return list(best)

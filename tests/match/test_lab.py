@@ -288,8 +288,9 @@ def test_cutting_the_link_stops_our_robots_and_restoring_it_resumes_with_no_stal
 
     cam.wait(both_driven, 90, cam.mark(), what="both our robots driven at once")
     mark = cam.mark()
-    cut_ns, cut_t = time.time_ns(), time.monotonic()
+    cut_t = time.monotonic()   # (the stop is timed from before the cut, the stale window from after)
     ip("-n", lab.yel, "link", "set", lab.cut_dev, "down")
+    cut_ns = time.time_ns()
     try:
         stops = {}
         for robot in ours:   # the first status with the motors stopped
@@ -319,7 +320,9 @@ def test_cutting_the_link_stops_our_robots_and_restoring_it_resumes_with_no_stal
     # was written to a board: every write seen after the cut was sent before it or after the restore
     stale = [e for e in cam.since(mark, "status") if e["robot"] in ours and e["written"] > cut_ns
              and cut_ns < e["sent"] < restore_ns - STALE_NS]
-    assert not stale, stale[:3]
+    assert not stale, [(e["robot"], e["src"], f"sent {(e['sent'] - cut_ns) / 1e6:.0f} ms after the cut, written "
+                        f"{(e['written'] - cut_ns) / 1e6:.0f} ms, the link back at {(restore_ns - cut_ns) / 1e6:.0f} ms")
+                       for e in stale[:3]]
 
 
 @pytest.mark.timeout(300)

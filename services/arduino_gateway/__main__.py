@@ -46,8 +46,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ack-margin-ms", type=float, default=20.0,
                    help="ack timeout = the line's wire time + this (default: 20)")
     p.add_argument("--retries", type=int, default=30,
-                   help="a line fails after this many copies in a row got no reply at all; a board that "
-                        "answers (if only to say a copy arrived damaged) gets the line again (default: 30)")
+                   help="a line fails after this many copies in a row got no reply at all (and nothing was "
+                        "heard for --silence-s); a board that answers (if only to say a copy arrived damaged) "
+                        "gets the line again (default: 30)")
+    p.add_argument("--silence-s", type=float, default=2.0,
+                   help="a line fails only when the board has also sent nothing at all for this long: a "
+                        "loaded host's pauses are not a dead link (default: 2)")
     p.add_argument("--confirm", choices=("never", "noisy", "always"), default="noisy",
                    help="confirm acks by a duplicate copy: on a noisy link (default), always or never")
     p.add_argument("--deadman-ms", type=float, default=250.0,
@@ -69,7 +73,7 @@ def build_parser() -> argparse.ArgumentParser:
 def make_link(args: argparse.Namespace) -> Link:
     """The link as the flags say: bench/gateway.py's shipped-defaults phase builds it here too."""
     link = Link(firmware=args.firmware, margin_s=args.ack_margin_ms / 1000.0, retries=args.retries,
-                confirm=args.confirm)
+                confirm=args.confirm, silence_s=args.silence_s)
     if args.baud:
         link.byte_s = link.spec.bits_per_byte / args.baud  # ack timeouts at the rate in use
     return link

@@ -10,9 +10,12 @@ Rules (measured-notes: the Uno's 64-byte receive buffer loses bytes of lines sen
   same bytes again (same seq: the board acks a duplicate without running it again). A board
   that answers at all, if only to say a copy arrived damaged, is there: its line goes again
   however noisy the wire (up to MAX_SENDS copies). Only `retries` copies in a row that get no
-  reply byte whatever make the request fail; the link then handshakes afresh. (With 5 % of the
-  bytes lost a 35-byte CRC line gets through one time in eight: a fixed count of copies lost
-  commands that a live board would have taken.);
+  reply byte whatever, with nothing at all heard from the board for `silence_s`, make the
+  request fail; the link then handshakes afresh. (With 5 % of the bytes lost a 35-byte CRC line
+  gets through one time in eight: a fixed count of copies lost commands that a live board would
+  have taken. And a count alone is a time that a loaded host shrinks: at a load of 14 on two
+  cores the board behind simavr went 0.6 s without a byte, 30 copies' worth at the shipped
+  20 ms margin, and 3 of 10,000 commands were lost to such gaps at a load of 13-27.);
 - replies carry no seq, so a late reply to an earlier copy could be taken for the answer to the
   next line. After any request that needed more than one copy, or saw a stray byte, the link
   waits until the last copy's timeout has run out ("settle") and throws away what arrives; on a
@@ -103,7 +106,7 @@ class Link:
 
     def __init__(self, firmware: str = "venus", margin_s: float = 0.02, retries: int = 20,
                  confirm: str = "noisy", noisy_window_s: float = 2.0, probe_period_s: float = 0.25,
-                 keep_rtts: int = 0, harden: bool = True) -> None:
+                 keep_rtts: int = 0, harden: bool = True, silence_s: float = 2.0) -> None:
         if firmware not in ("venus", "original", "auto"):
             raise ValueError(f"firmware must be venus, original or auto, not {firmware!r}")
         if confirm not in ("never", "noisy", "always"):
@@ -114,6 +117,7 @@ class Link:
         self.byte_s = self.spec.bits_per_byte / self.spec.baud
         self.margin_s = margin_s
         self.retries = retries
+        self.silence_s = silence_s
         self.confirm = confirm
         self.noisy_window_s = noisy_window_s
         self.probe_period_s = probe_period_s
@@ -128,6 +132,7 @@ class Link:
         self._deadline = 0.0
         self._last_tx = 0.0
         self._timed_out = False  # the line in flight timed out once: a reply may be an older copy's
+        self._heard_at = 0.0  # when the board last sent a byte that is a reply code
         self._recent_rtts: deque[float] = deque(maxlen=RTT_WINDOW)
         self._settle_until = 0.0
         self._noisy_until = 0.0
@@ -171,6 +176,7 @@ class Link:
     def opened(self, now: float) -> None:
         """The port is open: handshake."""
         self._fail_all()
+        self._heard_at = now
         self._start_handshake(now)
 
     def closed(self, now: float) -> None:
@@ -304,7 +310,7 @@ class Link:
 
     def _resend(self, now: float) -> bytes | None:
         req = self._inflight
-        if req.silent >= self.retries or req.sends >= MAX_SENDS:
+        if (req.silent >= self.retries and now - self._heard_at >= self.silence_s) or req.sends >= MAX_SENDS:
             self.stats.failures += 1
             self._inflight = None
             if req.tag in ("handshake", "probe"):
@@ -337,6 +343,8 @@ class Link:
     def _on_byte(self, b: int, now: float) -> None:
         req = self._inflight
         name = reply_name(self.spec, b)
+        if name is not None:
+            self._heard_at = now
         if self._drain_left and b == self._drain_byte:
             self._drain_left -= 1  # one more copy of the original's repeated reply
             self.stats.drained += 1

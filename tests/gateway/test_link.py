@@ -124,13 +124,36 @@ def test_lost_acks_never_run_a_command_twice():
 
 
 def test_retry_limit_fails_the_request_and_handshakes_again():
-    link = Link(firmware="venus", retries=3, margin_s=0.005)
+    link = Link(firmware="venus", retries=3, margin_s=0.005, silence_s=0.1)
     w = Wire(link, FakeBoard(), lose=lambda n, data: data.startswith(b"S"))
     w.up()
     done = []
     link.submit(Request("S", on_done=done.append))
     w.run(0.3)
     assert done == [None] and link.stats.failures == 1 and link.stats.handshakes == 2 and link.up
+    assert link.stats.retries >= 3   # and not before silence_s of hearing nothing: more copies
+
+
+def test_a_board_that_goes_quiet_for_less_than_the_silence_bound_loses_nothing():
+    """A loaded host (the shipped-defaults bench at a load of 13-27 on two cores) left the board
+    behind simavr without a byte for up to 0.6 s: 30 copies at the 20 ms margin. Its commands
+    must wait for it, not fail and handshake again (3 of 10,000 lost so); a board silent for
+    longer than silence_s is a dead link as before."""
+    for silence_s, quiet_s, lost in ((2.0, 1.2, False), (0.3, 1.2, True)):
+        link = Link(firmware="venus", retries=30, margin_s=0.02, silence_s=silence_s)
+        w = Wire(link, FakeBoard())
+        w.up()
+        start = w.now
+        w.lose = lambda n, data: w.now - start < quiet_s   # nothing reaches the board, nothing comes back
+        done = []
+        link.submit(Request("V", (0, 40), on_done=done.append))
+        w.run(quiet_s + 0.2)
+        assert link.stats.retries > 30
+        if lost:
+            assert done == [None] and link.stats.failures >= 1
+        else:
+            assert done == ["done"] and link.stats.failures == 0 and link.stats.handshakes == 1
+            assert w.board.executed[-1].startswith(b"V 1 40")
 
 
 def test_a_reset_board_is_found_by_the_probe_and_handshaken():

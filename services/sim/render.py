@@ -172,7 +172,7 @@ class Renderer:
         _circle(img, ball_px, rad, self._lit(COLOURS_BGR["red"], *ball_px))
         # the shine on top of the ball, as in the real frames
         _circle(img, ball_px + (-0.25 * rad, -0.25 * rad), 0.45 * rad, self._lit(BALL_SHINE_BGR, *ball_px))
-        blur_jobs: list[tuple[np.ndarray, np.ndarray, float]] = []  # (pixel centre, velocity px/s, radius px)
+        blur_jobs: list[tuple[np.ndarray, np.ndarray, float]] = []  # (pixel centre, smear px, radius px)
         if ball_blur is not None:
             blur_jobs.append((px[ball_blur][0], px[ball_blur][1] - px[ball_blur][0], rad + 2))
 
@@ -182,7 +182,7 @@ class Renderer:
                 q = px[plan["blur"]]
                 blur_jobs.append((q[0], q[1] - q[0], _radius(px[plan["size"]]) + 3))
         for job in blur_jobs:
-            _motion_blur(img, *job, self.options.exposure_s)
+            _motion_blur(img, *job)
         self._noise(img, rng)
         return Frame(img, spots)
 
@@ -235,13 +235,18 @@ class Renderer:
 
     def _blur_points(self, batch: "_Batch", x: float, y: float, vx: float, vy: float, height: float,
                      extra: float = 0.0) -> slice | None:
-        """The two points (where, and a second later) of a motion blur, or None: too slow to see."""
+        """The two points of a motion blur (where the object is, and where it is at the end of the
+        exposure: their images' difference is the smear), or None: too slow to see. (Projecting
+        the point a whole second ahead put a fast ball metres outside the lens model's field,
+        where its distortion folds back: smears hundreds of pixels long, the wrong way, and an
+        index past the blur kernel.)"""
+        t = self.options.exposure_s
         speed = math.hypot(vx, vy) + extra
-        if speed * self.options.exposure_s < 0.004:  # under a pixel or so: nothing to see
+        if not speed * t >= 0.004:  # under a pixel or so (or not a number): nothing to see
             return None
         if math.hypot(vx, vy) < 1e-6:
             vx, vy = extra, 0.0
-        return batch.add([[x, y], [x + vx, y + vy]], height)
+        return batch.add([[x, y], [x + vx * t, y + vy * t]], height)
 
     def _noise(self, img: np.ndarray, rng: np.random.Generator) -> None:
         if self.options.noise_sigma <= 0:
@@ -300,20 +305,23 @@ def _fill(img: np.ndarray, pts_px: np.ndarray, colour) -> None:
     cv2.fillConvexPoly(img, np.round(pts_px * k).astype(np.int32), colour, cv2.LINE_AA, _SHIFT)
 
 
-def _motion_blur(img: np.ndarray, centre, vel_px, radius: float, exposure_s: float) -> None:
-    """Smear the pixels around `centre` along `vel_px` (pixels per second) over the exposure."""
-    dx, dy = vel_px[0] * exposure_s, vel_px[1] * exposure_s
-    n = int(math.ceil(math.hypot(dx, dy)))
-    if n < 2:
+MAX_SMEAR_PX = 61  # a longer smear is drawn this long (a ball at 6 m/s smears ~18 px at 640x480)
+
+
+def _motion_blur(img: np.ndarray, centre, smear_px, radius: float) -> None:
+    """Smear the pixels around `centre` along `smear_px` (the image distance moved over the
+    exposure). The kernel is sized from the smear's length, so every tap falls inside it."""
+    dx, dy = float(smear_px[0]), float(smear_px[1])
+    length = math.hypot(dx, dy)
+    if not 2.0 <= length < math.inf or not (math.isfinite(centre[0]) and math.isfinite(centre[1])):
         return
-    n = min(n, 31)
+    if length > MAX_SMEAR_PX:
+        dx, dy, length = dx * MAX_SMEAR_PX / length, dy * MAX_SMEAR_PX / length, float(MAX_SMEAR_PX)
+    n = int(math.ceil(length / 2))  # the kernel's half size: the smear runs from -length/2 to +length/2
     size = 2 * n + 1
     kernel = np.zeros((size, size), np.float32)
-    length = math.hypot(dx, dy)
-    ux, uy = dx / length, dy / length
-    length = min(length, 2 * n)  # a smear longer than the kernel (a kicked ball) is cut to it
-    t = np.linspace(-0.5, 0.5, 2 * n + 1)  # the path's points, rounded to the kernel's cells
-    np.add.at(kernel, (np.rint(n + t * length * uy).astype(np.intp), np.rint(n + t * length * ux).astype(np.intp)), 1.0)
+    t = np.linspace(-0.5, 0.5, 2 * int(math.ceil(length)) + 1)  # the path's points, rounded to the kernel's cells
+    np.add.at(kernel, (np.rint(n + t * dy).astype(np.intp), np.rint(n + t * dx).astype(np.intp)), 1.0)
     kernel /= kernel.sum()
     h, w = img.shape[:2]
     r = int(radius + n + 2)

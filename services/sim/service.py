@@ -29,9 +29,11 @@ from services.sim.boards import Boards, BoardSpec
 from services.sim.camera_profile import ProfiledCamera
 from services.sim.engine import SimConfig, Simulation
 from services.sim.field import Field
+from services.sim.matchstate import MatchStore, default_dir
 from services.sim.motors import MotorParams
 from services.sim.render import RenderOptions, Renderer
 from services.sim.runner import Runner
+from venus.logs import RateLimitedLog
 from venus.owner import Owned, claim_folder
 from venus.pitch import load_pitch
 
@@ -58,6 +60,8 @@ class ServiceOptions:
     ideal_motors: bool = False
     battery_drain_per_s: float = 0.0
     camera_profile: str = "clean"  # or "recording" (services/sim/camera_profile.py)
+    state_dir: str | None = None  # where the match is kept across restarts (default /tmp/venus-sim/<ns>)
+    new_match: bool = False  # do not take up a match a simulator before this one left
 
 
 class SimService:
@@ -86,6 +90,7 @@ class SimService:
                 raise SystemExit(f"sim: {exc}: run this one in another --namespace (or --link-dir)") from None
             self.boards = Boards(self.sim, spec, link_dir=link_dir, ratelog=node.ratelog)
         self.runner = Runner(self.sim, self.boards, speed=opts.speed)
+        self.match = MatchStore(opts.state_dir or default_dir(node.namespace))
         self.controls: queue.SimpleQueue[SimControl] = queue.SimpleQueue()
         self.frame_pub = node.publisher(keys.CAMERA_FRAME, camera=opts.camera_id)
         self.truth_pub = node.publisher(keys.TRUTH)
@@ -93,7 +98,7 @@ class SimService:
         self.board_pubs = {rid: node.publisher(keys.SIM_BOARD, robot=rid) for rid in self.sim.robot_ids}
         node.subscribe(keys.SIM_CONTROL, lambda msg, key: self.controls.put(msg))
         self.camera_thread = CameraThread(self._shoot, self.frame_pub, opts.camera_id, self.pitch.camera.size,
-                                    node.counters) if self.renderer is not None else None
+                                          node.counters, node.ratelog) if self.renderer is not None else None
         self._next_frame = 0.0  # simulated time of the next frame [s]
         self._next_ref = self._next_board = 0.0  # wall (monotonic) times
         self._board_state: dict[str, tuple] = {}
@@ -103,7 +108,7 @@ class SimService:
     def run(self) -> None:
         if self.boards is not None:
             self.boards.start()
-        if self.opts.start:
+        if not self.resume_match() and self.opts.start:
             self.sim.start_match()
         self.runner.rebase()
         self._next_frame = self.sim.time_s
@@ -117,6 +122,21 @@ class SimService:
                 self.camera_thread.stop()
             if self.boards is not None:
                 self.boards.stop()
+
+    def resume_match(self) -> bool:
+        """Take up the match a simulator before this one left in this namespace (matchstate.py),
+        unless --new-match; says so in the log, the counters and Referee.resumes."""
+        state = None if self.opts.new_match else self.match.load()
+        ref = self.sim.referee
+        if state is None or not ref.take_up(state):
+            return False
+        self.sim.place_kickoff(ref.kickoff_team)
+        self.node.counters.add("sim.match_resumed")
+        log.warning("took the match back up from %s: yellow %d - blue %d, %.0f s played, %s (resumed %d time%s; "
+                    "--new-match starts afresh)", self.match.path, ref.score_yellow, ref.score_blue, ref.match_time_s,
+                    f"kick-off {ref.kickoff_team}" if ref.phase == "kickoff" else ref.phase, ref.resumes,
+                    "" if ref.resumes == 1 else "s")
+        return True
 
     def _idle(self, wait_s: float) -> None:
         """Between physics steps: orders, the camera, the referee, board status; then sleep."""
@@ -133,6 +153,7 @@ class SimService:
         if now >= self._next_ref:
             self._next_ref = now + 1.0 / keys.REFEREE.rate_hz
             self.referee_pub.put(self.sim.referee_message(now_ns()))
+            self.match.keep(self.sim.referee.state(), now)
         self._publish_boards(now)
         rest = deadline - time.monotonic()
         if rest > 0:
@@ -225,14 +246,17 @@ class CameraThread:
     (`shoot(truth) -> JPEG bytes`) and published as soon as it is ready, with its hops (capture
     stamp, publication). At most one frame is in the making; a truth offered meanwhile is a
     dropped frame (`sim.frames_dropped`). OpenCV releases the GIL while it draws and encodes,
-    so the physics loop keeps its pace beside it."""
+    so the physics loop keeps its pace beside it. A frame it cannot make (the renderer raised)
+    is skipped, logged (rate-limited) and counted (`sim.render_errors`): the physics, the truth
+    and the referee go on, and the next frame is tried afresh."""
 
-    def __init__(self, shoot, publisher, camera_id: str, size: tuple[int, int], counters) -> None:
+    def __init__(self, shoot, publisher, camera_id: str, size: tuple[int, int], counters, ratelog=None) -> None:
         self.shoot = shoot
         self.publisher = publisher
         self.camera_id = camera_id
         self.size = size
         self.counters = counters
+        self.ratelog = ratelog or RateLimitedLog(log)
         self.seq = 0  # frames published
         self._job = None
         self._cond = threading.Condition()
@@ -268,9 +292,11 @@ class CameraThread:
                 truth = self._job
             try:
                 self._make(truth)
-            except Exception as exc:  # a bad frame must not stop the camera
-                self.counters.add("sim.camera_errors")
-                log.warning("frame not made: %r", exc)
+            except Exception as exc:  # noqa: BLE001 - whatever the renderer hit, the match goes on
+                self.counters.add("sim.render_errors")
+                self.ratelog.warning("render", "sim: frame at %.3f s not made (%d so far): %r", truth.sim_time_s,
+                                     self.counters.get("sim.render_errors"), exc)
+                log.debug("render traceback", exc_info=True)
             with self._cond:
                 self._job = None
 

@@ -53,11 +53,15 @@ def test_four_strategy_processes_play_and_a_goal_is_scored(procs, router, tmp_pa
                 control.put(SimControl(stamp_ns=now_ns(), action="place_robot", robot=rid, x=x, y=y, heading=0.0))
             control.put(SimControl(stamp_ns=now_ns(), action="place_ball", x=0.85, y=0.05))
             seen = truth.wait(1.0)
-            return seen is not None and seen.ball.x > 0.6 and seen.robots[0].x > 0.3
+            return seen is not None and seen.ball.x > 0.6 and seen.robots[0].x > 0.3 and referee.poll().phase == "play"
 
-        wait_for(placed, 20, period_s=0.5)
-        ref = wait_for(lambda: (r := referee.poll()) is not None and r.score_yellow + r.score_blue > 0 and r, 60)
-        assert ref.score_yellow == 1 and ref.last_goal_team == "yellow"
+        # (on a loaded host the match may have run for a while already, a goal or two included:
+        # what counts is the next goal after the placement)
+        wait_for(placed, 30, period_s=0.5)
+        before = referee.poll()
+        goals = before.score_yellow + before.score_blue
+        ref = wait_for(lambda: (r := referee.poll()) is not None and r.score_yellow + r.score_blue > goals and r, 60)
+        assert ref.score_yellow == before.score_yellow + 1 and ref.last_goal_team == "yellow"
         # the strategies follow the referee: stopped while the ball sits in the net (2 s)
         wait_for(lambda: all(s.poll().state == "WAITING" for s in statuses.values()), 3)
         assert all("goal" in s.msg.action for s in statuses.values())

@@ -37,7 +37,10 @@ LOOK_FRACTION = 0.5  # a robot looked for by its own colours: S and V at least t
 LOOK_HUE = 10.0  # and hue within this (OpenCV units)
 LOOK_S_FLOOR, LOOK_V_FLOOR = 12, 35
 PLATE_MARGIN_M = 0.0  # plates' spots are looked for up to the pitch outline (a spot is >= 4 cm from a wall)
-BALL_MARGIN_M = 0.015  # the ball's centre up to the outline (it is 2.5 cm inside a wall) ...
+# The ball's centre within the outline (it is 2.5 cm inside a wall, and a ball half hidden under
+# a robot against a wall is seen up to 1.2 cm nearer it): not beyond, where at ball height lie the
+# wall's top and inner face, whose wood the drifting white balance turns orange ...
+BALL_MARGIN_M = 0.0
 GOAL_DEPTH_M = 0.12  # ... and in the goals (0.10 deep)
 LIFTED_SPACING = 1.25  # a plate this much bigger than its layout is closer to the camera
 
@@ -117,8 +120,8 @@ class Vision:
 
     def _region_for(self, pitch: Pitch) -> Region:
         """Where spots can be: plates over the pitch (at plate height, up to the outline), the
-        ball's centre over the pitch and in the goals (at its height): not on the walls and the
-        floor around, whose wood and shadows can take a spot's colour."""
+        ball's centre over the pitch and in the goals (at its height, `ball_boxes`): not on the
+        walls and the floor around, whose wood and shadows can take a spot's colour."""
         key = (id(pitch), tuple(pitch.camera.size))
         if self._region is not None and self._region[0] == key:
             return self._region[1]
@@ -126,19 +129,12 @@ class Vision:
         geo = (tuple(cam.size), cam.matrix.tobytes(), cam.distortion.tobytes(), cam.rvec.tobytes(), cam.tvec.tobytes(),
                pitch.length_m, pitch.width_m, pitch.left_goal_m.tobytes(), pitch.right_goal_m.tobytes(),
                self.config.plate_height_m)
+        ball = ball_boxes(pitch)
         cached = _REGIONS.get(geo)
-        if cached is not None:
-            self._region = (key, cached)
-        else:
+        if cached is None:
             w, h = pitch.camera.size
             hl, hw = pitch.length_m / 2, pitch.width_m / 2
-            # the goals: as wide as their posts, GOAL_DEPTH_M deep behind each goal line
-            posts = [float(np.max(np.abs(g[:, 1]))) for g in (pitch.left_goal_m, pitch.right_goal_m) if len(g)]
-            gh = max(posts) + 0.02 if posts else 0.0
             plate = [(-hl - PLATE_MARGIN_M, hl + PLATE_MARGIN_M, -hw - PLATE_MARGIN_M, hw + PLATE_MARGIN_M)]
-            ball = [(-hl - BALL_MARGIN_M, hl + BALL_MARGIN_M, -hw - BALL_MARGIN_M, hw + BALL_MARGIN_M)]
-            if gh > 0:
-                ball += [(-hl - GOAL_DEPTH_M, -hl, -gh, gh), (hl, hl + GOAL_DEPTH_M, -gh, gh)]
             masks = []
             for height, boxes in ((self.config.plate_height_m, plate), (BALL_CENTRE_HEIGHT_M, ball)):
                 m = np.zeros((h, w), np.uint8)
@@ -150,8 +146,9 @@ class Vision:
                 masks.append(m)
             if len(_REGIONS) >= 8:
                 _REGIONS.pop(next(iter(_REGIONS)))
-            self._region = (key, _REGIONS.setdefault(geo, Region(*masks)))
-        return self._region[1]
+            cached = _REGIONS.setdefault(geo, Region(*masks))
+        self._region = (key, cached, ball)
+        return cached
 
     # -- the pipeline
     def process(self, frame: np.ndarray, stamp_ns: int | None = None, pixel_scale: float = 1.0) -> WorldState:
@@ -419,7 +416,9 @@ class Vision:
         plate's pink corners are, so parallax cannot move a corner off its plate) nearest where
         the ball track expects it, or the largest; a far jump waits for a second frame; a ball
         at rest and not seen stays where it was; hidden by a robot, it is imaginary."""
-        red = spots.of("red")[:BALL_CANDIDATES]
+        red = spots.of("red")
+        if len(red):  # (the region's mask tested each spot's pixel; this, its centre in metres)
+            red = red[_in_boxes(metres[red], self._region[2])][:BALL_CANDIDATES]
         b = self.ball
         bt = self.ball_track
         cands = []
@@ -470,6 +469,28 @@ class Vision:
                 if d < best_d:
                     best, best_d = ident, d
         return best
+
+
+def ball_boxes(pitch: Pitch) -> list[tuple[float, float, float, float]]:
+    """Where the ball's centre can be, as boxes (x0, x1, y0, y1) in pitch metres at its height:
+    over the pitch up to BALL_MARGIN_M past the outline, and in each goal (as wide as its posts
+    and 2 cm more, GOAL_DEPTH_M deep behind its goal line)."""
+    hl, hw = pitch.length_m / 2, pitch.width_m / 2
+    boxes = [(-hl - BALL_MARGIN_M, hl + BALL_MARGIN_M, -hw - BALL_MARGIN_M, hw + BALL_MARGIN_M)]
+    posts = [float(np.max(np.abs(g[:, 1]))) for g in (pitch.left_goal_m, pitch.right_goal_m) if len(g)]
+    gh = max(posts) + 0.02 if posts else 0.0
+    if gh > 0:
+        boxes += [(-hl - GOAL_DEPTH_M, -hl, -gh, gh), (hl, hl + GOAL_DEPTH_M, -gh, gh)]
+    return boxes
+
+
+def _in_boxes(xy: np.ndarray, boxes: list[tuple[float, float, float, float]]) -> np.ndarray:
+    """True for the points (N, 2) inside any of the boxes (x0, x1, y0, y1)."""
+    x, y = xy[:, 0], xy[:, 1]
+    inside = np.zeros(len(xy), bool)
+    for x0, x1, y0, y1 in boxes:
+        inside |= (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
+    return inside
 
 
 def _on_plate(x: float, y: float, plate: tuple[float, float, float]) -> bool:

@@ -47,10 +47,12 @@ def parked(pitch, camera):
 
 @pytest.fixture(scope="module")
 def washed(pitch, camera):
-    # (seed 10: with the squeezed ball's physics of issue #18, seed 8's chase pins the ball in a
-    # corner hidden under two robots for five seconds, where vision reported a ball that is not
-    # there, at the image's right edge, in 4-10 frames of 300: a case for vision, not this scene)
-    truths = scenes.washed_scene(10, SECONDS, lambda t: camera.hot_spots_m(t)[0][:2])
+    # (seed 8: with the squeezed ball's physics of issue #18, the chase pins the ball in a corner,
+    # hidden under two robots for five seconds, while the wall at the image's right edge, turned
+    # orange by the drifting white balance, passes the adapted red box: vision took it for the
+    # ball in 4 frames of 300 when the ball's centre could be up to 1.5 cm past the outline;
+    # tests/vision/test_ball_edge.py is the focused case)
+    truths = scenes.washed_scene(8, SECONDS, lambda t: camera.hot_spots_m(t)[0][:2])
     return run(pitch, camera, truths)
 
 

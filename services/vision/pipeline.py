@@ -414,7 +414,8 @@ class Vision:
     def _ball(self, spots: Spots, metres: np.ndarray, pitch: Pitch, fits: list, stamp_ns: int) -> None:
         """The ball: the red spot off every plate's footprint (tested at plate height, where a
         plate's pink corners are, so parallax cannot move a corner off its plate) nearest where
-        the ball track expects it, or the largest; a far jump waits for a second frame; a ball
+        the ball track expects it, or the largest, and not at a decoy (a red thing that lay
+        still while the ball was elsewhere); a far jump waits for a second frame; a ball
         at rest and not seen stays where it was; hidden by a robot, it is imaginary."""
         red = spots.of("red")
         if len(red):  # (the region's mask tested each spot's pixel; this, its centre in metres)
@@ -434,8 +435,9 @@ class Vision:
         if cands and bt.seen_ns is not None and bt.since_s(stamp_ns) < 1.0:
             px, py = bt.predict(stamp_ns)
             cands.sort(key=lambda c: math.hypot(c[1] - px, c[2] - py))
-        for i, x, y in cands[:1]:
+        for i, x, y in [c for c in cands if not bt.decoy(stamp_ns, c[1], c[2])][:1]:
             if bt.offer(stamp_ns, x, y):
+                bt.others(stamp_ns, [(c[1], c[2]) for c in cands if c[0] != i])  # (red things the ball is not)
                 b.x, b.y, b.vx, b.vy = bt.x, bt.y, bt.vx, bt.vy
                 b.px, b.py = float(spots.x[i]), float(spots.y[i])
                 b.visible, b.imaginary = True, False

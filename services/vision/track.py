@@ -7,8 +7,9 @@ for robots, unwrapped heading). `RobotTrack` adds what the pipeline needs to car
 identity across frames: the prediction (where it should be now), how long it has been unseen,
 whether it is standing still, and the colours its spots had when last seen well (so it can be
 looked for in a dim or washed-out part of the pitch). `BallTrack` adds gating: a ball found
-far from where it can have got to is held as pending until a second frame confirms it, and a
-ball at rest stays where it is while it is not seen.
+far from where it can have got to is held as pending until the next frame confirms it, and is
+not taken where a red thing lay still while the ball was seen elsewhere (a decoy); a ball at
+rest stays where it is while it is not seen.
 Times in nanoseconds in, seconds inside; metres, radians.
 """
 from __future__ import annotations
@@ -20,6 +21,14 @@ ROBOT_MAX_SPEED = 2.0  # m/s: faster than any robot on the pitch drives (wheels 
 ROBOT_MAX_OMEGA = 15.0  # rad/s: a spin kick
 BALL_MAX_SPEED = 6.0  # m/s: the hardest kick
 LONG_GAP_S = 0.5  # a gap this long restarts a filter's velocity
+FOLLOW_GAP_S = 0.1  # fixes this soon after each other follow each other (a frame or two dropped between)
+# Decoys: red things off the plates that lie still while the ball is seen elsewhere (a patch of
+# a wall the white balance turned orange, a sticker, a shoe at the edge). A fix there is not
+# taken unless it follows the ball's last, near it: a ball that rolls there is tracked there.
+DECOY_M = 0.03  # a red spot this close to a decoy is that decoy
+DECOY_FRAMES = 3  # seen this often while the ball was elsewhere: a decoy
+DECOY_KEEP_S = 10.0  # forgotten when not seen this long beside the ball
+DECOYS_KEPT = 16
 
 
 def _wrap(a: float) -> float:
@@ -180,9 +189,11 @@ class BallTrack:
     x: float = 0.0  # the ball as reported: the last fix, or where it lies at rest
     y: float = 0.0
     seen_ns: int | None = None
+    fix: tuple[float, float] = (0.0, 0.0)  # the last fix taken
     still_frames: int = 0  # frames in a row its fixes have stayed within REST_SPREAD_M
     pending: tuple[int, float, float] | None = None  # a far fix waiting for a second frame
     recent: list[tuple[float, float]] = field(default_factory=list)  # the last REST_FRAMES fixes
+    decoys: list[list] = field(default_factory=list)  # [x, y, last seen ns, frames seen]
 
     REST_SPREAD_M = 0.012  # fixes this close together are a ball at rest (noise, not motion)
     REST_FRAMES = 6
@@ -211,28 +222,55 @@ class BallTrack:
         dt = min(LONG_GAP_S, max(0.0, self.since_s(stamp_ns)))
         return self.x + self.vx * dt, self.y + self.vy * dt
 
+    def far(self, stamp_ns: int, x: float, y: float) -> bool:
+        """Farther than the ball can have got to since it was last seen (under LONG_GAP_S ago)."""
+        if self.since_s(stamp_ns) > LONG_GAP_S:
+            return False
+        px, py = self.predict(stamp_ns)
+        return math.hypot(x - px, y - py) > self.gate_m(stamp_ns)
+
+    def decoy(self, stamp_ns: int, x: float, y: float) -> bool:
+        """A fix not to be offered: at a decoy, and not following the ball's last fix near it."""
+        return ((self.since_s(stamp_ns) > FOLLOW_GAP_S or self.far(stamp_ns, x, y))
+                and any(d[3] >= DECOY_FRAMES and stamp_ns - d[2] <= DECOY_KEEP_S * 1e9
+                        and math.hypot(x - d[0], y - d[1]) <= DECOY_M for d in self.decoys))
+
+    def others(self, stamp_ns: int, spots: list[tuple[float, float]]) -> None:
+        """The other red spots off the plates in a frame whose ball was just taken (`offer`),
+        those farther than 0.1 m from it: each is remembered where it lies (a decoy once seen in
+        DECOY_FRAMES frames); a decoy the ball itself is at now is forgotten."""
+        keep = [d for d in self.decoys if stamp_ns - d[2] <= DECOY_KEEP_S * 1e9
+                and math.hypot(d[0] - self.fix[0], d[1] - self.fix[1]) > DECOY_M]
+        for x, y in spots:
+            if math.hypot(x - self.fix[0], y - self.fix[1]) <= 0.1:
+                continue
+            d = min(keep, key=lambda d: math.hypot(x - d[0], y - d[1]), default=None)
+            if d is not None and math.hypot(x - d[0], y - d[1]) <= DECOY_M:
+                if d[2] != stamp_ns:
+                    d[0], d[1], d[2], d[3] = d[0] + 0.3 * (x - d[0]), d[1] + 0.3 * (y - d[1]), stamp_ns, d[3] + 1
+            else:
+                keep.append([x, y, stamp_ns, 1])
+        self.decoys = sorted(keep, key=lambda d: -d[2])[:DECOYS_KEPT]
+
     def offer(self, stamp_ns: int, x: float, y: float) -> bool:
         """A fix of the ball: True if taken, False if held back as pending. A fix farther than
         the ball can have got to since it was last seen (under LONG_GAP_S ago) must be
         confirmed by a second frame first (a red blob somewhere else for a frame is no ball,
         and a ball at rest stays where it is unless it is seen to have gone); then it is no
-        velocity: the filter starts afresh from the two fixes."""
-        lost = self.since_s(stamp_ns) > LONG_GAP_S
-        if not lost:
-            px, py = self.predict(stamp_ns)
-            if math.hypot(x - px, y - py) > self.gate_m(stamp_ns):
-                p = self.pending
-                reach = 0.05 + BALL_MAX_SPEED * (stamp_ns - p[0]) * 1e-9 if p is not None else 0.0
-                confirmed = p is not None and math.hypot(x - p[1], y - p[2]) <= reach
-                if not confirmed:
-                    self.pending = (stamp_ns, x, y)
-                    return False
-                # a kick, or the ball was put elsewhere: the velocity starts from the fixes
-                self.filt = Track(q=self.filt.fx.q, r=self.filt.fx.r, v_max=BALL_MAX_SPEED)
-                if confirmed:
-                    self.filt.update(p[0], p[1], p[2])
-                self.still_frames = -1  # (moved: not at rest, whatever the new filter says)
+        velocity: the filter starts afresh from the two fixes (FOLLOW_GAP_S apart at most).
+        (Fixes at a decoy are not offered: `decoy`.)"""
+        if self.far(stamp_ns, x, y):
+            p = self.pending
+            gap = (stamp_ns - p[0]) * 1e-9 if p is not None else math.inf
+            if not (0 < gap <= FOLLOW_GAP_S and math.hypot(x - p[1], y - p[2]) <= 0.05 + BALL_MAX_SPEED * gap):
+                self.pending = (stamp_ns, x, y)
+                return False
+            # a kick, or the ball was put elsewhere: the velocity starts from the fixes
+            self.filt = Track(q=self.filt.fx.q, r=self.filt.fx.r, v_max=BALL_MAX_SPEED)
+            self.filt.update(p[0], p[1], p[2])
+            self.still_frames = -1  # (moved: not at rest, whatever the new filter says)
         self.pending = None
+        self.fix = (x, y)
         self.filt.update(stamp_ns, x, y)
         self.seen_ns = stamp_ns
         if self.still_frames < 0:  # it jumped

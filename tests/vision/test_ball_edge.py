@@ -87,3 +87,46 @@ def test_a_ball_at_the_edge_is_found(pitch, renderer, where):
         w = vision.process(frame(renderer, Ball(x=x, y=y), k), (k + 1) * FRAME_NS)
         assert w.ball.visible and not w.ball.imaginary, (where, k, w.ball)
         assert math.hypot(w.ball.x - x, w.ball.y - y) < 0.01, (where, k, w.ball)
+
+
+def test_a_red_thing_lying_still_is_not_the_hidden_ball_and_a_ball_put_there_is(pitch, renderer):
+    """A ball-coloured thing inside the pitch (a sticker, a patch of a wall's foot) lies still
+    while the ball is seen elsewhere: once the ball is hidden and lost it is not taken for it;
+    a ball put down elsewhere is found at once, and one that rolls to where the thing lay is
+    tracked there."""
+    thing = (0.9, -0.75)
+    vision = Vision(VisionConfig.from_pitch(pitch))
+    t = 0
+
+    def step(ball: Ball, patch: bool) -> Ball:
+        nonlocal t
+        t += 1
+        img = frame(renderer, ball, t)
+        if patch:
+            img = paint_ball_colour(pitch, img, *thing)
+        return vision.process(img, t * FRAME_NS).ball
+
+    for k in range(15):  # the ball in play; from the 6th frame on the thing is there too
+        b = step(Ball(x=0.1 + 0.01 * k, y=0.1), k >= 5)
+        assert b.visible and math.hypot(b.x - (0.1 + 0.01 * k), b.y - 0.1) < 0.01, (k, b)
+    for k in range(25):  # hidden under a robot for 0.8 s: lost (and gone farther than the thing could be)
+        b = step(Ball(x=HIDER.x, y=HIDER.y), True)
+        assert not (b.visible and not b.imaginary and math.hypot(b.x - thing[0], b.y - thing[1]) < 0.05), (k, b)
+    found = []
+    there = (-0.5, -0.9)  # farther from where the ball was last seen than the thing is
+    for k in range(5):  # put down there: found at once (the second frame confirms it)
+        b = step(Ball(x=there[0], y=there[1]), True)
+        found.append(b.visible and math.hypot(b.x - there[0], b.y - there[1]) < 0.01)
+    assert found[1:] == [True] * 4, found
+    for k in range(60):  # hidden again for 2 s
+        b = step(Ball(x=HIDER.x, y=HIDER.y), True)
+        assert not (b.visible and not b.imaginary and math.hypot(b.x - thing[0], b.y - thing[1]) < 0.05), (k, b)
+    for k in range(3):
+        step(Ball(x=there[0], y=there[1]), True)
+    n = 40
+    for k in range(n + 5):  # then it rolls to where the thing lay (gone now), and stops there
+        f = min(1.0, (k + 1) / n)
+        x, y = there[0] + f * (thing[0] - there[0]), there[1] + f * (thing[1] - there[1])
+        v = (0.0, 0.0) if f == 1.0 else ((thing[0] - there[0]) / (n * FRAME_NS * 1e-9), 0.0)
+        b = step(Ball(x=x, y=y, vx=v[0], vy=v[1]), False)
+        assert b.visible and math.hypot(b.x - x, b.y - y) < 0.01, (k, b, x, y)

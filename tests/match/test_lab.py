@@ -288,9 +288,10 @@ def test_cutting_the_link_stops_our_robots_and_restoring_it_resumes_with_no_stal
 
     cam.wait(both_driven, 90, cam.mark(), what="both our robots driven at once")
     mark = cam.mark()
-    cut_t = time.monotonic()   # (the stop is timed from before the cut, the stale window from after)
+    asked = time.monotonic()
     ip("-n", lab.yel, "link", "set", lab.cut_dev, "down")
-    cut_ns = time.time_ns()
+    cut_ns, cut_t = time.time_ns(), time.monotonic()   # the link is down once `ip` returns
+    print(f"cut: `ip link set down` took {(cut_t - asked) * 1000:.0f} ms")
     try:
         stops = {}
         for robot in ours:   # the first status with the motors stopped

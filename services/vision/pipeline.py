@@ -22,7 +22,7 @@ from services.vision.plates import (IDENTITIES, OTHER, PlateFit, PlateLayout, Pl
                                     group_spots, identify)
 from services.vision.spots import COLOURS, Region, SpotFinder, Spots, Thresholds, find_in
 from services.vision.track import BallTrack, RobotTrack, SpotLook
-from venus.pitch import BALL_CENTRE_HEIGHT_M, PLATE_HEIGHT_M, Pitch, rescale_px
+from venus.pitch import BALL_CENTRE_HEIGHT_M, BALL_RADIUS_M, PLATE_HEIGHT_M, Pitch, rescale_px
 
 BALL_CANDIDATES = 10  # red spots tried, in descending area
 PLATE_FOOTPRINT_M = 0.08  # half a plate's side and a margin: a red spot on it is a pink corner, not the ball
@@ -43,6 +43,11 @@ PLATE_MARGIN_M = 0.0  # plates' spots are looked for up to the pitch outline (a 
 BALL_MARGIN_M = 0.0
 GOAL_DEPTH_M = 0.12  # ... and in the goals (0.10 deep)
 LIFTED_SPACING = 1.25  # a plate this much bigger than its layout is closer to the camera
+# The ball missed by the frame's pass (dim, against a brighter wall) is looked for around where
+# its track puts it, with boxes around the colour it had when last seen (as a robot's spots):
+BALL_LOOK_S = 0.5  # only this soon after its last fix
+BALL_LOOK_MAX_M = 0.15  # within its track's gate, and never farther than this from the prediction
+BALL_AREA_MIN, BALL_AREA_MAX = 0.3, 2.5  # a blob's area, of the ball's whole disc
 
 
 _REGIONS: dict[tuple, "Region"] = {}  # by camera and pitch geometry: every Vision of one pitch shares them
@@ -163,7 +168,7 @@ class Vision:
         metres = pitch.pixel_to_pitch(spots.xy(), np.where(red, BALL_CENTRE_HEIGHT_M, self.config.plate_height_m)) \
             if len(spots) else np.empty((0, 2))
         fits, spots, metres = self._robots(frame, spots, metres, pitch, stamp_ns)
-        self._ball(spots, metres, pitch, fits, stamp_ns)
+        self._ball(frame, spots, metres, pitch, fits, stamp_ns)
         self.seq += 1
         world = WorldState(stamp_ns=stamp_ns, frame_seq=self.seq, camera_id=self.config.camera_id,
                            undistorted=True, ball=Ball(**{f: getattr(self.ball, f) for f in Ball.__struct_fields__}),
@@ -183,8 +188,8 @@ class Vision:
         the world state is published, so it is off the frame's latency; otherwise the next
         `process` does it first. Either way every frame's world state is the same."""
         later, self._later = self._later, []
-        for args in later:
-            self._remember_looks(*args)
+        for work, *args in later:
+            work(*args)
 
     def _robots(self, frame: np.ndarray, spots: Spots, metres: np.ndarray, pitch: Pitch, stamp_ns: int):
         """Robots from the frame's spots: first each recently seen robot from the spots around
@@ -257,7 +262,7 @@ class Vision:
             r.px, r.py = float(pix_of[ident][0]), float(pix_of[ident][1])
             r.visible, r.ghost = True, lifted
             if sample and len(f.spots) >= 3 and f.cost < 4.0 * len(f.spots) and 0.8 < f.spacing < 1.25:
-                self._later.append((frame, spots, f, tr))  # (read from the next frame on: `settle`)
+                self._later.append((self._remember_looks, frame, spots, f, tr))  # (for later frames: `settle`)
         for ident, r in self.robots.items():
             if ident in fits:
                 continue
@@ -328,37 +333,67 @@ class Vision:
         if look is None:
             boxes = self.config.thresholds.get(colour, [])
             return [((lo[0], max(LOOK_S_FLOOR, lo[1] // 2), max(LOOK_V_FLOOR, lo[2] // 2)), tuple(hi)) for lo, hi in boxes]
-        s_lo = int(max(LOOK_S_FLOOR, LOOK_FRACTION * look.s))
-        v_lo = int(max(LOOK_V_FLOOR, LOOK_FRACTION * look.v))
-        lo, hi = look.h - LOOK_HUE, look.h + LOOK_HUE
-        if lo < 0:
-            return [((0, s_lo, v_lo), (int(hi), 255, 255)), (((int(lo) + 180), s_lo, v_lo), (180, 255, 255))]
-        if hi > 180:
-            return [((int(lo), s_lo, v_lo), (180, 255, 255)), ((0, s_lo, v_lo), (int(hi) - 180, 255, 255))]
-        return [((int(lo), s_lo, v_lo), (int(hi), 255, 255))]
+        return _boxes_around(look)
 
     def _remember_looks(self, frame: np.ndarray, spots: Spots, f: PlateFit, tr: RobotTrack) -> None:
-        """Each fitted spot's core (3x3 pixels): circular-mean hue, median S and V, into the
-        robot's looks (a running average)."""
-        h, w = frame.shape[:2]
-        got = [(p.colour, int(round(spots.x[p.index])), int(round(spots.y[p.index]))) for p in f.spots]
-        got = [(c, x, y) for c, x, y in got if 1 <= x < w - 1 and 1 <= y < h - 1]
-        if not got:
-            return
-        patches = np.concatenate([frame[y - 1:y + 2, x - 1:x + 2] for _, x, y in got], axis=0)
-        hsv = cv2.cvtColor(patches, cv2.COLOR_BGR2HSV).reshape(len(got), 9, 3)
-        ang = hsv[..., 0].astype(np.float64) * (math.pi / 90.0)
-        hues = (np.degrees(np.arctan2(np.sin(ang).sum(axis=1), np.cos(ang).sum(axis=1))) / 2.0) % 180.0
-        sv = np.sort(hsv[..., 1:], axis=1)[:, 4].astype(float)  # the medians of 9
-        for (colour, _, _), hue, (sat, val) in zip(got, hues.tolist(), sv.tolist()):
+        """Each fitted spot's core into the robot's looks (a running average)."""
+        got = [(p.colour, spots.x[p.index], spots.y[p.index]) for p in f.spots]
+        for (colour, _, _), look in zip(got, _looks_at(frame, [(x, y) for _, x, y in got])):
+            if look is None:
+                continue
+            hue, sat, val = look
             old = tr.looks.get(colour)
             if old is None:
                 tr.looks[colour] = SpotLook(hue, sat, val)
             else:
-                dh = ((hue - old.h + 90.0) % 180.0) - 90.0
-                old.h = (old.h + LOOK_RATE * dh) % 180.0
-                old.s += LOOK_RATE * (sat - old.s)
-                old.v += LOOK_RATE * (val - old.v)
+                old.blend(hue, sat, val, LOOK_RATE)
+
+    def _remember_ball_look(self, frame: np.ndarray, x: float, y: float) -> None:
+        """The ball's core where the frame's own pass found it, into its look."""
+        for hue, sat, val in [k for k in _looks_at(frame, [(x, y)]) if k is not None]:
+            bt = self.ball_track
+            if bt.look is None:
+                bt.look = SpotLook(hue, sat, val)
+            else:
+                bt.look.blend(hue, sat, val, LOOK_RATE)
+
+    def _look_for_ball(self, frame: np.ndarray, pitch: Pitch, plates: list, stamp_ns: int):
+        """The ball not found among the frame's spots, looked for within its track's gate
+        (at most BALL_LOOK_MAX_M) of where the track puts it, with boxes around the colour it
+        had when the frame's own pass last found it: a blob of the ball's size whose centre is
+        inside the ball's region, off every plate, not at a decoy. Returns (x, y, px, py) of
+        the one nearest the prediction, or None."""
+        bt = self.ball_track
+        if bt.look is None or bt.since_s(stamp_ns) > BALL_LOOK_S:
+            return None
+        px, py = bt.predict(stamp_ns)
+        reach = min(bt.gate_m(stamp_ns), BALL_LOOK_MAX_M)
+        mpp = pitch.camera.metres_per_pixel(BALL_CENTRE_HEIGHT_M)
+        (cx, cy), = pitch.pitch_to_pixel([[px, py]], BALL_CENTRE_HEIGHT_M)
+        r_px = (reach + BALL_RADIUS_M) / mpp + 2
+        rect = (int(cx - r_px), int(cy - r_px), int(cx + r_px) + 1, int(cy + r_px) + 1)
+        disc = math.pi * (BALL_RADIUS_M / mpp) ** 2
+        local = find_in(frame, rect, {"red": _boxes_around(bt.look)}, {"red": BALL_AREA_MIN * disc})
+        small = local.area <= BALL_AREA_MAX * disc
+        local = Spots(local.colour[small], local.x[small], local.y[small], local.area[small])
+        if not len(local):
+            return None
+        region = self._region_for(pitch)
+        h, w = region.ball.shape
+        m = pitch.pixel_to_pitch(local.xy(), BALL_CENTRE_HEIGHT_M)
+        ok = (np.hypot(m[:, 0] - px, m[:, 1] - py) <= reach) & _in_boxes(m, self._region[2])
+        xi, yi = np.clip(np.round(local.x).astype(int), 0, w - 1), np.clip(np.round(local.y).astype(int), 0, h - 1)
+        ok &= region.ball[yi, xi] > 0
+        if plates and ok.any():
+            at_plate = pitch.pixel_to_pitch(local.xy(), self.config.plate_height_m)
+            ok &= np.array([not any(_on_plate(float(a), float(b), p) for p in plates) for a, b in at_plate.tolist()])
+        best = None
+        for k in np.flatnonzero(ok).tolist():
+            x, y = float(m[k, 0]), float(m[k, 1])
+            d = math.hypot(x - px, y - py)
+            if not bt.decoy(stamp_ns, x, y) and (best is None or d < best[0]):
+                best = (d, x, y, float(local.x[k]), float(local.y[k]))
+        return best[1:] if best is not None else None
 
     def _spot_area(self, pitch: Pitch, spots: Spots) -> float:
         """A whole spot's area in pixels, for the weights: the median of this frame's, or the
@@ -411,22 +446,25 @@ class Vision:
                 used.update(idx)
             if not changed:
                 return
-    def _ball(self, spots: Spots, metres: np.ndarray, pitch: Pitch, fits: list, stamp_ns: int) -> None:
+
+    def _ball(self, frame: np.ndarray, spots: Spots, metres: np.ndarray, pitch: Pitch, fits: list,
+              stamp_ns: int) -> None:
         """The ball: the red spot off every plate's footprint (tested at plate height, where a
         plate's pink corners are, so parallax cannot move a corner off its plate) nearest where
         the ball track expects it, or the largest, and not at a decoy (a red thing that lay
-        still while the ball was elsewhere); a far jump waits for a second frame; a ball
-        at rest and not seen stays where it was; hidden by a robot, it is imaginary."""
+        still while the ball was elsewhere); missed there, it is looked for around where its
+        track puts it with its own recent colour (`_look_for_ball`); a far jump waits for a
+        second frame; a ball at rest and not seen stays where it was; hidden by a robot, it is imaginary."""
         red = spots.of("red")
         if len(red):  # (the region's mask tested each spot's pixel; this, its centre in metres)
             red = red[_in_boxes(metres[red], self._region[2])][:BALL_CANDIDATES]
         b = self.ball
         bt = self.ball_track
         cands = []
+        plates = [(f.x, f.y, f.heading) for f in fits]
+        plates += [(r.x, r.y, r.heading) for ident, r in self.robots.items()
+                   if not r.visible and not r.ghost and self.tracks[ident].known]
         if len(red):
-            plates = [(f.x, f.y, f.heading) for f in fits]
-            plates += [(r.x, r.y, r.heading) for ident, r in self.robots.items()
-                       if not r.visible and not r.ghost and self.tracks[ident].known]
             at_plate = pitch.pixel_to_pitch(spots.xy()[red], self.config.plate_height_m) if plates else None
             for k, i in enumerate(red):
                 if plates and any(_on_plate(float(at_plate[k, 0]), float(at_plate[k, 1]), p) for p in plates):
@@ -442,7 +480,15 @@ class Vision:
                 b.px, b.py = float(spots.x[i]), float(spots.y[i])
                 b.visible, b.imaginary = True, False
                 self.holder = self._nearest_robot(x, y)
+                self._later.append((self._remember_ball_look, frame, b.px, b.py))
                 return
+        found = self._look_for_ball(frame, pitch, plates, stamp_ns)
+        if found is not None and bt.offer(stamp_ns, found[0], found[1]):
+            b.x, b.y, b.vx, b.vy = bt.x, bt.y, bt.vx, bt.vy
+            b.px, b.py = found[2], found[3]
+            b.visible, b.imaginary = True, False
+            self.holder = self._nearest_robot(found[0], found[1])
+            return
         bt.missed()
         b.visible, b.vx, b.vy = False, 0.0, 0.0
         if bt.at_rest and bt.since_s(stamp_ns) < BALL_REST_KEEP_S:
@@ -493,6 +539,37 @@ def _in_boxes(xy: np.ndarray, boxes: list[tuple[float, float, float, float]]) ->
     for x0, x1, y0, y1 in boxes:
         inside |= (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
     return inside
+
+
+def _boxes_around(look: SpotLook) -> list:
+    """HSV boxes around how a spot looked: hue within LOOK_HUE, S and V at least LOOK_FRACTION
+    of its own (not under the floors)."""
+    s_lo = int(max(LOOK_S_FLOOR, LOOK_FRACTION * look.s))
+    v_lo = int(max(LOOK_V_FLOOR, LOOK_FRACTION * look.v))
+    lo, hi = look.h - LOOK_HUE, look.h + LOOK_HUE
+    if lo < 0:
+        return [((0, s_lo, v_lo), (int(hi), 255, 255)), (((int(lo) + 180), s_lo, v_lo), (180, 255, 255))]
+    if hi > 180:
+        return [((int(lo), s_lo, v_lo), (180, 255, 255)), ((0, s_lo, v_lo), (int(hi) - 180, 255, 255))]
+    return [((int(lo), s_lo, v_lo), (int(hi), 255, 255))]
+
+
+def _looks_at(frame: np.ndarray, points: list[tuple[float, float]]) -> list[tuple[float, float, float] | None]:
+    """How the frame looks at each point's core (3x3 pixels): (circular-mean hue, median S,
+    median V), or None for a point at the frame's border."""
+    h, w = frame.shape[:2]
+    at = [(int(round(x)), int(round(y))) for x, y in points]
+    inside = [1 <= x < w - 1 and 1 <= y < h - 1 for x, y in at]
+    got = [p for p, ok in zip(at, inside) if ok]
+    if not got:
+        return [None] * len(points)
+    patches = np.concatenate([frame[y - 1:y + 2, x - 1:x + 2] for x, y in got], axis=0)
+    hsv = cv2.cvtColor(patches, cv2.COLOR_BGR2HSV).reshape(len(got), 9, 3)
+    ang = hsv[..., 0].astype(np.float64) * (math.pi / 90.0)
+    hues = (np.degrees(np.arctan2(np.sin(ang).sum(axis=1), np.cos(ang).sum(axis=1))) / 2.0) % 180.0
+    sv = np.sort(hsv[..., 1:], axis=1)[:, 4].astype(float)  # the medians of 9
+    looks = iter([(hue, sat, val) for hue, (sat, val) in zip(hues.tolist(), sv.tolist())])
+    return [next(looks) if ok else None for ok in inside]
 
 
 def _on_plate(x: float, y: float, plate: tuple[float, float, float]) -> bool:

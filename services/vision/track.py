@@ -133,6 +133,13 @@ class SpotLook:
     s: float
     v: float
 
+    def blend(self, h: float, s: float, v: float, rate: float) -> None:
+        """A new sample into the running average, weight `rate` (the hue the short way round)."""
+        dh = ((h - self.h + 90.0) % 180.0) - 90.0
+        self.h = (self.h + rate * dh) % 180.0
+        self.s += rate * (s - self.s)
+        self.v += rate * (v - self.v)
+
 
 @dataclass
 class RobotTrack:
@@ -194,6 +201,7 @@ class BallTrack:
     pending: tuple[int, float, float] | None = None  # a far fix waiting for a second frame
     recent: list[tuple[float, float]] = field(default_factory=list)  # the last REST_FRAMES fixes
     decoys: list[list] = field(default_factory=list)  # [x, y, last seen ns, frames seen]
+    look: SpotLook | None = None  # its colour when last found by the frame's own pass
 
     REST_SPREAD_M = 0.012  # fixes this close together are a ball at rest (noise, not motion)
     REST_FRAMES = 6

@@ -45,7 +45,7 @@ GOAL_DEPTH_M = 0.12  # ... and in the goals (0.10 deep)
 LIFTED_SPACING = 1.25  # a plate this much bigger than its layout is closer to the camera
 # The ball missed by the frame's pass (dim, against a brighter wall) is looked for around where
 # its track puts it, with boxes around the colour it had when last seen (as a robot's spots):
-BALL_LOOK_S = 0.5  # only this soon after its last fix
+BALL_LOOK_S = 0.5  # around its track's prediction this soon after its last fix (later: only by its hider)
 BALL_LOOK_MAX_M = 0.15  # within its track's gate, and never farther than this from the prediction
 BALL_AREA_MIN, BALL_AREA_MAX = 0.3, 2.5  # a blob's area, of the ball's whole disc
 
@@ -359,15 +359,24 @@ class Vision:
 
     def _look_for_ball(self, frame: np.ndarray, pitch: Pitch, plates: list, stamp_ns: int):
         """The ball not found among the frame's spots, looked for within its track's gate
-        (at most BALL_LOOK_MAX_M) of where the track puts it, with boxes around the colour it
+        (at most BALL_LOOK_MAX_M) of where the track puts it, or, when it was last seen long
+        ago and is taken as hidden by a robot (imaginary), within BALL_IN_RANGE_M of that
+        robot (pushed along a wall, it comes out beside it); with boxes around the colour it
         had when the frame's own pass last found it: a blob of the ball's size whose centre is
         inside the ball's region, off every plate, not at a decoy. Returns (x, y, px, py) of
-        the one nearest the prediction, or None."""
+        the one nearest the prediction, or None (a fix far from the track's still waits for
+        a second frame: `BallTrack.offer`)."""
         bt = self.ball_track
-        if bt.look is None or bt.since_s(stamp_ns) > BALL_LOOK_S:
+        if bt.look is None:
             return None
-        px, py = bt.predict(stamp_ns)
-        reach = min(bt.gate_m(stamp_ns), BALL_LOOK_MAX_M)
+        holder = self.robots.get(self.holder) if self.holder is not None and self.ball.imaginary else None
+        if bt.since_s(stamp_ns) <= BALL_LOOK_S:
+            px, py = bt.predict(stamp_ns)
+            reach = min(bt.gate_m(stamp_ns), BALL_LOOK_MAX_M)
+        elif holder is not None and holder.visible and not holder.ghost:
+            px, py, reach = holder.x, holder.y, BALL_IN_RANGE_M
+        else:
+            return None
         mpp = pitch.camera.metres_per_pixel(BALL_CENTRE_HEIGHT_M)
         (cx, cy), = pitch.pitch_to_pixel([[px, py]], BALL_CENTRE_HEIGHT_M)
         r_px = (reach + BALL_RADIUS_M) / mpp + 2

@@ -21,7 +21,7 @@ from schemas.messages import Ball, Robot, WorldState, now_ns
 from services.vision.plates import (IDENTITIES, OTHER, PlateFit, PlateLayout, PlateSpot, contradicted, fit_identity,
                                     group_spots, identify)
 from services.vision.spots import COLOURS, Region, SpotFinder, Spots, Thresholds, find_in
-from services.vision.track import BallTrack, RobotTrack, SpotLook
+from services.vision.track import BALL_MAX_SPEED, FOLLOW_GAP_S, BallTrack, RobotTrack, SpotLook
 from venus.pitch import BALL_CENTRE_HEIGHT_M, BALL_RADIUS_M, PLATE_HEIGHT_M, Pitch, rescale_px
 
 BALL_CANDIDATES = 10  # red spots tried, in descending area
@@ -97,6 +97,7 @@ class Vision:
         self._pitch = config.pitch
         self._region: tuple | None = None
         self._later: list[tuple] = []  # work for later frames only (`settle`)
+        self._beside: tuple[int, float, float] | None = None  # the last fix found beside a hider, unconfirmed
 
     # -- settings
     def set_thresholds(self, thresholds: Thresholds) -> None:
@@ -364,8 +365,9 @@ class Vision:
         robot (pushed along a wall, it comes out beside it); with boxes around the colour it
         had when the frame's own pass last found it: a blob of the ball's size whose centre is
         inside the ball's region, off every plate, not at a decoy. Returns (x, y, px, py) of
-        the one nearest the prediction, or None (a fix far from the track's still waits for
-        a second frame: `BallTrack.offer`)."""
+        the one nearest the prediction, or None. A fix far from the track's waits for a second
+        frame (`BallTrack.offer`), and so does one beside a hider (the track being too old
+        to gate it): taken only when the last frame's was within reach of it."""
         bt = self.ball_track
         if bt.look is None:
             return None
@@ -376,7 +378,9 @@ class Vision:
         elif holder is not None and holder.visible and not holder.ghost:
             px, py, reach = holder.x, holder.y, BALL_IN_RANGE_M
         else:
+            self._beside = None
             return None
+        beside = bt.since_s(stamp_ns) > BALL_LOOK_S
         mpp = pitch.camera.metres_per_pixel(BALL_CENTRE_HEIGHT_M)
         (cx, cy), = pitch.pitch_to_pixel([[px, py]], BALL_CENTRE_HEIGHT_M)
         r_px = (reach + BALL_RADIUS_M) / mpp + 2
@@ -386,6 +390,7 @@ class Vision:
         small = local.area <= BALL_AREA_MAX * disc
         local = Spots(local.colour[small], local.x[small], local.y[small], local.area[small])
         if not len(local):
+            self._beside = None
             return None
         region = self._region_for(pitch)
         h, w = region.ball.shape
@@ -402,6 +407,13 @@ class Vision:
             d = math.hypot(x - px, y - py)
             if not bt.decoy(stamp_ns, x, y) and (best is None or d < best[0]):
                 best = (d, x, y, float(local.x[k]), float(local.y[k]))
+        if beside:
+            last, self._beside = self._beside, (stamp_ns, best[1], best[2]) if best is not None else None
+            gap = (stamp_ns - last[0]) * 1e-9 if last is not None else math.inf
+            if best is None or not (0 < gap <= FOLLOW_GAP_S
+                                    and math.hypot(best[1] - last[1], best[2] - last[2]) <= 0.05 + BALL_MAX_SPEED * gap):
+                return None
+        self._beside = None
         return best[1:] if best is not None else None
 
     def _spot_area(self, pitch: Pitch, spots: Spots) -> float:

@@ -30,7 +30,8 @@ def test_ready_line_names_the_pty_and_the_board_waits_for_a_client():
         board.open_serial()
         board.wait_event("open")
         reset = board.wait_event("reset")
-        assert reset.us == 0
+        assert reset.us < 1000   # the board's clock starts again at the reset (the event is stamped
+        #                          a few microseconds later, after the I2C boards' power cycle)
 
 
 def test_boot_stops_every_motor_first_then_sets_up_the_light_sensor():

@@ -12,7 +12,8 @@ What it does, at every world state (30 Hz): in `play`, it stands on the arc in f
 goal between the ball and the goal's centre, facing the ball; when the ball comes into its end
 (within `--clear-m` of its goal line) and it is the nearer of its pair (or the ball is about
 to reach the goal), it gets behind the ball and drives it out towards the other goal, then goes
-back. At a kick-off it takes its place in front of its goal; in the other phases (before the
+back. A ball against its own end wall, where nobody gets behind it, it pushes along the wall off
+the goal's mouth and leaves there (it has no grab to take it out). At a kick-off it takes its place in front of its goal; in the other phases (before the
 game, after a goal, paused, ended) it holds the robot still.
 
 On the bus (keys under the namespace NS, e.g. venus/pitch0; TEAM is the robot id's colour):
@@ -125,7 +126,10 @@ class Keeper:
         # the ball is ours to clear when we are the nearer (a margin more once we are at it, so
         # that the two do not take turns), or when it is nearly in
         margin = 0.25 if self.clearing else 0.1
-        self.clearing = in_our_end and (me_d <= mate_d + margin or depth < 0.35)
+        # a ball against our end wall well off the goal's mouth is out of danger, and no push takes
+        # it out from there (this keeper has no grab): it guards instead
+        parked = depth < ROBOT_HALF_M + 0.06 and abs(by) > pitch.goal_width / 2 + 0.25
+        self.clearing = in_our_end and not parked and (me_d <= mate_d + margin or depth < 0.35)
         if self.clearing:
             return self.clear(bx, by, goal_x, side, pitch, me)
         # guard: on the arc of radius guard_m round our goal's centre, on the line to where the
@@ -146,12 +150,27 @@ class Keeper:
         # near a side wall, push it along the wall and out instead
         if abs(by) > pitch.width / 2 - 0.15:
             aim = math.atan2(0.0, -side)
+        # against our end wall nobody gets behind it towards the other goal: push it along the wall,
+        # away from the goal's mouth (then the side-wall rule above takes it out)
+        depth = side * (goal_x - bx)
+        pinned = depth < ROBOT_HALF_M + 0.06
+        if pinned:
+            aim = math.atan2(math.copysign(1.0, by or 1.0), 0.0)
         behind = (bx - math.cos(aim) * (ROBOT_HALF_M + 0.06), by - math.sin(aim) * (ROBOT_HALF_M + 0.06))
+        # never a point the robot cannot reach: its centre a half robot inside our end wall
+        if side * (goal_x - behind[0]) < ROBOT_HALF_M + 0.01:
+            behind = (goal_x - side * (ROBOT_HALF_M + 0.01), behind[1])
         # lined up: our front faces the ball along `aim`, and we stand behind it
         rel = math.atan2(by - me["y"], bx - me["x"])
-        lined_up = abs(wrap(rel - aim)) < 0.35 and abs(wrap(me["heading"] - aim)) < 0.5
+        along = (bx - me["x"]) * math.cos(aim) + (by - me["y"]) * math.sin(aim)
+        across = -(bx - me["x"]) * math.sin(aim) + (by - me["y"]) * math.cos(aim)
+        facing = abs(wrap(me["heading"] - aim)) < 0.5
+        lined_up = facing and (abs(wrap(rel - aim)) < 0.35
+                               or (pinned and 0.05 < along < 0.3 and abs(across) < ROBOT_HALF_M - 0.01))
         if lined_up:
             through = (bx + math.cos(aim) * 0.3, by + math.sin(aim) * 0.3)
+            if pinned:  # along the wall, not into it
+                through = (behind[0], through[1])
             return Move("CLEAR", "clearing: driving the ball out of our end", *through, face=aim, fast=True)
         # go round the ball, not through it: pass it on the side we are on
         d = math.hypot(me["x"] - behind[0], me["y"] - behind[1])

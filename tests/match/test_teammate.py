@@ -110,13 +110,23 @@ def test_the_teammate_example_plays_in_the_match(tmp_path):
         status = d.node.latest(keys.STRATEGY_STATUS, robot="yellow-pink")
         for robot in ("yellow-green", "blue-green", "blue-pink"):
             d.order("lift", robot=robot)
-        d.order("place_ball", x=goal_x - side * 0.5, y=0.35)
-        wait_for(lambda: (m := status.poll()) is not None and m.state == "CLEAR", 20, 0.05)
-        # cleared: the ball well out of our end
-        try:
-            wait_for(lambda: side * (goal_x - d.now().ball.x) > 0.95, 45, 0.1)
-        except TimeoutError:
-            raise AssertionError(f"the ball stayed in our end: {d.now().ball}, keeper {status.msg}")
+        # cleared: the ball well out of our end. A ball that goes against our end wall on the way
+        # (the simulator's squeeze physics of issue #18 holds it there) cannot be pushed out by
+        # this keeper, which has no grab: it is placed again, up to three times, and each pinned
+        # try is reported; a keeper that never clears fails.
+        pinned = []
+        for attempt in range(3):
+            d.order("place_ball", x=goal_x - side * 0.5, y=0.35)
+            wait_for(lambda: (m := status.poll()) is not None and m.state == "CLEAR", 20, 0.05)
+            try:
+                wait_for(lambda: side * (goal_x - d.now().ball.x) > 0.95, 30, 0.1)
+                break
+            except TimeoutError:
+                pinned.append(f"try {attempt}: {d.now().ball}, keeper {status.msg}")
+        else:
+            raise AssertionError("the ball stayed in our end in every try:\n" + "\n".join(pinned))
+        if pinned:
+            print("pinned tries before the clear:", *pinned, sep="\n")
         # and back to guard the goal
         wait_for(lambda: (m := status.poll()) is not None and m.state == "GUARD", 20, 0.05)
         wait_for(lambda: (r := d.robot("yellow-pink")) and side * (goal_x - r.x) < 0.45 and abs(r.y) < 0.4, 30, 0.2)

@@ -137,7 +137,7 @@ def test_malformed_side_channel_lines_are_reported_and_ignored():
         time.sleep(0.05)   # stdin and the pty are two channels: let the order settle
         port.write(b"A 76\rA 77\r")
         assert port.read(2) == b"DN"
-        assert not any(e.word == "reset" and e.us > 0 for e in board.events)
+        assert sum(e.word == "reset" for e in board.events) == 1   # only the reset of the first open
 
 
 def test_stdin_closing_ends_the_process():

@@ -6,7 +6,7 @@ as many a wall second), TRUTH (with every frame), REFEREE
 Listens to SIM_CONTROL (lift / put back / place / reset / kick-off).
 
 The camera runs beside the physics, not in its loop: when a frame is due the loop takes the
-truth (the capture, stamped then), publishes it and hands it to the camera thread, which
+truth (the capture, stamped then), hands it to the camera thread and publishes it; the thread
 renders, encodes and publishes the frame at once (`CameraThread`); the physics steps on meanwhile
 and its boards are fed on time. A frame still being made when the next is due makes that one
 a dropped frame (counted: `sim.frames_dropped`), never a queue.
@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import logging
 import queue
-import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,6 +32,7 @@ from services.sim.matchstate import MatchStore, default_dir
 from services.sim.motors import MotorParams
 from services.sim.render import RenderOptions, Renderer
 from services.sim.runner import Runner
+from venus.latest import LatestWorker
 from venus.logs import RateLimitedLog
 from venus.owner import Owned, claim_folder
 from venus.pitch import load_pitch
@@ -164,9 +164,9 @@ class SimService:
         camera thread."""
         stamp = now_ns()
         truth = self.sim.truth(stamp)
-        self.truth_pub.put(truth)
-        if self.camera_thread is not None:
+        if self.camera_thread is not None:  # the frame first: its latency is what vision sees
             self.camera_thread.offer(truth)
+        self.truth_pub.put(truth)
 
     def _shoot(self, truth) -> bytes | None:
         """The frame's JPEG bytes (on the camera thread), None if it could not be encoded."""
@@ -242,13 +242,14 @@ def apply_control(sim: Simulation, c: SimControl) -> None:
 
 
 class CameraThread:
-    """The simulator's camera on a thread of its own: each truth offered is rendered, encoded
-    (`shoot(truth) -> JPEG bytes`) and published as soon as it is ready, with its hops (capture
-    stamp, publication). At most one frame is in the making; a truth offered meanwhile is a
-    dropped frame (`sim.frames_dropped`). OpenCV releases the GIL while it draws and encodes,
-    so the physics loop keeps its pace beside it. A frame it cannot make (the renderer raised)
-    is skipped, logged (rate-limited) and counted (`sim.render_errors`): the physics, the truth
-    and the referee go on, and the next frame is tried afresh."""
+    """The simulator's camera on a thread of its own (a venus.latest.LatestWorker): each truth
+    offered is rendered, encoded (`shoot(truth) -> JPEG bytes`) and published as soon as it is
+    ready, with its hops (capture stamp, publication). At most one frame is in the making; a
+    truth offered meanwhile is a dropped frame (`sim.frames_dropped`). OpenCV releases the GIL
+    while it draws and encodes, so the physics loop keeps its pace beside it. A frame it cannot
+    make (the renderer raised) is skipped, logged (rate-limited) and counted
+    (`sim.render_errors`): the physics, the truth and the referee go on, and the next frame is
+    tried afresh."""
 
     def __init__(self, shoot, publisher, camera_id: str, size: tuple[int, int], counters, ratelog=None) -> None:
         self.shoot = shoot
@@ -258,47 +259,26 @@ class CameraThread:
         self.counters = counters
         self.ratelog = ratelog or RateLimitedLog(log)
         self.seq = 0  # frames published
-        self._job = None
-        self._cond = threading.Condition()
-        self._stopping = False
-        self._thread = threading.Thread(target=self._run, name="sim-camera", daemon=True)
+        self._worker = LatestWorker(self._make, "sim-camera", on_error=self._failed)
 
     def start(self) -> None:
-        self._thread.start()
+        self._worker.start()
 
     def offer(self, truth) -> bool:
         """A frame to make of `truth` (its stamp_ns the capture); False if one is still in the making."""
-        with self._cond:
-            if self._job is not None:
-                self.counters.add("sim.frames_dropped")
-                return False
-            self._job = truth
-            self._cond.notify()
-        return True
+        if self._worker.offer(truth):
+            return True
+        self.counters.add("sim.frames_dropped")
+        return False
 
     def stop(self) -> None:
-        with self._cond:
-            self._stopping = True
-            self._cond.notify()
-        self._thread.join(timeout=2.0)
+        self._worker.stop()
 
-    def _run(self) -> None:
-        while True:
-            with self._cond:
-                while self._job is None and not self._stopping:
-                    self._cond.wait()
-                if self._stopping:
-                    return
-                truth = self._job
-            try:
-                self._make(truth)
-            except Exception as exc:  # noqa: BLE001 - whatever the renderer hit, the match goes on
-                self.counters.add("sim.render_errors")
-                self.ratelog.warning("render", "sim: frame at %.3f s not made (%d so far): %r", truth.sim_time_s,
-                                     self.counters.get("sim.render_errors"), exc)
-                log.debug("render traceback", exc_info=True)
-            with self._cond:
-                self._job = None
+    def _failed(self, truth, exc: Exception) -> None:  # whatever the renderer hit, the match goes on
+        self.counters.add("sim.render_errors")
+        self.ratelog.warning("render", "sim: frame at %.3f s not made (%d so far): %r", truth.sim_time_s,
+                             self.counters.get("sim.render_errors"), exc)
+        log.debug("render traceback", exc_info=exc)
 
     def _make(self, truth) -> None:
         data = self.shoot(truth)

@@ -14,7 +14,6 @@ the making is not drawn (counted, `feed.skipped`)."""
 from __future__ import annotations
 
 import logging
-import threading
 from typing import Callable
 
 import cv2
@@ -22,6 +21,7 @@ import numpy as np
 
 from schemas.messages import CameraFrame
 from services.vision.annotate import annotate, jpeg
+from venus.latest import LatestWorker
 
 log = logging.getLogger("venus.vision.feed")
 
@@ -32,49 +32,27 @@ class FeedThread:
         self.camera_id = camera_id
         self.our_robot = our_robot
         self.counters = counters
-        self._job: tuple | None = None
-        self._cond = threading.Condition()
-        self._stopping = False
         self._maps: tuple[tuple, tuple[np.ndarray, np.ndarray]] | None = None
-        self._thread = threading.Thread(target=self._run, name="vision-feed", daemon=True)
-        self._thread.start()
+        self._worker = LatestWorker(lambda job: self._make(*job), "vision-feed", on_error=self._failed).start()
 
     def offer(self, whole: Callable[[], np.ndarray | None], result, scale: float, frame: np.ndarray, camera,
               stamp_ns: int, seq: int) -> bool:
         """A feed frame of `result` (vision.last): drawn over `whole()` (None: over `frame`, the
         image the result came from, at 1/scale), undistorted with `camera` (a venus.pitch
         Camera) unless it is None. False when the previous one is still in the making."""
-        with self._cond:
-            if self._job is not None:
-                if self.counters is not None:
-                    self.counters.add("feed.skipped")
-                return False
-            self._job = (whole, result, scale, frame, camera, stamp_ns, seq)
-            self._cond.notify()
-        return True
+        if self._worker.offer((whole, result, scale, frame, camera, stamp_ns, seq)):
+            return True
+        if self.counters is not None:
+            self.counters.add("feed.skipped")
+        return False
 
     def close(self) -> None:
-        with self._cond:
-            self._stopping = True
-            self._cond.notify()
-        self._thread.join(timeout=2.0)
+        self._worker.stop()
 
-    def _run(self) -> None:
-        while True:
-            with self._cond:
-                while self._job is None and not self._stopping:
-                    self._cond.wait()
-                if self._stopping:
-                    return
-                job = self._job
-            try:
-                self._make(*job)
-            except Exception as exc:  # a bad frame must not end the feed
-                if self.counters is not None:
-                    self.counters.add("feed.errors")
-                log.warning("feed frame not made: %r", exc)
-            with self._cond:
-                self._job = None
+    def _failed(self, job, exc: Exception) -> None:  # a bad frame must not end the feed
+        if self.counters is not None:
+            self.counters.add("feed.errors")
+        log.warning("feed frame not made: %r", exc)
 
     def _undistorted(self, img: np.ndarray, camera) -> np.ndarray:
         cam = camera.for_resolution(img.shape[1], img.shape[0])

@@ -99,33 +99,6 @@ def plate_spots_m(x: float, y: float, heading: float, team: str, marker: str) ->
     return [(role, colour[role], x + c * lx - s * ly, y + s * lx + c * ly) for role, lx, ly in PLATE_SPOTS]
 
 
-class _Batch:
-    """Points to put through the camera model together: (x, y) in metres at a height each."""
-
-    def __init__(self) -> None:
-        self.xy: list[list[float]] = []
-        self.heights: list[float] = []
-
-    def add(self, pts: list[list[float]], height_m: float) -> slice:
-        start = len(self.xy)
-        self.xy.extend(pts)
-        self.heights.extend([height_m] * len(pts))
-        return slice(start, len(self.xy))
-
-    def project(self, pitch: Pitch) -> np.ndarray:
-        return pitch.pitch_to_pixel(np.array(self.xy, dtype=np.float64).reshape(-1, 2), np.array(self.heights))
-
-
-def _disc(x: float, y: float, r: float) -> list[list[float]]:
-    """A disc's centre and two points of its rim (its pixel radius: `_radius`)."""
-    return [[x, y], [x + r, y], [x, y + r]]
-
-
-def _radius(p: np.ndarray) -> float:
-    """The pixel radius of a disc from its three projected points (`_disc`)."""
-    return float(np.hypot(*(p[1] - p[0])) + np.hypot(*(p[2] - p[0]))) / 2.0
-
-
 @dataclass
 class _Background:
     image: np.ndarray
@@ -147,106 +120,66 @@ class Renderer:
     # ------------------------------------------------------------------ the frame
 
     def render(self, truth: GroundTruth, rng: np.random.Generator) -> Frame:
-        """Every point of the frame goes through the camera model in one call (a frame's ~70
-        small projections, each a call of its own, were half its time); then the drawing, in
-        the order the faces cover each other."""
+        """The frame of `truth`: every point it needs built at once from the robots' poses and
+        put through the camera model in one call, the radii, lighting and fixed-point
+        coordinates of every shape computed together, then only the drawing calls per shape,
+        in the order the faces cover each other (over a copy of the background made once)."""
         img = self._bg.image.copy()
         w, h = self.size
-        spots: list[Spot] = []
         robots = [r for r in truth.robots if not r.ghost]
         b = truth.ball
-        batch = _Batch()
-        ball_at = batch.add(_disc(b.x, b.y, BALL_RADIUS_M), BALL_CENTRE_HEIGHT_M)
-        ball_blur = (self._blur_points(batch, b.x, b.y, b.vx, b.vy, BALL_CENTRE_HEIGHT_M)
-                     if self.options.blur else None)
-        plans = [self._robot_points(batch, r) for r in robots]
-        px = batch.project(self.pitch)
+        geo = _Geometry(robots, b, self.options)
+        px = self.pitch.pitch_to_pixel(geo.xy, geo.heights)
+        fx = np.rint(px * _ONE)  # every point in the drawing calls' fixed point (1/16 px)
+        n = len(robots)
+
+        # radii of the discs (ball, then each robot's five spots) and of the robots' blur regions
+        ball_rad = float(_radii(px[0:3])[0])
+        spot_rad = _radii(px[geo.spots]).reshape(n, 5)
+        # lighting: the gain at the ball, at each robot's centre and at each spot
+        lit_at = np.concatenate((px[0:1], px[geo.centres], px[geo.spots][0::3]))
+        xi = np.clip(np.trunc(lit_at[:, 0]), 0, w - 1).astype(np.intp)
+        yi = np.clip(np.trunc(lit_at[:, 1]), 0, h - 1).astype(np.intp)
+        gains = self._bg.gain[yi, xi].astype(np.float64).tolist()
 
         hidden = hidden_from(self.pitch.camera.centre_m, b.x, b.y, BALL_CENTRE_HEIGHT_M,
                              [(r.x, r.y, r.heading) for r in robots])
-        ball_px = px[ball_at][0]
-        in_frame = 0 <= ball_px[0] < w and 0 <= ball_px[1] < h
-        spots.append(Spot("", "red", "ball", b.x, b.y, BALL_CENTRE_HEIGHT_M, float(ball_px[0]), float(ball_px[1]),
-                          bool(in_frame and not hidden)))
-        rad = _radius(px[ball_at])
-        _circle(img, ball_px, rad, self._lit(COLOURS_BGR["red"], *ball_px))
+        bx, by = float(px[0, 0]), float(px[0, 1])
+        spots = [Spot("", "red", "ball", b.x, b.y, BALL_CENTRE_HEIGHT_M, bx, by,
+                      bool(0 <= bx < w and 0 <= by < h and not hidden))]
+        g = gains[0]
+        _disc_fx(img, fx[0], ball_rad, _lit(COLOURS_BGR["red"], g))
         # the shine on top of the ball, as in the real frames
-        _circle(img, ball_px + (-0.25 * rad, -0.25 * rad), 0.45 * rad, self._lit(BALL_SHINE_BGR, *ball_px))
+        _circle(img, px[0] + (-0.25 * ball_rad, -0.25 * ball_rad), 0.45 * ball_rad, _lit(BALL_SHINE_BGR, g))
         blur_jobs: list[tuple[np.ndarray, np.ndarray, float]] = []  # (pixel centre, smear px, radius px)
-        if ball_blur is not None:
-            blur_jobs.append((px[ball_blur][0], px[ball_blur][1] - px[ball_blur][0], rad + 2))
+        if geo.ball_blur is not None:
+            q = px[geo.ball_blur]
+            blur_jobs.append((q[0], q[1] - q[0], ball_rad + 2))
 
-        for r, plan in zip(robots, plans):
-            self._draw_robot(img, r, plan, px, spots)
-            if plan["blur"] is not None:
-                q = px[plan["blur"]]
-                blur_jobs.append((q[0], q[1] - q[0], _radius(px[plan["size"]]) + 3))
+        polys = np.round(px[geo.polys] * _ONE).astype(np.int32).reshape(n, 4, 4, 1, 2)
+        spot_fx = fx[geo.spots][0::3].reshape(n, 5, 2)
+        spot_px = px[geo.spots][0::3].reshape(n, 5, 2).tolist()
+        spot_m = np.stack((geo.spot_x, geo.spot_y), -1).tolist()
+        size_rad = _radii(px[geo.sizes]).tolist() if geo.sizes is not None else None
+        for i, r in enumerate(robots):
+            gc = gains[1 + i]
+            for k, colour in enumerate((CHASSIS_BGR, ARM_BGR, ARM_BGR, PLATE_BGR)):  # chassis, arms, plate
+                cv2.fillConvexPoly(img, polys[i, k], _lit(colour, gc), cv2.LINE_AA, _SHIFT)
+            names = {"team": r.team, "marker": r.marker, "lone": OTHER_MARKER.get(r.marker, "pink")}
+            for k, (role, _lx, _ly) in enumerate(PLATE_SPOTS):
+                colour = names[role]
+                _disc_fx(img, spot_fx[i, k], spot_rad[i, k], _lit(COLOURS_BGR[colour], gains[1 + n + 5 * i + k]))
+                qx, qy = spot_px[i][k]
+                spots.append(Spot(r.robot_id, colour, role, spot_m[i][k][0], spot_m[i][k][1], PLATE_HEIGHT_M, qx, qy,
+                                  bool(0 <= qx < w and 0 <= qy < h)))
+            at = geo.robot_blur[i]
+            if at is not None:
+                q = px[at:at + 2]
+                blur_jobs.append((q[0], q[1] - q[0], size_rad[i] + 3))
         for job in blur_jobs:
             _motion_blur(img, *job)
         self._noise(img, rng)
         return Frame(img, spots)
-
-    def _lit(self, bgr: tuple[int, int, int], px: float, py: float) -> tuple[float, float, float]:
-        w, h = self.size
-        g = float(self._bg.gain[min(h - 1, max(0, int(py))), min(w - 1, max(0, int(px)))])
-        return tuple(min(255.0, c * g) for c in bgr)
-
-    def _robot_points(self, batch: "_Batch", r) -> dict:
-        """Every point a robot's drawing needs, added to `batch`: where each lands in it."""
-        c, s = math.cos(r.heading), math.sin(r.heading)
-
-        def local(pts):
-            return [[r.x + c * lx - s * ly, r.y + s * lx + c * ly] for lx, ly in pts]
-
-        ch, ph = CHASSIS_HALF_M, PLATE_HALF_M
-        arms = []
-        # the grabber's two arms along the sides of the mouth in front of the chassis
-        for side in (1.0, -1.0):
-            y_out, y_in = side * ARM_Y_OUT_M, side * ARM_Y_IN_M
-            arms.append(batch.add(local([(ch, y_out), (ch + ARM_LENGTH_M, y_out), (ch + ARM_LENGTH_M, y_in),
-                                         (ch, y_in)]), ARM_TOP_M))
-        plan = {
-            "centre": batch.add([[r.x, r.y]], PLATE_HEIGHT_M),
-            "chassis": batch.add(local([(ch, ch), (ch, -ch), (-ch, -ch), (-ch, ch)]), CHASSIS_TOP_M),
-            "arms": arms,
-            "plate": batch.add(local([(ph, ph), (ph, -ph), (-ph, -ph), (-ph, ph)]), PLATE_HEIGHT_M),
-            "spots": [(role, colour, x, y, batch.add(_disc(x, y, SPOT_RADIUS_M), PLATE_HEIGHT_M))
-                      for role, colour, x, y in plate_spots_m(r.x, r.y, r.heading, r.team, r.marker)],
-            "blur": None,
-        }
-        if self.options.blur:
-            plan["size"] = batch.add(_disc(r.x, r.y, CHASSIS_HALF_M * 1.45), PLATE_HEIGHT_M)
-            plan["blur"] = self._blur_points(batch, r.x, r.y, r.vx, r.vy, PLATE_HEIGHT_M,
-                                             extra=abs(r.omega) * CHASSIS_HALF_M)
-        return plan
-
-    def _draw_robot(self, img: np.ndarray, r, plan: dict, px: np.ndarray, spots: list[Spot]) -> None:
-        centre_px = px[plan["centre"]][0]
-        _fill(img, px[plan["chassis"]], self._lit(CHASSIS_BGR, *centre_px))
-        for arm in plan["arms"]:
-            _fill(img, px[arm], self._lit(ARM_BGR, *centre_px))
-        _fill(img, px[plan["plate"]], self._lit(PLATE_BGR, *centre_px))
-        w, h = self.size
-        for role, colour, x, y, at in plan["spots"]:
-            q = px[at]
-            _circle(img, q[0], _radius(q), self._lit(COLOURS_BGR[colour], *q[0]))
-            spots.append(Spot(r.robot_id, colour, role, x, y, PLATE_HEIGHT_M, float(q[0][0]), float(q[0][1]),
-                              bool(0 <= q[0][0] < w and 0 <= q[0][1] < h)))
-
-    def _blur_points(self, batch: "_Batch", x: float, y: float, vx: float, vy: float, height: float,
-                     extra: float = 0.0) -> slice | None:
-        """The two points of a motion blur (where the object is, and where it is at the end of the
-        exposure: their images' difference is the smear), or None: too slow to see. (Projecting
-        the point a whole second ahead put a fast ball metres outside the lens model's field,
-        where its distortion folds back: smears hundreds of pixels long, the wrong way, and an
-        index past the blur kernel.)"""
-        t = self.options.exposure_s
-        speed = math.hypot(vx, vy) + extra
-        if not speed * t >= 0.004:  # under a pixel or so (or not a number): nothing to see
-            return None
-        if math.hypot(vx, vy) < 1e-6:
-            vx, vy = extra, 0.0
-        return batch.add([[x, y], [x + vx * t, y + vy * t]], height)
 
     def _noise(self, img: np.ndarray, rng: np.random.Generator) -> None:
         if self.options.noise_sigma <= 0:
@@ -268,6 +201,106 @@ OCCLUDERS: tuple[tuple[float, float, float, float, float], ...] = (
     (ARM_TOP_M, CHASSIS_HALF_M, CHASSIS_HALF_M + ARM_LENGTH_M, ARM_Y_IN_M, ARM_Y_OUT_M),
     (ARM_TOP_M, CHASSIS_HALF_M, CHASSIS_HALF_M + ARM_LENGTH_M, -ARM_Y_OUT_M, -ARM_Y_IN_M),
 )
+
+
+_ONE = float(1 << 4)  # (_SHIFT below: sub-pixel drawing in 1/16 px)
+
+
+def _lit(bgr: tuple[int, int, int], gain: float) -> tuple[float, float, float]:
+    """A colour under the lighting's gain at a point (the background's, so faces darken with it)."""
+    return tuple(min(255.0, c * gain) for c in bgr)
+
+
+def _radii(p: np.ndarray) -> np.ndarray:
+    """The pixel radii of discs from their projected points, three a disc (centre, rim along x,
+    rim along y: `_Geometry`): the mean of the two rim distances."""
+    d = p.reshape(-1, 3, 2)
+    return (np.hypot(d[:, 1, 0] - d[:, 0, 0], d[:, 1, 1] - d[:, 0, 1])
+            + np.hypot(d[:, 2, 0] - d[:, 0, 0], d[:, 2, 1] - d[:, 0, 1])) / 2.0
+
+
+def _disc_fx(img: np.ndarray, centre_fx: np.ndarray, radius: float, colour) -> None:
+    """A filled disc at a centre already in fixed point (1/16 px)."""
+    cv2.circle(img, (int(centre_fx[0]), int(centre_fx[1])), max(1, int(round(radius * _ONE))), colour, -1,
+               cv2.LINE_AA, _SHIFT)
+
+
+# a robot's faces in its own frame (+x front, +y left) [m]: chassis, the grabber's two arms along
+# the sides of the mouth in front of it, the plate; each a convex quadrilateral, in drawing order
+_FACES = np.array([
+    [(CHASSIS_HALF_M, CHASSIS_HALF_M), (CHASSIS_HALF_M, -CHASSIS_HALF_M), (-CHASSIS_HALF_M, -CHASSIS_HALF_M),
+     (-CHASSIS_HALF_M, CHASSIS_HALF_M)],
+    *[[(CHASSIS_HALF_M, side * ARM_Y_OUT_M), (CHASSIS_HALF_M + ARM_LENGTH_M, side * ARM_Y_OUT_M),
+       (CHASSIS_HALF_M + ARM_LENGTH_M, side * ARM_Y_IN_M), (CHASSIS_HALF_M, side * ARM_Y_IN_M)] for side in (1.0, -1.0)],
+    [(PLATE_HALF_M, PLATE_HALF_M), (PLATE_HALF_M, -PLATE_HALF_M), (-PLATE_HALF_M, -PLATE_HALF_M),
+     (-PLATE_HALF_M, PLATE_HALF_M)],
+], np.float64).reshape(16, 2)
+_FACE_HEIGHTS = np.repeat([CHASSIS_TOP_M, ARM_TOP_M, ARM_TOP_M, PLATE_HEIGHT_M], 4)
+_SPOTS_LOCAL = np.array([(lx, ly) for _role, lx, ly in PLATE_SPOTS], np.float64)
+_SIZE_M = CHASSIS_HALF_M * 1.45  # the region a robot's motion blur smears (a disc this wide)
+
+
+class _Geometry:
+    """Every pitch point a frame's drawing needs, with its height, built at once from the poses:
+    the ball's disc (rows 0-2: centre, rim along x, rim along y) and blur, and per robot its four
+    faces (`polys`), its five spots' discs (`spots`, three rows each), its centre (`centres`),
+    its blur region's disc (`sizes`) and the two points of its blur (`robot_blur[i]`: first row,
+    or None when it is too slow to smear)."""
+
+    def __init__(self, robots, ball, options: RenderOptions) -> None:
+        n = len(robots)
+        self.exposure_s = options.exposure_s
+        pose = np.array([(r.x, r.y, math.cos(r.heading), math.sin(r.heading)) for r in robots], np.float64).reshape(n, 4)
+        rx, ry, c, s = (pose[:, k:k + 1] for k in range(4))
+        faces_x = rx + c * _FACES[:, 0] - s * _FACES[:, 1]  # (n, 16), as (x + c lx) - s ly
+        faces_y = ry + s * _FACES[:, 0] + c * _FACES[:, 1]
+        self.spot_x = rx + c * _SPOTS_LOCAL[:, 0] - s * _SPOTS_LOCAL[:, 1]  # (n, 5): the spot centres
+        self.spot_y = ry + s * _SPOTS_LOCAL[:, 0] + c * _SPOTS_LOCAL[:, 1]
+        r = SPOT_RADIUS_M
+        discs = np.stack((np.stack((self.spot_x, self.spot_y), -1), np.stack((self.spot_x + r, self.spot_y), -1),
+                          np.stack((self.spot_x, self.spot_y + r), -1)), axis=2)  # (n, 5, 3, 2)
+        parts: list[np.ndarray] = []
+        heights: list[np.ndarray] = []
+
+        def add(xy, height) -> slice:
+            start = sum(len(q) for q in parts)
+            xy = np.asarray(xy, np.float64).reshape(-1, 2)
+            parts.append(xy)
+            heights.append(np.broadcast_to(np.asarray(height, np.float64), (len(xy),)))
+            return slice(start, start + len(xy))
+
+        R = BALL_RADIUS_M
+        add([[ball.x, ball.y], [ball.x + R, ball.y], [ball.x, ball.y + R]], BALL_CENTRE_HEIGHT_M)
+        self.ball_blur = (self._blur(add, ball.x, ball.y, ball.vx, ball.vy, BALL_CENTRE_HEIGHT_M)
+                          if options.blur else None)
+        self.polys = add(np.stack((faces_x, faces_y), -1), np.tile(_FACE_HEIGHTS, n))
+        self.spots = add(discs, PLATE_HEIGHT_M)
+        self.centres = add(pose[:, :2], PLATE_HEIGHT_M)
+        self.sizes = None
+        self.robot_blur: list[int | None] = [None] * n
+        if options.blur:
+            x, y = rx[:, 0], ry[:, 0]
+            self.sizes = add(np.stack((np.stack((x, y), -1), np.stack((x + _SIZE_M, y), -1),
+                                       np.stack((x, y + _SIZE_M), -1)), 1), PLATE_HEIGHT_M)
+            for i, rb in enumerate(robots):
+                at = self._blur(add, rb.x, rb.y, rb.vx, rb.vy, PLATE_HEIGHT_M, extra=abs(rb.omega) * CHASSIS_HALF_M)
+                self.robot_blur[i] = None if at is None else at.start
+        self.xy = np.concatenate(parts)
+        self.heights = np.concatenate(heights)
+
+    def _blur(self, add, x: float, y: float, vx: float, vy: float, height: float, extra: float = 0.0) -> slice | None:
+        """The two points of a motion blur (where the object is, and where it is at the end of the
+        exposure: their images' difference is the smear), or None: too slow to see. (Projecting
+        the point a whole second ahead put a fast ball metres outside the lens model's field,
+        where its distortion folds back: smears hundreds of pixels long, the wrong way, and an
+        index past the blur kernel.)"""
+        t = self.exposure_s
+        speed = math.hypot(vx, vy) + extra
+        if not speed * t >= 0.004:  # under a pixel or so (or not a number): nothing to see
+            return None
+        if math.hypot(vx, vy) < 1e-6:
+            vx, vy = extra, 0.0
+        return add([[x, y], [x + vx * t, y + vy * t]], height)
 
 
 def hidden_from(camera_m, x: float, y: float, height_m: float, poses) -> bool:

@@ -31,6 +31,13 @@ def shm_pool_bytes(width: int, height: int, frames: int = 16) -> int:
     return max(mib, -(-int(frames * width * height * 0.3) // mib) * mib)
 
 
+# The GIL's switch interval. The camera thread gives the GIL up in each of a frame's ~45 OpenCV
+# calls and must take it back after each; when the physics loop (pure Python, about 8 % of a core
+# here) holds it then, the camera waits up to this long: 45 x 8 % x half the interval is ~0.9 ms
+# a frame at 0.5 ms, ~0.2 ms at 0.1 ms. The board and Zenoh threads are kept prompt by it too.
+SWITCH_S = 0.0001
+
+
 def session_options(args: argparse.Namespace) -> bus.SessionOptions:
     session = bus.SessionOptions.from_args(args)
     session.overrides.setdefault(SHM_POOL_KEY, shm_pool_bytes(args.width, args.height))
@@ -88,7 +95,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     setup_logging()
-    sys.setswitchinterval(0.0005)  # keep board and Zenoh threads prompt beside the physics loop
+    sys.setswitchinterval(SWITCH_S)
     from services.sim.service import ServiceOptions, SimService
 
     opts = ServiceOptions(pitch=args.pitch, fps=args.fps, camera_id=args.camera_id, width=args.width,
@@ -98,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
                           ideal_motors=args.ideal_motors, battery_drain_per_s=args.battery_drain,
                           camera_profile=args.camera_profile, state_dir=args.state_dir,
                           new_match=args.new_match)
-    with bus.Node("sim", session_options(args), instance="main", unique=True) as node:  # one simulator a namespace
+    with bus.Node("sim", session_options(args), instance="main", unique=True, switch_interval_s=SWITCH_S) as node:  # one simulator a namespace
         SimService(node, opts).run()
     return 0
 

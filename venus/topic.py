@@ -357,9 +357,22 @@ def cmd_list(args: argparse.Namespace) -> int:
     seen: dict[str, int] = {}
     lock = threading.Lock()
 
+    heard: list[Heartbeat] = []
+
     def on_sample(sample: zenoh.Sample) -> None:
+        key = str(sample.key_expr)
         with lock:
-            seen[str(sample.key_expr)] = seen.get(str(sample.key_expr), 0) + 1
+            seen[key] = seen.get(key, 0) + 1
+        found = keys.resolve(ns, key)
+        if found and found[0] is keys.HEARTBEAT:
+            # a heartbeat heard in the window counts as much as one answered on request: on a loaded
+            # machine the query's replies may come after the window while the periodic ones arrived
+            try:
+                hb = codec.decode(sample.payload.to_bytes(), Heartbeat)
+            except codec.DecodeError:
+                return
+            with lock:
+                heard.append(hb)
 
     with _node(args) as node:
         sub = node.session.declare_subscriber(f"{ns}/**", on_sample)
@@ -382,7 +395,10 @@ def cmd_list(args: argparse.Namespace) -> int:
 
     alive.pop("venus-cli", None)
     live: dict[str, list[str]] = {}
-    for hb in instances:
+    answered = {(hb.service, hb.instance) for hb in instances}
+    with lock:
+        instances += [hb for hb in heard if (hb.service, hb.instance) not in answered]
+    for hb in {(hb.service, hb.instance): hb for hb in instances}.values():
         if hb.service == "venus-cli" or hb.instance not in alive.get(hb.service, {hb.instance}):
             continue
         for key in hb.publishes:

@@ -53,6 +53,30 @@ def test_list_shows_keys_types_and_live_publishers(procs, router):
     assert f"{router.namespace}/team/*/robot/*/cmd [MotionCommand]" in verbose.stdout
 
 
+def test_list_counts_heartbeats_heard_when_no_query_is_answered(router):
+    """CI saw `live: none that says so` beside a running demo: on a loaded machine its answer to the
+    heartbeat query came after the window while its periodic heartbeats arrived. An instance that
+    only publishes heartbeats (a teammate's own code, no queryable) is shown live the same way."""
+    with bus.Node("plain", router.options(), heartbeat=False, handle_signals=False) as node:
+        world = keys.WORLD.key(router.namespace)
+        beat = node.session.declare_publisher(keys.HEARTBEAT.key(router.namespace, team=node.team, service="plain",
+                                                                 instance=node.instance))
+        stop = threading.Event()
+
+        def publish():
+            while not stop.wait(0.1):
+                beat.put(codec.encode(m.Heartbeat(stamp_ns=time.time_ns(), service="plain", instance=node.instance,
+                                                  publishes=[world])))
+
+        threading.Thread(target=publish, daemon=True).start()
+        try:
+            out = venus(router, "list", "-t", "--timeout", "1.0")
+        finally:
+            stop.set()
+    assert re.search(rf"^{world} \[WorldState\]  live: plain/{node.instance}  registry: vision$", out.stdout, re.M), \
+        out.stdout
+
+
 def test_echo_once_prints_the_decoded_message_as_yaml(procs, router):
     start_demo(procs, router)
     out = venus(router, "echo", "world", "--once")

@@ -15,10 +15,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import resource
 import socket
-import statistics
 import subprocess
 import sys
 import time
@@ -35,15 +33,10 @@ import zenoh  # noqa: E402
 from schemas import codec, keys  # noqa: E402
 from schemas import messages as m  # noqa: E402
 from venus import bus  # noqa: E402
+from venus.measure import free_port, pct  # noqa: E402
 
 NS = "venus/bench"
 RAW_NS = "venus/benchraw"  # its own key, so no bare payload reaches a typed subscriber
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def world_sample() -> m.WorldState:
@@ -62,10 +55,6 @@ def jpeg_640() -> bytes:
         cv2.circle(img, c, 12, tuple(int(v) for v in rng.integers(0, 255, 3)), -1)
     img = cv2.add(img, rng.integers(0, 12, img.shape, dtype=np.uint8))
     return cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, 80])[1].tobytes()
-
-
-def pct(values: list[float], q: float) -> float:
-    return float(np.percentile(np.asarray(values), q)) if values else float("nan")
 
 
 # --------------------------------------------------------------------------- sink (a child process)

@@ -36,7 +36,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bench.record import Procs, free_port, pct, proc_cpu_s, proc_hwm_mb, wait_port  # noqa: E402
+from bench.record import Procs, wait_port  # noqa: E402
+from venus.measure import cpu_s, free_port, hwm_mb, pct  # noqa: E402
 from schemas.messages import Ball, Robot, WorldState  # noqa: E402
 from venus.fieldmap.grid import FIELD_STATES, Grid, field_over, geometry_for, state_plan  # noqa: E402
 from venus.strategy import plans as P  # noqa: E402
@@ -131,10 +132,10 @@ def dashboard_part(seconds: float, firmware: str, warmup_s: float) -> dict:
             page.goto(f"http://127.0.0.1:{dport}/")
             page.wait_for_function("Number(document.getElementById('fieldmap').dataset.n || 0) > 0", timeout=90000)
             time.sleep(warmup_s)
-            c0, t0, n0 = proc_cpu_s(dash.pid), time.monotonic(), page.evaluate(COUNTS)
+            c0, t0, n0 = cpu_s(dash.pid), time.monotonic(), page.evaluate(COUNTS)
             time.sleep(seconds)
-            c1, t1, n1 = proc_cpu_s(dash.pid), time.monotonic(), page.evaluate(COUNTS)
-            hwm = proc_hwm_mb(dash.pid)
+            c1, t1, n1 = cpu_s(dash.pid), time.monotonic(), page.evaluate(COUNTS)
+            hwm = hwm_mb(dash.pid)
             browser.close()
         span = t1 - t0
         rates = {k: (n1[k] - n0[k]) / span for k in n0}

@@ -42,7 +42,8 @@ sys.path.insert(0, str(ROOT))
 
 from schemas import keys  # noqa: E402
 from schemas.messages import FieldMap, MotionCommand, StrategyStatus, now_ns  # noqa: E402
-from venus import bus  # noqa: E402
+from venus import bus, measure  # noqa: E402
+from venus.measure import cpu_s, free_port, hwm_mb, pct  # noqa: E402
 
 PY = sys.executable
 ROBOTS = ("yellow-green", "yellow-pink", "blue-green", "blue-pink")
@@ -55,38 +56,9 @@ class _Stamp(msgspec.Struct):
 _stamp = msgspec.msgpack.Decoder(_Stamp)
 
 
-def pct(values, q: float) -> float:
-    return float(np.percentile(np.asarray(values, dtype=float), q)) if len(values) else float("nan")
-
-
-def free_port() -> int:
-    import socket
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def wait_port(port: int, timeout_s: float = 20.0) -> None:
-    import socket
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        with socket.socket() as s:
-            if s.connect_ex(("127.0.0.1", port)) == 0:
-                return
-        time.sleep(0.05)
-    raise SystemExit(f"bench: nothing listening on {port}")
-
-
-def proc_cpu_s(pid: int) -> float:
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-
-
-def proc_hwm_mb(pid: int) -> float:
-    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("VmHWM:"):
-            return int(line.split()[1]) / 1024.0
-    return float("nan")
+    if not measure.wait_port(port, timeout_s):
+        raise SystemExit(f"bench: nothing listening on {port}")
 
 
 class Procs:
@@ -192,10 +164,10 @@ def record_phase(name: str, args, base: bus.SessionOptions, tmp: Path, extra: li
     rec = subprocess.Popen([PY, "-m", "venus", "record", "-o", str(path), "-q", *extra, *base.to_argv()],
                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(2.0)  # the recorder's start-up (imports, session) is not what is measured
-    cpu0, t0 = proc_cpu_s(rec.pid), time.monotonic()
+    cpu0, t0 = cpu_s(rec.pid), time.monotonic()
     time.sleep(args.seconds)
-    cpu1, t1 = proc_cpu_s(rec.pid), time.monotonic()
-    hwm = proc_hwm_mb(rec.pid)
+    cpu1, t1 = cpu_s(rec.pid), time.monotonic()
+    hwm = hwm_mb(rec.pid)
     rec.send_signal(signal.SIGINT)
     _, err = rec.communicate(timeout=60)
     time.sleep(0.5)

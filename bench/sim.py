@@ -31,34 +31,12 @@ from services.sim.engine import ROBOT_IDS, SimConfig, Simulation  # noqa: E402
 from services.sim.motors import MotorParams, spec_powers  # noqa: E402
 from services.sim.render import Renderer  # noqa: E402
 from services.sim.runner import Runner  # noqa: E402
+from venus.measure import cpu_s, hwm_mb, pct  # noqa: E402
 from venus.pitch import load_pitch  # noqa: E402
-
-
-def pct(values, q: float) -> float:
-    return float(np.percentile(np.asarray(values, dtype=float), q))
 
 
 def rss_mb_self() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-
-
-def rss_mb_pid(pid: int) -> float:
-    try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1]) / 1024.0
-    except OSError:
-        pass
-    return float("nan")
-
-
-def cpu_s_pid(pid: int) -> float:
-    """User + system CPU seconds of a process so far."""
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
-    except (OSError, IndexError, ValueError):
-        return float("nan")
 
 
 def strategy_like(rng: np.random.Generator):
@@ -131,7 +109,7 @@ def bench_simavr4(wall_s: float) -> dict:
                 p.write(b"H\r")
             runner.rebase()
             wall0, sim0 = time.monotonic(), sim.time_s
-            cpu0 = {rid: cpu_s_pid(b.pid) for rid, b in boards.boards.items()}
+            cpu0 = {rid: cpu_s(b.pid) for rid, b in boards.boards.items()}
             self_cpu0 = time.process_time()
             seq = 0
             next_cmd = 0.0
@@ -161,8 +139,8 @@ def bench_simavr4(wall_s: float) -> dict:
                 pts = np.array([(w, u / 1e6) for w, u in b.clock_samples if w >= wall0], dtype=float)
                 if len(pts) > 10 and pts[-1, 0] - pts[0, 0] > 1.0:
                     board_ratios.append(float(np.polyfit(pts[:, 0] - pts[0, 0], pts[:, 1], 1)[0]))
-            rss = {rid: rss_mb_pid(b.pid) for rid, b in boards.boards.items()}
-            cpu = {rid: (cpu_s_pid(b.pid) - cpu0[rid]) / wall for rid, b in boards.boards.items()}
+            rss = {rid: hwm_mb(b.pid) for rid, b in boards.boards.items()}
+            cpu = {rid: (cpu_s(b.pid) - cpu0[rid]) / wall for rid, b in boards.boards.items()}
             self_cpu = (time.process_time() - self_cpu0) / wall
             return {"available": True, "sim_ratio": sim_ratio, "board_ratios": board_ratios, "acks": acks,
                     "dropped_s": runner.dropped_s, "chunk_ratios": chunk_ratios, "rss_mb": rss,
@@ -221,7 +199,7 @@ def bench_service(wall_s: float, fps: float) -> dict:
                 t1 = time.monotonic()
                 win = [(w, st) for w, st in list(truths) if t0 <= w <= t1]
                 fr = [w for w, _ in list(frames) if t0 <= w <= t1]
-                pid_rss = rss_mb_pid(procs[1].pid)
+                pid_rss = hwm_mb(procs[1].pid)
             ratio = (win[-1][1] - win[0][1]) / (win[-1][0] - win[0][0]) if len(win) > 2 else float("nan")
             gaps = np.diff(fr) * 1e3 if len(fr) > 2 else np.array([float("nan")])
             return {"available": True, "ratio": ratio, "fps": len(fr) / (t1 - t0), "gap_ms_p50": pct(gaps, 50),

@@ -41,6 +41,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from venus.measure import hwm_mb, pct  # noqa: E402
 from tests.strategy.headless import Match, VisionLoop, new_sim, players, strategy_inputs  # noqa: E402
 
 
@@ -80,19 +81,8 @@ def play(seed: int, minutes: float, yellow: str, blue: str, vision: bool) -> dic
             "vision_ms_p50": float(np.median(loop.ms)) if loop else None, "times": times, "cpu": cpu}
 
 
-def pct(values, q: float) -> float:
-    return float(np.percentile(np.asarray(values, dtype=float), q)) if values else float("nan")
-
-
 def rss_mb_self() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-
-
-def vm_hwm_mb(pid: int) -> float:
-    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("VmHWM:"):
-            return int(line.split()[1]) / 1024.0
-    return float("nan")
 
 
 def service_rss_mb(seconds: float = 6.0) -> float:
@@ -136,7 +126,7 @@ def service_rss_mb(seconds: float = 6.0) -> float:
             got = cmds.poll()
         if got is None:
             print("  (the strategy service sent no command: its memory is measured idle)")
-        return vm_hwm_mb(strategy.pid)
+        return hwm_mb(strategy.pid)
     finally:
         for p in (strategy, router):
             if p is not None and p.poll() is None:

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -15,27 +14,17 @@ from pathlib import Path
 
 import pytest
 
-from venus import bus
+from venus import bus, measure
+from venus.measure import free_port  # noqa: F401 (the tests take it from here)
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "data"  # the sample frames and original calibration files (data/README.md)
 PY = sys.executable
 
 
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def wait_port(port: int, timeout_s: float = 10.0) -> None:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        with socket.socket() as s:
-            if s.connect_ex(("127.0.0.1", port)) == 0:
-                return
-        time.sleep(0.05)
-    raise TimeoutError(f"nothing listening on 127.0.0.1:{port} after {timeout_s} s")
+    if not measure.wait_port(port, timeout_s):
+        raise TimeoutError(f"nothing listening on 127.0.0.1:{port} after {timeout_s} s")
 
 
 def wait_for(pred, timeout_s: float = 10.0, period_s: float = 0.02):

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from venus import measure
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "firmware" / "simavr"))
 from simavr_board import TESTFW_ELF, SimavrBoard, build_harness  # noqa: E402
 
@@ -39,11 +41,6 @@ def booted(board: SimavrBoard):
     port = board.open_serial()
     assert port.readline() == b"boot\n"
     return port
-
-
-def cpu_seconds(pid: int) -> float:
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def test_held_in_reset_until_a_client_opens(board):
@@ -216,14 +213,14 @@ def test_freerun_is_faster_than_real_time():
 
 
 def test_no_whole_core_when_idle(board):
-    c0 = cpu_seconds(board.pid)
+    c0 = measure.cpu_s(board.pid)
     time.sleep(0.5)
-    held = cpu_seconds(board.pid) - c0
+    held = measure.cpu_s(board.pid) - c0
     assert held < 0.05  # held in reset: nothing runs
     booted(board)
-    c0 = cpu_seconds(board.pid)
+    c0 = measure.cpu_s(board.pid)
     time.sleep(1.0)
-    running = cpu_seconds(board.pid) - c0
+    running = measure.cpu_s(board.pid) - c0
     assert running < 0.7  # paced 16 MHz: about a quarter of a core here
 
 

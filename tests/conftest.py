@@ -5,11 +5,14 @@ scouting off (the bus layer's default), and every process a test starts is ended
 """
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
 import sys
 import time
+import urllib.error
+import urllib.request
 from pathlib import Path
 
 import pytest
@@ -25,6 +28,18 @@ PY = sys.executable
 def wait_port(port: int, timeout_s: float = 10.0) -> None:
     if not measure.wait_port(port, timeout_s):
         raise TimeoutError(f"nothing listening on 127.0.0.1:{port} after {timeout_s} s")
+
+
+def post_json(url: str, body: dict | bytes | str, method: str = "POST") -> tuple[int, dict]:
+    """Send body (a dict is JSON-encoded, bytes and text go as they are) as JSON to a page's API:
+    the status and the decoded answer, an HTTP error's included."""
+    data = json.dumps(body).encode() if isinstance(body, dict) else body.encode() if isinstance(body, str) else body
+    req = urllib.request.Request(url, data=data, method=method, headers={"Content-Type": "application/json"})
+    try:
+        with urllib.request.urlopen(req, timeout=5) as r:
+            return r.status, json.loads(r.read())
+    except urllib.error.HTTPError as e:
+        return e.code, json.loads(e.read())
 
 
 def wait_for(pred, timeout_s: float = 10.0, period_s: float = 0.02):

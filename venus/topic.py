@@ -200,19 +200,25 @@ class RateStats:
                 f"\tmin: {min(gaps):.3f}s max: {max(gaps):.3f}s std dev: {std:.5f}s window: {len(gaps) + 1}")
 
 
-def cmd_hz(args: argparse.Namespace) -> int:
-    _, key_expr = _resolve(args)
-    stats = RateStats(args.window)
+def _report_every_second(args: argparse.Namespace, key_expr: str, on_sample, report) -> int:
+    """Subscribe `on_sample` to key_expr and print `report()` once a second (as `ros2 topic hz` and
+    `delay` do), until Ctrl-C or --duration."""
     with _node(args) as node:
-        sub = node.session.declare_subscriber(key_expr, lambda s: stats.add(time.monotonic()))
+        sub = node.session.declare_subscriber(key_expr, on_sample)
         start = time.monotonic()
         while node.sleep(1.0):
-            text = stats.report()
+            text = report()
             print(text if text else f"no new messages on {key_expr}", flush=True)
             if args.duration is not None and time.monotonic() - start >= args.duration:
                 break
         sub.undeclare()
     return 0
+
+
+def cmd_hz(args: argparse.Namespace) -> int:
+    _, key_expr = _resolve(args)
+    stats = RateStats(args.window)
+    return _report_every_second(args, key_expr, lambda s: stats.add(time.monotonic()), stats.report)
 
 
 # each hop of a Hops record, named by where the time went: the field it ends at
@@ -278,16 +284,7 @@ def cmd_delay(args: argparse.Namespace) -> int:
         except codec.DecodeError:
             pass  # not a message of this type: no age to tell
 
-    with _node(args) as node:
-        sub = node.session.declare_subscriber(key_expr, on_sample)
-        start = time.monotonic()
-        while node.sleep(1.0):
-            text = stats.report()
-            print(text if text else f"no new messages on {key_expr}", flush=True)
-            if args.duration is not None and time.monotonic() - start >= args.duration:
-                break
-        sub.undeclare()
-    return 0
+    return _report_every_second(args, key_expr, on_sample, stats.report)
 
 
 def _parse_values(topic: keys.Topic, text: str) -> Message:

@@ -7,16 +7,13 @@ gateway is shown stale within 2 s and live again after its restart; the e-stop b
 the robot in the simulator, and its release hands it back."""
 from __future__ import annotations
 
-import json
 import math
 import signal
 import time
-import urllib.error
-import urllib.request
 
 from schemas import keys
 from schemas.messages import SimControl, now_ns
-from tests.conftest import free_port, wait_for, wait_port
+from tests.conftest import free_port, post_json, wait_for, wait_port
 from venus import bus
 from venus.fieldmap.grid import FIELD_STATES
 
@@ -52,16 +49,6 @@ MAP_PIXELS = """() => {
   }
   return {same, n, colours: colours.size};
 }"""
-
-
-def post(url: str, body: dict) -> tuple[int, dict]:
-    req = urllib.request.Request(url, data=json.dumps(body).encode(), method="POST",
-                                 headers={"Content-Type": "application/json"})
-    try:
-        with urllib.request.urlopen(req, timeout=5) as r:
-            return r.status, json.loads(r.read())
-    except urllib.error.HTTPError as e:
-        return e.code, json.loads(e.read())
 
 
 def ours(truth):
@@ -203,8 +190,8 @@ def test_the_dashboard_shows_a_live_match_greys_what_stops_and_its_estop_stops_t
                                " === 'E-STOP'", timeout=5000)
 
         # read-only: nothing else on the page changes the match; a bad e-stop request says why
-        assert post(base + "/api/estop", {"robot": "red-green", "engage": True})[0] == 400
-        assert post(base + "/api/estop", {"robot": OURS, "engage": "yes"})[0] == 400
+        assert post_json(base + "/api/estop", {"robot": "red-green", "engage": True})[0] == 400
+        assert post_json(base + "/api/estop", {"robot": OURS, "engage": "yes"})[0] == 400
         page.screenshot(path=str(tmp_path / "dashboard.png"), full_page=True)
         assert not errors, errors
         assert dash.poll() is None

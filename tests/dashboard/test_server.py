@@ -16,20 +16,11 @@ import aiohttp
 
 from schemas import keys
 from schemas.messages import PRIORITY_ESTOP, CameraFrame, FieldMap, now_ns
-from tests.conftest import free_port, wait_for, wait_port
+from tests.conftest import free_port, post_json, wait_for, wait_port
 from tests.strategy.worlds import world
 from venus import bus
 
 JPEG = b"\xff\xd8\xff\xe0" + bytes(range(256)) * 8 + b"\xff\xd9"
-
-
-def post(url: str, body: bytes) -> tuple[int, dict]:
-    req = urllib.request.Request(url, data=body, method="POST", headers={"Content-Type": "application/json"})
-    try:
-        with urllib.request.urlopen(req, timeout=5) as r:
-            return r.status, json.loads(r.read())
-    except urllib.error.HTTPError as e:
-        return e.code, json.loads(e.read())
 
 
 async def listen(url: str, seconds: float, wants_map: str) -> dict:
@@ -108,7 +99,7 @@ def test_one_websocket_at_the_worlds_rate_with_the_feed_and_the_chosen_map_and_t
                 assert r.read() == JPEG and r.headers["Content-Type"] == "image/jpeg"
 
             # the e-stop: stop at priority 100, again and again while engaged; then the release
-            status, out = post(base + "/api/estop", b'{"robot": "yellow-green", "engage": true}')
+            status, out = post_json(base + "/api/estop", b'{"robot": "yellow-green", "engage": true}')
             assert status == 200 and out["estops"]["yellow-green"]["priority"] == PRIORITY_ESTOP
             engaged = time.monotonic()
             time.sleep(1.2)
@@ -117,7 +108,7 @@ def test_one_websocket_at_the_worlds_rate_with_the_feed_and_the_chosen_map_and_t
                                            and m.source.startswith("dashboard-estop") for _, m in stops)
             assert stops[0][0] - engaged < 0.3
             assert json.loads(urllib.request.urlopen(base + "/api/state", timeout=5).read())["estops"]["yellow-green"]
-            status, out = post(base + "/api/estop", b'{"robot": "yellow-green", "engage": false}')
+            status, out = post_json(base + "/api/estop", b'{"robot": "yellow-green", "engage": false}')
             assert status == 200 and out["estops"] == {}
             wait_for(lambda: commands[-1][2].release, 5)
             n = len(commands)
@@ -126,7 +117,7 @@ def test_one_websocket_at_the_worlds_rate_with_the_feed_and_the_chosen_map_and_t
             for body, message in ((b"{nope", "not JSON"), (b"[1]", "JSON object"),
                                   (b'{"robot": "red-green", "engage": true}', "robot must be one of"),
                                   (b'{"robot": "blue-pink", "engage": 1}', "engage must be true or false")):
-                status, out = post(base + "/api/estop", body)
+                status, out = post_json(base + "/api/estop", body)
                 assert status == 400 and message in out["error"], (body, out)
             assert not any(k.endswith("blue-pink/cmd") for _, k, _ in commands)  # bad requests sent nothing
             assert dash.poll() is None

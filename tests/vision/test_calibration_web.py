@@ -15,7 +15,7 @@ import cv2
 from schemas import keys
 from schemas.messages import CameraFrame
 from services.vision import calibration as C
-from tests.conftest import DATA, free_port, wait_port
+from tests.conftest import DATA, free_port, post_json, wait_port
 from venus import bus
 from venus.pitch import load_pitch, read_original
 
@@ -50,16 +50,6 @@ def start_page(procs, tmp_path, *extra, frame=True):
         proc.kill()
         raise AssertionError(proc.communicate()[1].decode())
     return f"http://127.0.0.1:{port}", proc
-
-
-def call(url, body: bytes | str, method="POST"):
-    req = urllib.request.Request(url, data=body.encode() if isinstance(body, str) else body, method=method,
-                                 headers={"Content-Type": "application/json"})
-    try:
-        with urllib.request.urlopen(req, timeout=5) as r:
-            return r.status, json.loads(r.read())
-    except urllib.error.HTTPError as e:
-        return e.code, json.loads(e.read())
 
 
 def state(base):
@@ -162,14 +152,14 @@ def test_bad_requests_get_a_clear_400_and_the_page_lives_on(procs, tmp_path):
         ("point", '{"name": "pitch", "index": 0, "x": null, "y": 1}', "x must be a number"),
     ]
     for action, body, message in cases:
-        status, out = call(api + action, body)
+        status, out = post_json(api + action, body)
         assert status == 400 and message in out["error"], (action, body, status, out)
-    assert call(api + "pull", "{}")[0] == 409  # no bus: nothing heard from vision
-    assert call(api + "explode", "{}")[0] == 404
-    assert call(api + "sample", b"\xff\xfe")[0] == 400
+    assert post_json(api + "pull", "{}")[0] == 409  # no bus: nothing heard from vision
+    assert post_json(api + "explode", "{}")[0] == 404
+    assert post_json(api + "sample", b"\xff\xfe")[0] == 400
     for i in range(4):  # an outline squashed to a point is not saved
-        assert call(api + "point", json.dumps({"name": "pitch", "index": i, "x": 100, "y": 100}))[0] == 200
-    status, out = call(api + "save", "{}")
+        assert post_json(api + "point", json.dumps({"name": "pitch", "index": i, "x": 100, "y": 100}))[0] == 200
+    status, out = post_json(api + "save", "{}")
     assert status == 400 and "convex quadrilateral" in out["error"] and not (tmp_path / "saved").exists()
     assert proc.poll() is None and state(base)["thresholds"]["red"][0] == [[0, 208, 47], [5, 255, 255]]
 
@@ -260,6 +250,6 @@ def test_a_vision_service_on_a_camera_shares_raw_frames_with_the_page(router, pr
         time.sleep(0.1)
     s = state(base)
     assert s["frame"]["ready"] and s["frame"]["seq"] >= 3 and (s["frame"]["width"], s["frame"]["height"]) == (640, 480)
-    status, out = call(base + "/api/sample", json.dumps({"colour": "yellow", "x": 237, "y": 314}))
+    status, out = post_json(base + "/api/sample", json.dumps({"colour": "yellow", "x": 237, "y": 314}))
     assert status == 200 and out["sampled"][0][0][0] > 15
     assert vision.poll() is None

@@ -32,6 +32,7 @@ from aiohttp import WSMsgType, web
 from schemas.messages import FieldMap, MotionCommand, now_ns
 from services.dashboard.board import ROBOTS, Board
 from services.dashboard.estop import EStops
+from venus.web import serve_app
 
 log = logging.getLogger("venus.dashboard")
 _json = msgspec.json.Encoder()
@@ -290,21 +291,4 @@ def make_app(hub: Hub) -> web.Application:
 
 async def serve(hub: Hub, host: str, port: int, running: Callable[[], bool]) -> None:
     """Serve until `running()` turns false."""
-    runner = web.AppRunner(make_app(hub), handle_signals=False, access_log=None)
-    await runner.setup()
-    try:
-        await web.TCPSite(runner, host, port).start()
-    except OSError as exc:
-        await runner.cleanup()
-        raise SystemExit(f"dashboard: cannot serve on {host}:{port}: {exc}") from None
-    bound = runner.addresses[0][1] if runner.addresses else port
-    log.info("dashboard on http://%s:%d/", host, bound)
-    pusher = asyncio.create_task(hub.run(running))
-    try:
-        while running() and not pusher.done():
-            await asyncio.sleep(0.1)
-        if pusher.done() and pusher.exception() is not None:
-            raise pusher.exception()
-    finally:
-        pusher.cancel()
-        await runner.cleanup()
+    await serve_app(make_app(hub), host, port, running, name="dashboard", log=log, tasks=[hub.run(running)])

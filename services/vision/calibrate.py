@@ -45,6 +45,7 @@ from services.vision.annotate import jpeg
 from services.vision.sources import Camera, decode_frame
 from venus import bus
 from venus.logs import setup_logging
+from venus.web import serve_app
 from venus.pitch import BUNDLED, ORIGINAL_SIZE
 
 log = logging.getLogger("venus.calibrate")
@@ -336,23 +337,8 @@ async def ask_vision(session: Session, pub: bus.Publisher, running) -> None:
 
 async def serve(session: Session, host: str, port: int, running, tasks=()) -> None:
     """Serve the page until `running()` turns false; `tasks` (coroutines) run beside it."""
-    runner = web.AppRunner(make_app(session), handle_signals=False, access_log=None)
-    await runner.setup()
-    try:
-        await web.TCPSite(runner, host, port).start()
-    except OSError as exc:
-        await runner.cleanup()
-        raise SystemExit(f"calibrate: cannot serve on {host}:{port}: {exc}") from None
-    bound = runner.addresses[0][1] if runner.addresses else port
-    log.info("calibration page on http://%s:%d/ (%s)", host, bound, session.label)
-    started = [asyncio.create_task(t) for t in tasks]
-    try:
-        while running():
-            await asyncio.sleep(0.1)
-    finally:
-        for t in started:
-            t.cancel()
-        await runner.cleanup()
+    await serve_app(make_app(session), host, port, running, name="calibrate", log=log, title="calibration page",
+                    what=session.label, tasks=tasks)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -203,8 +203,11 @@ def test_fast_host_firmware_and_the_sim_share_one_clock(one_robot_sim, tmp_path)
         started = None
         stopped = None
         wall0 = time.monotonic()
+        step = 0.0  # the sim time between two looks at the motors: what a start or stop may be seen late by
         while time.monotonic() - wall0 < 1.0:
+            before = sim.time_s
             runner.tick()
+            step = max(step, sim.time_s - before)
             running = any(p != 0 for p in r.drive.power[:4])
             if running and started is None:
                 started = sim.time_s
@@ -212,7 +215,9 @@ def test_fast_host_firmware_and_the_sim_share_one_clock(one_robot_sim, tmp_path)
                 stopped = sim.time_s
         assert sim.time_s - t0 > 0.8 * speed * 1.0  # the physics kept up with 4x
         assert started is not None and stopped is not None
-        assert abs((stopped - started) - 0.6) < 0.1, stopped - started
+        # both clocks run at 4x wall time; a look delayed by a loaded machine shows the start or the
+        # stop up to one step late (CI's quiet machine: steps of a few ms; at load 15: 0.49 s seen)
+        assert abs((stopped - started) - 0.6) < 0.1 + step, (stopped - started, step)
         assert math.hypot(r.x - x0, r.y - y0) > 0.1
         port.close()
     finally:

@@ -22,6 +22,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
+from venus.child import close_pipes, end
+
 BUS_WORDS = frozenset({"motor", "float", "stopall", "i2c"})  # what the I2C boards were told
 
 
@@ -126,21 +128,10 @@ class BoardProcess:
                 proc.wait(min(1.0, grace_s))
             except (BrokenPipeError, ValueError, OSError, subprocess.TimeoutExpired):
                 pass
-        if proc.poll() is None:
-            os.kill(proc.pid, signal.SIGTERM)
-            try:
-                proc.wait(grace_s)
-            except subprocess.TimeoutExpired:
-                os.kill(proc.pid, signal.SIGKILL)
-                proc.wait()
+        end(proc, signal.SIGTERM, grace_s)
         for t in self._threads:
             t.join(timeout=2)  # the readers end at EOF, now that the process has gone
-        for stream in (proc.stdin, proc.stdout, proc.stderr):
-            try:
-                if stream:
-                    stream.close()
-            except (BrokenPipeError, ValueError, OSError):
-                pass
+        close_pipes(proc)
         return proc.returncode
 
     def __enter__(self) -> "BoardProcess":

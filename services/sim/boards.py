@@ -22,6 +22,7 @@ from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
+from venus.child import close_pipes, end
 from venus.logs import RateLimitedLog
 from venus.sidechannel import Event, check_event
 
@@ -148,7 +149,7 @@ class Board:
             self.deaths += 1
             self.ratelog.warning(f"dead:{self.robot_id}", "%s: board process %d died (exit %s); restarting",
                                  self.robot_id, self.proc.pid, self.proc.returncode)
-            self._close_pipes(self.proc)
+            close_pipes(self.proc)
             self.proc = None
             self._next_start = now + self._backoff
             self._backoff = min(self._backoff * 2, 10.0)
@@ -171,23 +172,9 @@ class Board:
             try:
                 proc.wait(grace_s)
             except subprocess.TimeoutExpired:
-                os.kill(proc.pid, signal.SIGTERM)
-                try:
-                    proc.wait(grace_s)
-                except subprocess.TimeoutExpired:
-                    os.kill(proc.pid, signal.SIGKILL)
-                    proc.wait()
-        self._close_pipes(proc)
+                end(proc, signal.SIGTERM, grace_s)
+        close_pipes(proc)
         self.proc = None
-
-    @staticmethod
-    def _close_pipes(proc: subprocess.Popen) -> None:
-        for stream in (proc.stdin, proc.stdout):
-            try:
-                if stream:
-                    stream.close()
-            except OSError:
-                pass
 
     # ------------------------------------------------------------------ the side channel
 

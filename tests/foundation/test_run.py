@@ -19,7 +19,7 @@ import pytest
 from schemas import keys
 from tests.conftest import ROOT, free_port, wait_for
 from tests.teleop.tmux import Tmux
-from venus import bus
+from venus import bus, child
 
 ROBOT = "yellow-green"
 
@@ -97,13 +97,7 @@ class Run:
         return self.proc.returncode, out, err
 
     def kill(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
-            try:
-                self.proc.wait(20)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+        child.end(self.proc, signal.SIGTERM, 20)
 
 
 def live_status(run: Run) -> bool:

@@ -12,7 +12,7 @@ from pathlib import Path
 from schemas import keys
 from schemas.messages import GroundTruth, SimControl
 from tests.conftest import PY, ROOT, free_port, wait_for
-from venus import bus
+from venus import bus, child
 
 
 def test_namespace(tag: str) -> str:
@@ -60,14 +60,7 @@ class Launched:
         forget(self.ns)
 
     def stop(self) -> int:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-            try:
-                self.proc.wait(40)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-        return self.proc.returncode
+        return child.end(self.proc, signal.SIGINT, 40)
 
     def output(self) -> str:
         return self.log.read_text(errors="replace")
@@ -161,11 +154,5 @@ class RunScript:
         return code
 
     def kill(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
-            try:
-                self.proc.wait(30)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+        child.end(self.proc, signal.SIGTERM, 30)
         forget(self.ns)

@@ -33,6 +33,7 @@ from pathlib import Path
 import pytest
 
 from tests.conftest import PY, ROOT
+from venus import child
 
 COMPOSE = "compose/lab-sim.yaml"
 NS = "venus/pitch0"
@@ -99,13 +100,7 @@ class Watch:
         self.proc.stdin.flush()
 
     def stop(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
-            try:
-                self.proc.wait(10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+        child.end(self.proc, signal.SIGTERM, 10)
 
 
 def login(user: str, endpoint: str, secrets: Path) -> list[str]:

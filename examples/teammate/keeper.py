@@ -9,12 +9,15 @@ Schemas of schemas/json/ and the key layout of schemas/README.md only, with plai
     venus launch compose/teammate.yaml                                 # a match with it as our teammate
 
 What it does, at every world state (30 Hz): in `play`, it stands on the arc in front of its own
-goal between the ball and the goal's centre, facing the ball; when the ball comes into its end
-(within `--clear-m` of its goal line) and it is the nearer of its pair (or the ball is about
-to reach the goal), it gets behind the ball and drives it out towards the other goal, then goes
-back. A ball against its own end wall, where nobody gets behind it, it pushes along the wall off
-the goal's mouth and leaves there (it has no grab to take it out). At a kick-off it takes its place in front of its goal; in the other phases (before the
-game, after a goal, paused, ended) it holds the robot still.
+goal between the ball and the goal's centre, facing it; when the ball comes into its end
+(within `--clear-m` of its goal line) and it is the nearer of its pair (or the ball is about to
+reach the goal), it takes the ball out towards the other goal, then goes back. With room behind
+the ball it gets behind it and drives through it; against its own end wall, in a corner or
+along a side wall deep in its end, where no robot gets behind the ball, it grabs it: faces it
+from the pitch's side with the grabber open, creeps in, closes the grabber, carries the ball
+out turning towards the other goal and opens the grabber at speed, which lets the ball go with
+the robot's velocity. At a kick-off it takes its place in front of its goal; in the other
+phases (before the game, after a goal, paused, ended) it holds the robot still.
 
 On the bus (keys under the namespace NS, e.g. venus/pitch0; TEAM is the robot id's colour):
   in   NS/world                            WorldState (schemas/json/WorldState.json)
@@ -46,8 +49,15 @@ SERVICE = "teammate"
 PRIORITY = 10  # a strategy's rank: teleop (50) and an e-stop (100) take over from it
 LEASE_MS = 300  # the gateway holds a velocity command for at most 250 ms: we send one every world
 MAX_AGE_S = 0.1  # the gateway refuses commands older than this by their stamp_ns: no use sending
-ROBOT_HALF_M = 0.10  # the robots are 20 cm squares
+ROBOT_HALF_M = 0.10  # the robots are 20 cm squares, the grabber's mouth in front
 BALL_R_M = 0.025
+MOUTH_M = ROBOT_HALF_M + 0.035  # where a ball sits in the open mouth, from the robot's centre (the arms reach 7 cm)
+MOUTH_HALF_M = 0.035  # ... and how far off the robot's axis it may be for the arms to close on it
+WALL_NEAR_M = ROBOT_HALF_M + 0.06  # a ball this near a wall has no room behind it for a robot
+GRABBER_S = 0.7  # the grabber's travel (a 600 ms run of motor 4), and a margin
+APPROACH_M = 0.22  # where the grab starts from: this far out from the ball, facing it
+CARRY_SPEED = 0.8  # m/s, with the ball held
+RELEASE_S = 0.3  # opening, the arms let go of the ball within a third of their travel: at speed until then
 
 
 # ------------------------------------------------------------------------ the decision (no I/O)
@@ -75,10 +85,20 @@ class Move:
     face: float = 0.0
     stop: bool = False
     fast: bool = False  # clearing: go at full speed, through the target
+    top_speed: float = math.inf  # no faster than this (m/s): creeping in on the ball, carrying it
+    grabber: str = "none"  # open | close: move the grabber (once: the keeper remembers what it sent)
 
 
 class Keeper:
-    """The goalkeeper's decisions, from decoded messages (dicts as msgpack gives them)."""
+    """The goalkeeper's decisions, from decoded messages (dicts as msgpack gives them).
+
+    Clearing: a ball with room behind it (seen from the other goal) is pushed out, the robot
+    driving through it. A ball against our end wall or in one of our corners has no such room:
+    the keeper grabs it (faces it from the pitch's side, grabber open, creeps in until the ball
+    is in the mouth, closes), turns with it towards the other goal while driving out of our end,
+    and lets it go at speed (opening the grabber releases the ball with the robot's velocity).
+    Its time is the worlds' capture stamps, so the same worlds give the same decisions.
+    """
 
     def __init__(self, robot: str, clear_m: float = 0.75, guard_m: float = 0.22, max_speed: float = 1.0,
                  max_turn: float = 4.0) -> None:
@@ -87,6 +107,11 @@ class Keeper:
         self.clear_m, self.guard_m = clear_m, guard_m
         self.max_speed, self.max_turn = max_speed, max_turn
         self.clearing = False
+        self.grab = ""  # the grab's step: "" (none), approach, creep, close, carry, release
+        self.grab_t = 0.0  # when that step began (world time, s)
+        self.grab_from = (0.0, 0.0)  # the unit vector from the ball to where the grab comes from
+        self.grabber = "unknown"  # what we last told the grabber, and when
+        self.grabber_t = -math.inf
 
     def defends(self, referee: dict | None) -> float:
         """-1 if we defend the left goal (x = -length/2), +1 the right one."""
@@ -106,11 +131,11 @@ class Keeper:
         pitch = self.pitch(referee)
         goal_x = side * pitch.length / 2
         home = (goal_x - side * self.guard_m, 0.0)
-        if phase == "kickoff":
-            self.clearing = False
-            return Move("KICKOFF", "to my place in front of our goal", *home, face=0.0 if side < 0 else math.pi)
+        t = float(world.get("stamp_ns", 0)) * 1e-9
         if phase != "play":
-            self.clearing = False
+            self.clearing, self.grab = False, ""
+            if phase == "kickoff":
+                return Move("KICKOFF", "to my place in front of our goal", *home, face=0.0 if side < 0 else math.pi)
             return Move("HOLD", f"holding still ({phase})", stop=True)
         ball = world.get("ball") or {}
         me = self.find(world, self.robot)
@@ -119,19 +144,23 @@ class Keeper:
         # from our goal line, inwards: how deep the ball is in our end
         depth = side * (goal_x - bx)
         coming = side * vx > 0.2 and depth < 1.2  # rolling at our goal
+        if self.grab == "release" and t - self.grabber_t >= RELEASE_S:
+            self.grab, self.clearing = "", False  # let go: the ball rolls on out of our end
+        if self.grab in ("close", "carry", "release"):  # the ball is in our grabber: out with it, whoever is nearer
+            return self.grab_and_turn(bx, by, goal_x, side, pitch, me, t, ball)
         mate = self.find(world, f"{self.team}-{'pink' if self.marker == 'green' else 'green'}")
         me_d = math.hypot(bx - me["x"], by - me["y"])
         mate_d = math.hypot(bx - mate["x"], by - mate["y"]) if mate and self.usable(mate) else math.inf
-        in_our_end = depth < self.clear_m and abs(by) < pitch.width / 2
+        # once at it, it clears the ball well out (0.3 m beyond where it starts clearing): a clear
+        # that stops where it began leaves the ball where the next attack picks it up
+        in_our_end = depth < self.clear_m + (0.3 if self.clearing else 0.0) and abs(by) < pitch.width / 2
         # the ball is ours to clear when we are the nearer (a margin more once we are at it, so
         # that the two do not take turns), or when it is nearly in
         margin = 0.25 if self.clearing else 0.1
-        # a ball against our end wall well off the goal's mouth is out of danger, and no push takes
-        # it out from there (this keeper has no grab): it guards instead
-        parked = depth < ROBOT_HALF_M + 0.06 and abs(by) > pitch.goal_width / 2 + 0.25
-        self.clearing = in_our_end and not parked and (me_d <= mate_d + margin or depth < 0.35)
+        self.clearing = in_our_end and (me_d <= mate_d + margin or depth < 0.35)
         if self.clearing:
-            return self.clear(bx, by, goal_x, side, pitch, me)
+            return self.clear(bx, by, goal_x, side, pitch, me, t, ball)
+        self.grab = ""
         # guard: on the arc of radius guard_m round our goal's centre, on the line to where the
         # ball will be in a moment, facing it
         ax, ay = (bx + 0.3 * vx, by + 0.3 * vy) if coming else (bx, by)
@@ -143,34 +172,29 @@ class Keeper:
         face = math.atan2(by - gy, bx - gx)
         return Move("GUARD", "guard the goal: between the ball and its centre", gx, gy, face)
 
-    def clear(self, bx: float, by: float, goal_x: float, side: float, pitch: Pitch, me: dict) -> Move:
-        """Get behind the ball (seen from the other goal) and drive it out of our end."""
-        tx, ty = -goal_x, 0.0  # the other goal's centre
-        aim = math.atan2(ty - by, tx - bx)
-        # near a side wall, push it along the wall and out instead
-        if abs(by) > pitch.width / 2 - 0.15:
+    def clear(self, bx: float, by: float, goal_x: float, side: float, pitch: Pitch, me: dict, t: float,
+              ball: dict) -> Move:
+        """Drive the ball out of our end: pushed through when there is room behind it, else grabbed."""
+        aim = math.atan2(-by, -goal_x - bx)  # at the other goal's centre
+        wall_y = pitch.width / 2 - ROBOT_HALF_M - 0.01  # the furthest off the axis a robot's centre gets
+        if abs(by) > pitch.width / 2 - WALL_NEAR_M:  # along a side wall: along it, out of our end
             aim = math.atan2(0.0, -side)
-        # against our end wall nobody gets behind it towards the other goal: push it along the wall,
-        # away from the goal's mouth (then the side-wall rule above takes it out)
-        depth = side * (goal_x - bx)
-        pinned = depth < ROBOT_HALF_M + 0.06
-        if pinned:
-            aim = math.atan2(math.copysign(1.0, by or 1.0), 0.0)
         behind = (bx - math.cos(aim) * (ROBOT_HALF_M + 0.06), by - math.sin(aim) * (ROBOT_HALF_M + 0.06))
-        # never a point the robot cannot reach: its centre a half robot inside our end wall
-        if side * (goal_x - behind[0]) < ROBOT_HALF_M + 0.01:
-            behind = (goal_x - side * (ROBOT_HALF_M + 0.01), behind[1])
-        # lined up: our front faces the ball along `aim`, and we stand behind it
+        # no room behind it (against our end wall, in a corner, along a side wall deep in our end):
+        # the robot's centre cannot get there, nor near enough beside it to push with its front's edge
+        room = (side * (goal_x - behind[0]) >= ROBOT_HALF_M + 0.01
+                and abs(behind[1]) <= wall_y + ROBOT_HALF_M - 0.03)
+        if self.grab or not room:
+            return self.grab_and_turn(bx, by, goal_x, side, pitch, me, t, ball)
+        behind = (behind[0], max(-wall_y, min(wall_y, behind[1])))  # never a point the robot cannot reach
+        # lined up: facing along `aim`, the ball ahead of our front (off its middle by the room the
+        # wall leaves at most)
         rel = math.atan2(by - me["y"], bx - me["x"])
         along = (bx - me["x"]) * math.cos(aim) + (by - me["y"]) * math.sin(aim)
         across = -(bx - me["x"]) * math.sin(aim) + (by - me["y"]) * math.cos(aim)
         facing = abs(wrap(me["heading"] - aim)) < 0.5
-        lined_up = facing and (abs(wrap(rel - aim)) < 0.35
-                               or (pinned and 0.05 < along < 0.3 and abs(across) < ROBOT_HALF_M - 0.01))
-        if lined_up:
-            through = (bx + math.cos(aim) * 0.3, by + math.sin(aim) * 0.3)
-            if pinned:  # along the wall, not into it
-                through = (behind[0], through[1])
+        if facing and 0.05 < along < 0.35 and abs(across) < ROBOT_HALF_M - 0.01:
+            through = (bx + math.cos(aim) * 0.3, max(-wall_y, min(wall_y, by + math.sin(aim) * 0.3)))
             return Move("CLEAR", "clearing: driving the ball out of our end", *through, face=aim, fast=True)
         # go round the ball, not through it: pass it on the side we are on
         d = math.hypot(me["x"] - behind[0], me["y"] - behind[1])
@@ -178,7 +202,86 @@ class Keeper:
             off = math.copysign(0.2, wrap(math.atan2(me["y"] - by, me["x"] - bx) - aim))
             behind = (bx - math.cos(aim) * 0.15 + math.cos(aim + math.pi / 2) * off,
                       by - math.sin(aim) * 0.15 + math.sin(aim + math.pi / 2) * off)
+            behind = (behind[0], max(-wall_y, min(wall_y, behind[1])))
         return Move("CLEAR", "clearing: getting behind the ball", *behind, face=aim)
+
+    def grab_and_turn(self, bx: float, by: float, goal_x: float, side: float, pitch: Pitch, me: dict, t: float,
+                      ball: dict) -> Move:
+        """The grab of a ball nobody gets behind: approach it from the pitch's side facing it,
+        grabber open; creep in until it is in the mouth; close; carry it out of our end turning
+        towards the other goal; let it go at speed."""
+        def step(name: str) -> None:
+            self.grab, self.grab_t = name, t
+
+        def grabber(want: str) -> str:  # the grabber field: once per change
+            if self.grabber == want:
+                return "none"
+            self.grabber, self.grabber_t = want, t
+            return want
+
+        c, s = math.cos(me["heading"]), math.sin(me["heading"])
+        lx = (bx - me["x"]) * c + (by - me["y"]) * s  # the ball in the robot's frame
+        ly = -(bx - me["x"]) * s + (by - me["y"]) * c
+        if self.grab in ("", "approach"):
+            # from the pitch's side: away from our end wall and from a side wall it is near
+            ux = -side
+            uy = -math.copysign(1.0, by) if abs(by) > pitch.width / 2 - WALL_NEAR_M else 0.0
+            n = math.hypot(ux, uy)
+            self.grab_from = (ux / n, uy / n)
+            if not self.grab:
+                step("approach")
+        ux, uy = self.grab_from
+        face_ball = math.atan2(-uy, -ux)
+        if self.grab == "approach":
+            start = (bx + ux * APPROACH_M, by + uy * APPROACH_M)
+            out = (me["x"] - bx) * ux + (me["y"] - by) * uy  # how far out of the ball we are
+            g = grabber("open")
+            if out < APPROACH_M - 0.06:  # beside the ball: out first, straight away from it, then across
+                across = (me["x"] - bx) * -uy + (me["y"] - by) * ux
+                if abs(across) > ROBOT_HALF_M + 0.02:
+                    start = (bx + ux * (APPROACH_M + 0.08) - uy * across, by + uy * (APPROACH_M + 0.08) + ux * across)
+            ready = (math.hypot(me["x"] - start[0], me["y"] - start[1]) < 0.05
+                     and abs(wrap(me["heading"] - face_ball)) < 0.2 and t - self.grabber_t >= GRABBER_S)
+            if ready:
+                step("creep")
+            else:
+                return Move("CLEAR", "grab: facing the ball from the pitch's side, grabber open", *start,
+                            face=face_ball, grabber=g)
+        if self.grab == "creep":
+            if abs(ly) > 0.08 or lx < 0.0 or t - self.grab_t > 3.0:  # it got away: start again
+                step("approach")
+                return Move("CLEAR", "grab: the ball got away, again", bx + ux * APPROACH_M, by + uy * APPROACH_M,
+                            face=face_ball)
+            if lx < ROBOT_HALF_M + 0.065 and abs(ly) < MOUTH_HALF_M:  # between the arms (7 cm long)
+                step("close")
+            else:
+                tx, ty = bx - c * MOUTH_M, by - s * MOUTH_M
+                return Move("CLEAR", "grab: creeping in on the ball", tx, ty, face=math.atan2(by - me["y"], bx - me["x"]),
+                            top_speed=0.25)
+        if self.grab == "close":
+            g = grabber("close")
+            if t - self.grabber_t < GRABBER_S:
+                return Move("CLEAR", "grab: closing the grabber on the ball", me["x"], me["y"], face=me["heading"],
+                            grabber=g)
+            step("carry")
+        aim = math.atan2(-me["y"], -goal_x - me["x"])  # the other goal's centre
+        out_x = goal_x - side * 1.4  # (well beyond where it lets go: still at speed then)
+        if self.grab == "release":  # at speed until the arms have let go (decide() ends this step)
+            return Move("CLEAR", "clearing: letting the ball go towards the other goal", out_x, me["y"] * 0.5,
+                        face=aim, fast=True)
+        # carry: out of our end, turning to face the other goal, then let it go at speed
+        held = (abs(lx - MOUTH_M) < 0.08 and abs(ly) < 0.08) or not ball.get("visible", True)
+        if not held or t - self.grab_t > 4.0:
+            step("approach")
+            return Move("CLEAR", "grab: lost the ball, again", me["x"], me["y"], face=me["heading"],
+                        grabber=grabber("open"))
+        depth = side * (goal_x - me["x"])
+        if depth > 0.45 and abs(wrap(me["heading"] - aim)) < 0.45 or depth > 0.8:
+            step("release")
+            return Move("CLEAR", "clearing: letting the ball go towards the other goal", out_x, me["y"] * 0.5,
+                        face=aim, fast=True, grabber=grabber("open"))
+        return Move("CLEAR", "clearing: carrying the ball out of our end", out_x, me["y"] * 0.5, face=aim,
+                    top_speed=CARRY_SPEED)
 
     def command(self, move: Move, me: dict) -> dict:
         """The MotionCommand fields (without stamp and seq) for a move, from where we are."""
@@ -187,10 +290,14 @@ class Keeper:
         dx, dy = move.x - me["x"], move.y - me["y"]
         dist = math.hypot(dx, dy)
         speed = self.max_speed if move.fast else min(self.max_speed, 2.5 * dist)
+        speed = min(speed, move.top_speed)
         if dist < 0.015 and not move.fast:
             speed = 0.0
         turn = max(-self.max_turn, min(self.max_turn, 5.0 * wrap(move.face - me["heading"])))
-        return {"direction": wrap(math.atan2(dy, dx) - me["heading"]), "speed": speed, "turn_rate": turn}
+        cmd = {"direction": wrap(math.atan2(dy, dx) - me["heading"]), "speed": speed, "turn_rate": turn}
+        if move.grabber != "none":
+            cmd["grabber"] = move.grabber
+        return cmd
 
     @staticmethod
     def find(world: dict, robot: str) -> dict | None:

@@ -1,6 +1,8 @@
 """examples/teammate (issue #17 item 4): another group's strategy, a goalkeeper written only
 against schemas/json/ and the key layout with plain zenoh and msgpack, plugged in as our
-teammate by compose/teammate.yaml; its decisions without a bus, and the keeper in the match."""
+teammate by compose/teammate.yaml; its decisions without a bus, its clears in the headless
+simulator (the physics and the gateway's own core: tests/strategy/headless.py), and the keeper
+in the match."""
 from __future__ import annotations
 
 import ast
@@ -8,11 +10,14 @@ import importlib.util
 import math
 import sys
 
+import msgspec
 import pytest
 
 from schemas import keys
+from schemas.messages import MotionCommand
 from tests.conftest import ROOT, wait_for
 from tests.match.deploy import Launched
+from tests.strategy.headless import Match
 
 EXAMPLE = ROOT / "examples" / "teammate" / "keeper.py"
 PITCH = {"length_m": 2.741, "width_m": 2.07, "goal_width_m": 0.54}
@@ -87,6 +92,50 @@ def test_the_keeper_guards_clears_and_holds(attacks):
         assert k.decide(world(), referee(phase, attacks)).stop
 
 
+def test_a_ball_against_our_end_wall_is_grabbed_turned_and_let_go():
+    """No robot gets behind a ball against our end wall: the keeper faces it from the pitch's
+    side with the grabber open, creeps in, closes on it, carries it out turning towards the
+    other goal and opens (each grabber move sent once)."""
+    m = load_example()
+    k = m.Keeper("yellow-pink")
+    ref, goal_x = referee(), -PITCH["length_m"] / 2
+    ball = (goal_x + 0.03, 0.5)
+    t = [1.0]
+
+    def at(me, b=ball):
+        w = world(ball=b, me=me, mate=(0.6, 0.0, 0.0))
+        w["stamp_ns"] = int(t[0] * 1e9)
+        move = k.decide(w, ref)
+        return move, k.command(move, {"x": me[0], "y": me[1], "heading": me[2]})
+
+    move, cmd = at((-1.0, 0.0, 0.0))
+    assert move.state == "CLEAR" and cmd["grabber"] == "open"
+    assert move.x == pytest.approx(ball[0] + m.APPROACH_M) and move.y == pytest.approx(ball[1])
+    assert abs(abs(move.face) - math.pi) < 1e-9  # facing our end wall, the ball between
+    move, cmd = at((-1.0, 0.1, 0.0))
+    assert "grabber" not in cmd  # sent once
+    start = (ball[0] + m.APPROACH_M, ball[1], math.pi)
+    t[0] += 0.2  # the grabber still opening: it waits at the start
+    move, cmd = at(start)
+    assert "creeping" not in move.action
+    t[0] += m.GRABBER_S + 0.01
+    move, cmd = at(start)
+    assert "creeping" in move.action and cmd["speed"] <= 0.25 and abs(abs(cmd["direction"])) < 0.1
+    inside = (ball[0] + m.MOUTH_M, ball[1], math.pi)
+    move, cmd = at(inside)
+    assert cmd["grabber"] == "close" and cmd["speed"] == 0.0
+    t[0] += m.GRABBER_S + 0.01
+    held = lambda me: (me[0] + m.MOUTH_M * math.cos(me[2]), me[1] + m.MOUTH_M * math.sin(me[2]))  # noqa: E731
+    move, cmd = at(inside, held(inside))
+    assert "carrying" in move.action and move.x > -0.5 and 0 < cmd["speed"] <= m.CARRY_SPEED and cmd["turn_rate"] != 0
+    out = (goal_x + 0.6, 0.3, 0.0)  # out of our end, facing the other goal: let it go
+    move, cmd = at(out, held(out))
+    assert cmd["grabber"] == "open" and move.fast
+    t[0] += 0.1  # ... still at speed while the arms let go
+    move, cmd = at(out, held(out))
+    assert "letting" in move.action and cmd["speed"] == pytest.approx(1.0)
+
+
 def test_a_command_is_relative_to_the_robot_front():
     m = load_example()
     k = m.Keeper("yellow-pink")
@@ -97,11 +146,67 @@ def test_a_command_is_relative_to_the_robot_front():
     assert k.command(m.Move("HOLD", "", stop=True), {"x": 0, "y": 0, "heading": 0}) == {"stop": True}
 
 
+class KeeperPlayer:
+    """The example's Keeper as a headless player: its commands, as keeper.py puts them on the bus."""
+
+    def __init__(self, robot: str) -> None:
+        self.keeper, self.robot, self.seq = load_example().Keeper(robot), robot, 0
+        self.states: list[str] = []
+
+    def tick(self, inputs):
+        w, ref = msgspec.to_builtins(inputs.world), msgspec.to_builtins(inputs.referee)
+        move = self.keeper.decide(w, ref)
+        self.states.append(f"{move.state}: {move.action}")
+        self.seq += 1
+        cmd = MotionCommand(stamp_ns=inputs.now_ns, source=f"teammate-{self.robot}", priority=10, lease_ms=300,
+                            seq=self.seq, **self.keeper.command(move, self.keeper.find(w, self.robot)))
+        return type("Out", (), {"commands": [cmd], "status": None})()
+
+
+@pytest.mark.parametrize("left_team", ["yellow", "blue"])
+@pytest.mark.parametrize("depth,y,keeper", [
+    (0.5, 0.35, (0.22, 0.0, 0.0)),  # the match test's ball: room behind it, pushed out
+    (0.13, 0.5, (0.22, 0.0, 0.0)),  # against our end wall beside the goal: since the squeeze physics
+    (0.03, -0.6, (0.22, 0.0, 0.0)),  # ... the old keeper pinned these against the wall
+    (0.03, 0.0, (0.5, 0.4, 1.5)),  # on our goal line, in the goal's mouth
+    (0.027, 1.008, (0.22, 0.0, 0.0)),  # in a corner
+    (0.3, -1.008, (0.7, 0.3, 2.5)),  # along a side wall deep in our end
+    (0.2, -0.3, (0.8, 0.6, 3.0)),  # no room behind it, the keeper coming from upfield
+])
+def test_the_keeper_clears_a_ball_from_anywhere_in_our_end(left_team, depth, y, keeper):
+    """The keeper alone on the pitch (the headless simulator: its physics, each command through
+    the gateway's own core) takes the ball out of our end, beyond a metre from our goal line
+    and let go, within 10 s of simulated time, wherever it lies: against our end wall, in the
+    goal's mouth, in a corner, along a side wall, and in the open."""
+    from services.sim.engine import SimConfig, Simulation
+
+    sim = Simulation(SimConfig(seed=3, left_team=left_team))
+    sim.start_match()
+    sim.referee.phase = "play"
+    for other in ("yellow-green", "blue-green", "blue-pink"):
+        sim.lift(other)
+    side = -1.0 if sim.referee.defending("yellow") == "left" else 1.0
+    goal_x = side * sim.world.field.half_length
+    heading = keeper[2] if side < 0 else math.pi - keeper[2]
+    sim.place_robot("yellow-pink", goal_x - side * keeper[0], keeper[1], heading)
+    sim.place_ball(goal_x - side * depth, y)
+    player = KeeperPlayer("yellow-pink")
+    ball = sim.world.ball
+    cleared = lambda m: side * (goal_x - ball.x) > 1.0 and ball.held_by is None  # noqa: E731
+    Match(sim, {"yellow-pink": player}, lambda rid, w, ref, *_: type("In", (), {"world": w, "referee": ref,
+                                                                                "now_ns": _[-1]})()
+          ).run(10.0, until=cleared)
+    assert sim.referee.phase == "play" and side * (goal_x - ball.x) > 1.0 and ball.held_by is None, \
+        (f"ball at ({ball.x:.3f}, {ball.y:.3f}) after {sim.time_s:.1f} s; the keeper's last states: "
+         + "; ".join(dict.fromkeys(player.states[-60:])))
+
+
 @pytest.mark.timeout(300)
 def test_the_teammate_example_plays_in_the_match(tmp_path):
     """compose/teammate.yaml as shipped (simavr boards, vision on the camera): the gateway obeys the
     keeper; alone with the ball in our end (the other three lifted off the pitch), it clears the
-    ball out of our end and goes back in front of our goal."""
+    ball out of our end, from the open and from against our end wall (the grab, the grabber run
+    by the firmware in simavr), and goes back in front of our goal."""
     with Launched(ROOT / "compose" / "teammate.yaml", "teammate", tmp_path) as d:
         d.wait_control("yellow-pink", "teammate-yellow-pink", 150)
         ref = d.wait_referee(lambda m: m.phase == "play", 60)
@@ -110,26 +215,17 @@ def test_the_teammate_example_plays_in_the_match(tmp_path):
         status = d.node.latest(keys.STRATEGY_STATUS, robot="yellow-pink")
         for robot in ("yellow-green", "blue-green", "blue-pink"):
             d.order("lift", robot=robot)
-        # cleared: the ball well out of our end. A ball that goes against our end wall on the way
-        # (the simulator's squeeze physics of issue #18 holds it there) cannot be pushed out by
-        # this keeper, which has no grab: it is placed again, up to three times, and each pinned
-        # try is reported; a keeper that never clears fails.
-        pinned = []
-        for attempt in range(3):
-            d.order("place_ball", x=goal_x - side * 0.5, y=0.35)
+        # cleared at the first try, pushed (room behind it) or grabbed (against our end wall,
+        # beside the goal): the ball well out of our end, let go, and the keeper back in front of
+        # our goal
+        for x, y in ((goal_x - side * 0.5, 0.35), (goal_x - side * 0.03, -0.6)):
+            d.order("place_ball", x=x, y=y)
             wait_for(lambda: (m := status.poll()) is not None and m.state == "CLEAR", 20, 0.05)
-            try:
-                wait_for(lambda: side * (goal_x - d.now().ball.x) > 0.95, 30, 0.1)
-                break
-            except TimeoutError:
-                pinned.append(f"try {attempt}: {d.now().ball}, keeper {status.msg}")
-        else:
-            raise AssertionError("the ball stayed in our end in every try:\n" + "\n".join(pinned))
-        if pinned:
-            print("pinned tries before the clear:", *pinned, sep="\n")
-        # and back to guard the goal
-        wait_for(lambda: (m := status.poll()) is not None and m.state == "GUARD", 20, 0.05)
-        wait_for(lambda: (r := d.robot("yellow-pink")) and side * (goal_x - r.x) < 0.45 and abs(r.y) < 0.4, 30, 0.2)
+            wait_for(lambda: side * (goal_x - d.now().ball.x) > 0.95, 30, 0.1)
+            wait_for(lambda: (m := status.poll()) is not None and m.state == "GUARD", 20, 0.05)
+            assert side * (goal_x - d.now().ball.x) > 0.75, d.now().ball  # (let go out of our end)
+            wait_for(lambda: (r := d.robot("yellow-pink")) and side * (goal_x - r.x) < 0.45 and abs(r.y) < 0.4,
+                     30, 0.2)
         assert d.status("yellow-pink").source_in_control == "teammate-yellow-pink"
         assert d.stop() == 0
         assert "Traceback" not in d.output()

@@ -6,10 +6,28 @@ access log; a port that cannot be bound ends the service with one clear line, no
 from __future__ import annotations
 
 import asyncio
+import json
 import logging
 from typing import Callable, Coroutine, Iterable
 
 from aiohttp import web
+
+
+def error(status: int, text: str) -> web.Response:
+    """A page API's error: the status and {"error": text}."""
+    return web.json_response({"error": text}, status=status)
+
+
+async def json_object(request: web.Request, shape: str = "") -> dict:
+    """The request's body as a JSON object (an empty body is {}); ValueError, with what was wrong
+    and the `shape` expected, for anything else."""
+    try:
+        body = json.loads(await request.text() or "{}")
+    except ValueError as exc:  # not JSON, or not UTF-8
+        raise ValueError(f"the body is not JSON: {exc}") from None
+    if not isinstance(body, dict):
+        raise ValueError("the body must be a JSON object" + (f": {shape}" if shape else ""))
+    return body
 
 
 async def serve_app(app: web.Application, host: str, port: int, running: Callable[[], bool], *, name: str,

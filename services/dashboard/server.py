@@ -32,7 +32,7 @@ from aiohttp import WSMsgType, web
 from schemas.messages import FieldMap, MotionCommand, now_ns
 from services.dashboard.board import ROBOTS, Board
 from services.dashboard.estop import EStops
-from venus.web import serve_app
+from venus.web import error, json_object, serve_app
 
 log = logging.getLogger("venus.dashboard")
 _json = msgspec.json.Encoder()
@@ -221,10 +221,6 @@ class Hub:
         return self.board.estops
 
 
-def _error(status: int, text: str) -> web.Response:
-    return web.json_response({"error": text}, status=status)
-
-
 def make_app(hub: Hub) -> web.Application:
     async def index(request: web.Request) -> web.FileResponse:
         return web.FileResponse(STATIC / "index.html", headers={"Cache-Control": "no-cache"})
@@ -238,20 +234,15 @@ def make_app(hub: Hub) -> web.Application:
     async def feed(request: web.Request) -> web.Response:
         f = hub.board.feed_jpeg()
         if f is None:
-            return _error(404, "no annotated feed yet (vision publishes it on vision/feed)")
+            return error(404, "no annotated feed yet (vision publishes it on vision/feed)")
         return web.Response(body=f[1], content_type="image/jpeg", headers={"Cache-Control": "no-store"})
 
     async def estop(request: web.Request) -> web.Response:
         try:
-            body = json.loads(await request.text() or "{}")
-        except ValueError as exc:
-            return _error(400, f"the body is not JSON: {exc}")
-        if not isinstance(body, dict):
-            return _error(400, 'the body must be a JSON object: {"robot": ..., "engage": true|false}')
-        try:
+            body = await json_object(request, '{"robot": ..., "engage": true|false}')
             return web.json_response({"estops": hub.estop(body.get("robot"), body.get("engage"))})
         except ValueError as exc:
-            return _error(400, str(exc))
+            return error(400, str(exc))
 
     async def socket(request: web.Request) -> web.WebSocketResponse:
         # no per-message deflate: JPEG and float32 cells do not shrink, and zlib would cost a core's share

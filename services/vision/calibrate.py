@@ -45,7 +45,7 @@ from services.vision.annotate import jpeg
 from services.vision.sources import Camera, decode_frame
 from venus import bus
 from venus.logs import setup_logging
-from venus.web import serve_app
+from venus.web import error, json_object, serve_app
 from venus.pitch import BUNDLED, ORIGINAL_SIZE
 
 log = logging.getLogger("venus.calibrate")
@@ -216,10 +216,6 @@ ACTIONS = {
 }
 
 
-def _error(status: int, text: str) -> web.Response:
-    return web.json_response({"error": text}, status=status)
-
-
 def make_app(session: Session, push_hz: float = 15.0) -> web.Application:
     async def index(request: web.Request) -> web.Response:
         return web.Response(text=PAGE.read_text(), content_type="text/html")
@@ -230,30 +226,24 @@ def make_app(session: Session, push_hz: float = 15.0) -> web.Application:
     async def get_image(request: web.Request) -> web.Response:
         view = request.match_info["view"]
         if view not in ("frame", *VIEWS):
-            return _error(404, f"no view {view!r}: frame, {', '.join(VIEWS)}")
+            return error(404, f"no view {view!r}: frame, {', '.join(VIEWS)}")
         img = session.image(view)
         if img is None:
-            return _error(409, "no frame yet")
+            return error(409, "no frame yet")
         return web.Response(body=img[0], content_type=img[1], headers={"Cache-Control": "no-store"})
 
     async def post(request: web.Request) -> web.Response:
         action = ACTIONS.get(request.match_info["action"])
         if action is None:
-            return _error(404, f"no action {request.match_info['action']!r}")
+            return error(404, f"no action {request.match_info['action']!r}")
         try:
-            body = json.loads(await request.text() or "{}")
+            out = action(session, await json_object(request))
         except ValueError as exc:
-            return _error(400, f"the body is not JSON: {exc}")
-        if not isinstance(body, dict):
-            return _error(400, "the body must be a JSON object")
-        try:
-            out = action(session, body)
-        except ValueError as exc:
-            return _error(400, str(exc))
+            return error(400, str(exc))
         except NotReady as exc:
-            return _error(409, str(exc))
+            return error(409, str(exc))
         except OSError as exc:
-            return _error(500, f"could not save: {exc}")
+            return error(500, f"could not save: {exc}")
         return web.json_response(dict(out, state=session.state()))
 
     async def socket(request: web.Request) -> web.WebSocketResponse:

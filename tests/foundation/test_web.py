@@ -10,9 +10,9 @@ import urllib.request
 import pytest
 from aiohttp import web
 
-from tests.conftest import free_port
+from tests.conftest import free_port, post_json
 from venus import measure
-from venus.web import serve_app
+from venus.web import error, json_object, serve_app
 
 log = logging.getLogger("test-web")
 
@@ -68,3 +68,36 @@ def test_a_port_in_use_is_one_clear_line():
         port = busy.getsockname()[1]
         with pytest.raises(SystemExit, match=rf"^dashboard: cannot serve on 127.0.0.1:{port}: "):
             asyncio.run(serve_app(app(), "127.0.0.1", port, lambda: True, name="dashboard", log=log))
+
+
+def test_a_json_object_or_a_clear_400():
+    async def echo(request: web.Request) -> web.Response:
+        try:
+            return web.json_response(await json_object(request, '{"robot": ...}'))
+        except ValueError as exc:
+            return error(400, str(exc))
+
+    a = web.Application()
+    a.add_routes([web.post("/", echo)])
+    port = free_port()
+    state = {"running": True}
+
+    async def client():
+        await asyncio.to_thread(measure.wait_port, port, 10.0)
+        url = f"http://127.0.0.1:{port}/"
+        try:
+            return [await asyncio.to_thread(post_json, url, body) for body in ({"robot": "yellow-green"}, b"",
+                                                                               "[1, 2]", "{nope", b"\xff\xfe")]
+        finally:
+            state["running"] = False
+
+    async def main():
+        got = asyncio.create_task(client())
+        await asyncio.wait_for(serve_app(a, "127.0.0.1", port, lambda: state["running"], name="page", log=log), 30)
+        return await got
+
+    ok, empty, listed, broken, binary = asyncio.run(main())
+    assert ok == (200, {"robot": "yellow-green"}) and empty == (200, {})
+    assert listed == (400, {"error": 'the body must be a JSON object: {"robot": ...}'})
+    assert broken[0] == 400 and broken[1]["error"].startswith("the body is not JSON: ")
+    assert binary[0] == 400 and binary[1]["error"].startswith("the body is not JSON: ")

@@ -116,6 +116,7 @@ class Renderer:
         self.options = options or RenderOptions()
         self.size = tuple(pitch.camera.size)
         self._bg = _background(pitch, self.field, self.options)
+        self._camera_m = pitch.camera.centre_m
 
     # ------------------------------------------------------------------ the frame
 
@@ -142,7 +143,7 @@ class Renderer:
         yi = np.clip(np.trunc(lit_at[:, 1]), 0, h - 1).astype(np.intp)
         gains = self._bg.gain[yi, xi].astype(np.float64).tolist()
 
-        hidden = hidden_from(self.pitch.camera.centre_m, b.x, b.y, BALL_CENTRE_HEIGHT_M,
+        hidden = hidden_from(self._camera_m, b.x, b.y, BALL_CENTRE_HEIGHT_M,
                              [(r.x, r.y, r.heading) for r in robots])
         bx, by = float(px[0, 0]), float(px[0, 1])
         spots = [Spot("", "red", "ball", b.x, b.y, BALL_CENTRE_HEIGHT_M, bx, by,
@@ -159,7 +160,7 @@ class Renderer:
         polys = np.round(px[geo.polys] * _ONE).astype(np.int32).reshape(n, 4, 4, 1, 2)
         spot_fx = fx[geo.spots][0::3].reshape(n, 5, 2)
         spot_px = px[geo.spots][0::3].reshape(n, 5, 2).tolist()
-        spot_m = np.stack((geo.spot_x, geo.spot_y), -1).tolist()
+        spot_m = np.stack((geo.spot_x, geo.spot_y), -1).tolist()  # (n, 5, 2)
         size_rad = _radii(px[geo.sizes]).tolist() if geo.sizes is not None else None
         for i, r in enumerate(robots):
             gc = gains[1 + i]
@@ -238,57 +239,59 @@ _FACES = np.array([
 _FACE_HEIGHTS = np.repeat([CHASSIS_TOP_M, ARM_TOP_M, ARM_TOP_M, PLATE_HEIGHT_M], 4)
 _SPOTS_LOCAL = np.array([(lx, ly) for _role, lx, ly in PLATE_SPOTS], np.float64)
 _SIZE_M = CHASSIS_HALF_M * 1.45  # the region a robot's motion blur smears (a disc this wide)
+# every point of a robot's drawing as (its own frame's offset, the pitch frame's offset after the
+# turn, height): its faces (0-15), its spots' discs (16-30: centre, rim along x, rim along y),
+# its centre (31), its blur region's disc (32-34)
+_K_FACES, _K_SPOTS, _K_CENTRE, _K_SIZE, _K = 0, 16, 31, 32, 35
+_T_LOCAL = np.concatenate((_FACES, np.repeat(_SPOTS_LOCAL, 3, axis=0), np.zeros((4, 2))))
+_T_PITCH = np.zeros((_K, 2))
+_T_PITCH[_K_SPOTS + 1:_K_CENTRE:3, 0] = SPOT_RADIUS_M
+_T_PITCH[_K_SPOTS + 2:_K_CENTRE:3, 1] = SPOT_RADIUS_M
+_T_PITCH[_K_SIZE + 1, 0] = _T_PITCH[_K_SIZE + 2, 1] = _SIZE_M
+_T_HEIGHT = np.concatenate((_FACE_HEIGHTS, np.full(_K - 16, PLATE_HEIGHT_M)))
 
 
 class _Geometry:
     """Every pitch point a frame's drawing needs, with its height, built at once from the poses:
-    the ball's disc (rows 0-2: centre, rim along x, rim along y) and blur, and per robot its four
-    faces (`polys`), its five spots' discs (`spots`, three rows each), its centre (`centres`),
-    its blur region's disc (`sizes`) and the two points of its blur (`robot_blur[i]`: first row,
-    or None when it is too slow to smear)."""
+    the ball's disc (rows 0-2: centre, rim along x, rim along y) and blur, and per robot (one
+    template for all, `_T_LOCAL`) its four faces (`polys`), its five spots' discs (`spots`,
+    three rows each), its centre (`centres`), its blur region's disc (`sizes`) and the two
+    points of its blur (`robot_blur[i]`: first row, or None when it is too slow to smear)."""
 
     def __init__(self, robots, ball, options: RenderOptions) -> None:
         n = len(robots)
         self.exposure_s = options.exposure_s
         pose = np.array([(r.x, r.y, math.cos(r.heading), math.sin(r.heading)) for r in robots], np.float64).reshape(n, 4)
         rx, ry, c, s = (pose[:, k:k + 1] for k in range(4))
-        faces_x = rx + c * _FACES[:, 0] - s * _FACES[:, 1]  # (n, 16), as (x + c lx) - s ly
-        faces_y = ry + s * _FACES[:, 0] + c * _FACES[:, 1]
-        self.spot_x = rx + c * _SPOTS_LOCAL[:, 0] - s * _SPOTS_LOCAL[:, 1]  # (n, 5): the spot centres
-        self.spot_y = ry + s * _SPOTS_LOCAL[:, 0] + c * _SPOTS_LOCAL[:, 1]
-        r = SPOT_RADIUS_M
-        discs = np.stack((np.stack((self.spot_x, self.spot_y), -1), np.stack((self.spot_x + r, self.spot_y), -1),
-                          np.stack((self.spot_x, self.spot_y + r), -1)), axis=2)  # (n, 5, 3, 2)
-        parts: list[np.ndarray] = []
-        heights: list[np.ndarray] = []
-
-        def add(xy, height) -> slice:
-            start = sum(len(q) for q in parts)
-            xy = np.asarray(xy, np.float64).reshape(-1, 2)
-            parts.append(xy)
-            heights.append(np.broadcast_to(np.asarray(height, np.float64), (len(xy),)))
-            return slice(start, start + len(xy))
-
+        lx, ly = _T_LOCAL[:, 0], _T_LOCAL[:, 1]
+        x = rx + c * lx - s * ly + _T_PITCH[:, 0]  # (n, K): (x + c lx) - s ly, then the rim's offset
+        y = ry + s * lx + c * ly + _T_PITCH[:, 1]
+        self.spot_x, self.spot_y = x[:, _K_SPOTS:_K_CENTRE:3], y[:, _K_SPOTS:_K_CENTRE:3]  # the spot centres
         R = BALL_RADIUS_M
-        add([[ball.x, ball.y], [ball.x + R, ball.y], [ball.x, ball.y + R]], BALL_CENTRE_HEIGHT_M)
-        self.ball_blur = (self._blur(add, ball.x, ball.y, ball.vx, ball.vy, BALL_CENTRE_HEIGHT_M)
+        pts = [[ball.x, ball.y], [ball.x + R, ball.y], [ball.x, ball.y + R]]
+        heights = [BALL_CENTRE_HEIGHT_M] * 3
+        self.ball_blur = (self._blur(pts, heights, ball.x, ball.y, ball.vx, ball.vy, BALL_CENTRE_HEIGHT_M)
                           if options.blur else None)
-        self.polys = add(np.stack((faces_x, faces_y), -1), np.tile(_FACE_HEIGHTS, n))
-        self.spots = add(discs, PLATE_HEIGHT_M)
-        self.centres = add(pose[:, :2], PLATE_HEIGHT_M)
-        self.sizes = None
+        off = len(pts)
+        base = off + _K * np.arange(n)[:, None]
+        self.polys = (base + np.arange(_K_FACES, _K_SPOTS)).ravel()
+        self.spots = (base + np.arange(_K_SPOTS, _K_CENTRE)).ravel()
+        self.centres = (base + _K_CENTRE).ravel()
+        self.sizes = (base + np.arange(_K_SIZE, _K)).ravel() if options.blur else None
         self.robot_blur: list[int | None] = [None] * n
+        tail: list = []
+        tail_h: list = []
         if options.blur:
-            x, y = rx[:, 0], ry[:, 0]
-            self.sizes = add(np.stack((np.stack((x, y), -1), np.stack((x + _SIZE_M, y), -1),
-                                       np.stack((x, y + _SIZE_M), -1)), 1), PLATE_HEIGHT_M)
             for i, rb in enumerate(robots):
-                at = self._blur(add, rb.x, rb.y, rb.vx, rb.vy, PLATE_HEIGHT_M, extra=abs(rb.omega) * CHASSIS_HALF_M)
-                self.robot_blur[i] = None if at is None else at.start
-        self.xy = np.concatenate(parts)
-        self.heights = np.concatenate(heights)
+                at = self._blur(tail, tail_h, rb.x, rb.y, rb.vx, rb.vy, PLATE_HEIGHT_M,
+                                extra=abs(rb.omega) * CHASSIS_HALF_M)
+                self.robot_blur[i] = None if at is None else off + _K * n + at.start
+        self.xy = np.concatenate((np.array(pts, np.float64), np.stack((x, y), -1).reshape(-1, 2),
+                                  np.array(tail, np.float64).reshape(-1, 2)))
+        self.heights = np.concatenate((heights, np.tile(_T_HEIGHT, n), tail_h))
 
-    def _blur(self, add, x: float, y: float, vx: float, vy: float, height: float, extra: float = 0.0) -> slice | None:
+    def _blur(self, pts: list, heights: list, x: float, y: float, vx: float, vy: float, height: float,
+              extra: float = 0.0) -> slice | None:
         """The two points of a motion blur (where the object is, and where it is at the end of the
         exposure: their images' difference is the smear), or None: too slow to see. (Projecting
         the point a whole second ahead put a fast ball metres outside the lens model's field,
@@ -300,7 +303,9 @@ class _Geometry:
             return None
         if math.hypot(vx, vy) < 1e-6:
             vx, vy = extra, 0.0
-        return add([[x, y], [x + vx * t, y + vy * t]], height)
+        pts += [[x, y], [x + vx * t, y + vy * t]]
+        heights += [height, height]
+        return slice(len(pts) - 2, len(pts))
 
 
 def hidden_from(camera_m, x: float, y: float, height_m: float, poses) -> bool:

@@ -111,6 +111,7 @@ def run_batch(args: argparse.Namespace) -> int:
     not processed."""
     vision = build(args)
     auto = autocal.AutoCalibration(retry=args.auto_retry) if args.auto else None  # searched in line
+    vision.track_windows = auto is None  # (the adaptation learns from every spot of the frame)
     search_due = {"now": False}
 
     def want_full() -> bool:  # the search looks at the frame at full size
@@ -273,6 +274,7 @@ def run_service(args: argparse.Namespace) -> int:
                 if worker.idle and auto.wanted() and (whole := full()) is not None:
                     worker.submit(whole, vision.config.pitch.for_resolution(whole.shape[1], whole.shape[0]),
                                   auto.generation)
+            vision.track_windows = not state["auto"]  # (the adaptation learns from every spot of the frame)
             world = vision.process(frame, stamp, scale)
             hops.world_published_ns = now_ns()
             world.hops = hops

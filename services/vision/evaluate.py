@@ -62,6 +62,8 @@ def replay(jpegs: list[bytes], stamps_s: list[float], pitch: Pitch, decode_scale
     """Each frame through the service's path; (world states, wall ms per frame)."""
     vision = vision or Vision(VisionConfig.from_pitch(pitch, thresholds=thresholds or {}))
     auto = autocal.AutoCalibration() if not thresholds else None
+    if auto is not None:  # the adaptation learns from every spot of the frame: no tracking windows
+        vision.track_windows = False
     enc = msgspec.msgpack.Encoder()
     worlds, ms = [], []
     for data, t in zip(jpegs, stamps_s):

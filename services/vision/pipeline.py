@@ -48,6 +48,12 @@ LIFTED_SPACING = 1.25  # a plate this much bigger than its layout is closer to t
 BALL_LOOK_S = 0.5  # around its track's prediction this soon after its last fix (later: only by its hider)
 BALL_LOOK_MAX_M = 0.15  # within its track's gate, and never farther than this from the prediction
 BALL_AREA_MIN, BALL_AREA_MAX = 0.3, 2.5  # a blob's area, of the ball's whole disc
+# Tracking windows (`Vision._windows`): the spots looked for only around where the tracks put
+# the targets seen in the last frame, the whole frame every FULL_EVERY frames and whenever a
+# target seen a moment ago was not (lost, hidden, lifted: found again by the whole frame's
+# search, as a tracker does).
+FULL_EVERY = 10
+WINDOW_MARGIN_M = 0.03
 
 
 _REGIONS: dict[tuple, "Region"] = {}  # by camera and pitch geometry: every Vision of one pitch shares them
@@ -98,11 +104,15 @@ class Vision:
         self._region: tuple | None = None
         self._later: list[tuple] = []  # work for later frames only (`settle`)
         self._beside: tuple[int, float, float] | None = None  # the last fix found beside a hider, unconfirmed
+        self.track_windows = True  # look in windows around the tracks between whole-frame searches
+        self._since_full = FULL_EVERY  # frames since the last whole-frame search
+        self.windowed = False  # the last frame was searched in windows only
 
     # -- settings
     def set_thresholds(self, thresholds: Thresholds) -> None:
         self.config.thresholds = thresholds
         self.finder.set_thresholds(thresholds)
+        self._since_full = FULL_EVERY  # new colours: the next frame searched whole
 
     def set_undistort(self, on: bool) -> None:
         """The original's world.undistort. Centroid undistortion costs microseconds, so positions
@@ -116,6 +126,7 @@ class Vision:
         self._pitch, self._pitch_for = pitch, tuple(pitch.camera.size)
         self.tracks = {ident: RobotTrack() for ident in IDENTITIES}
         self.ball_track = BallTrack()
+        self._since_full = FULL_EVERY  # (and the next frame read whole)
 
     def pitch_for(self, frame: np.ndarray) -> Pitch:
         h, w = frame.shape[:2]
@@ -163,7 +174,13 @@ class Vision:
         stamp_ns = now_ns() if stamp_ns is None else stamp_ns
         self.settle()
         pitch = self.pitch_for(frame)
-        spots = self.finder.find(frame, self._region_for(pitch))
+        windows = self._windows(pitch, stamp_ns) if self.track_windows and self.finder.one_pass(frame) else None
+        region = self._region_for(pitch)
+        spots = self.finder.find(frame, region, windows) if windows is not None else None
+        self.windowed = spots is not None
+        if spots is None:  # (windows not wanted, or not enough: a blob cut by one)
+            spots = self.finder.find(frame, region)
+        self._since_full = self._since_full + 1 if self.windowed else 1
         # every spot undistorted at once, each cut with its own plane (plates, or the ball's centre)
         red = spots.colour == COLOURS.index("red")
         metres = pitch.pixel_to_pitch(spots.xy(), np.where(red, BALL_CENTRE_HEIGHT_M, self.config.plate_height_m)) \
@@ -182,6 +199,42 @@ class Vision:
         b = self.ball
         self.last = FrameResult(spots, fits, world, (b.px, b.py) if b.visible and not b.imaginary else None)
         return world
+
+    def _windows(self, pitch: Pitch, stamp_ns: int) -> list[tuple[int, int, int, int]] | None:
+        """The rectangles (frame pixels) to look for this frame's spots in, or None: the whole
+        frame. Each target seen in the last frame has a window: the box, in metres, of what its
+        spots can reach from its track's prediction (plate and gate, or the ball's gate, and
+        WINDOW_MARGIN_M), through the camera model. The whole frame every FULL_EVERY frames, and
+        whenever a target seen within TRACK_LOST_S was not seen in the last frame (lost, hidden,
+        lifted); one gone longer is left to those searches (a robot put back on the pitch, a
+        ball no one has seen for a second, are found within FULL_EVERY frames)."""
+        if self._since_full >= FULL_EVERY or self.last is None or self.last.world.stamp_ns >= stamp_ns:
+            return None
+        cfg = self.config
+        centres, reach, heights = [], [], []
+        for ident, tr in self.tracks.items():
+            if not (self.robots[ident].visible and tr.known):
+                if tr.known and tr.since_s(stamp_ns) < TRACK_LOST_S:
+                    return None  # just lost: looked for everywhere
+                continue
+            x, y, _ = tr.predict(stamp_ns)
+            centres.append((x, y))
+            reach.append(cfg.layout.corner_m * 1.3 + tr.gate_m(stamp_ns) + WINDOW_MARGIN_M)
+            heights.append(cfg.plate_height_m)
+        bt = self.ball_track
+        if self.ball.visible and not self.ball.imaginary and bt.seen_ns is not None:
+            centres.append(bt.predict(stamp_ns))
+            reach.append(bt.gate_m(stamp_ns) + BALL_RADIUS_M + WINDOW_MARGIN_M)
+            heights.append(BALL_CENTRE_HEIGHT_M)
+        elif bt.seen_ns is not None and bt.since_s(stamp_ns) < TRACK_LOST_S:
+            return None  # the ball just lost (or hidden by a robot): looked for everywhere
+        if not centres:
+            return None
+        c, d = np.array(centres), np.array(reach)[:, None]
+        box = np.concatenate([c + d * corner for corner in ((-1, -1), (1, -1), (1, 1), (-1, 1))])  # (4n, 2)
+        px = pitch.pitch_to_pixel(box, np.tile(heights, 4)).reshape(4, len(c), 2)
+        lo, hi = np.floor(px.min(axis=0)).astype(int), np.ceil(px.max(axis=0)).astype(int) + 1
+        return [(int(a), int(b), int(e), int(f)) for (a, b), (e, f) in zip(lo.tolist(), hi.tolist())]
 
     def settle(self) -> None:
         """What the last frame left for later frames only (how each well-seen robot's spots looked,

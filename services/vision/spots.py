@@ -17,6 +17,8 @@ areas in full-resolution pixels.
 """
 from __future__ import annotations
 
+import bisect
+
 from dataclasses import dataclass
 
 import cv2
@@ -37,6 +39,10 @@ RELAX_S, RELAX_S_FLOOR, RELAX_V_FLOOR = 0.35, 14, 40
 # Smallest spot area per colour at 640x480, pixels (some colours are harder to see).
 DEFAULT_MIN_AREA = {"red": 14, "yellow": 12, "blue": 12, "green": 12, "pink": 12}
 MAX_AREA_FACTOR = 12.0  # a blob this many times the minimum is a line or a wall, not spots
+# what a window of the one-pass search reads around itself: the reach of the 3x3 blur (1 px) and
+# of the contrast ring (CONTRAST_RING_PX at 640x480: 4 px at half size), a pixel, and this more
+WINDOW_PAD_PX = 3
+WINDOW_GAP_PX = 3  # black between the windows searched together (its middle column stays black blurred)
 
 
 @dataclass
@@ -140,19 +146,34 @@ class SpotFinder:
         self._np_relaxed = {k: [(np.array(lo, np.uint8), np.array(hi, np.uint8)) for lo, hi in v]
                             for k, v in self.relaxed.items()}
 
-    def find(self, frame_bgr: np.ndarray, region: "Region | None" = None) -> Spots:
+    def one_pass(self, frame_bgr: np.ndarray) -> bool:
+        """Whether this frame is searched in one pass at its own resolution (small frames: a
+        JPEG decoded at half size), the pass `find`'s windows apply to."""
+        return (self.scale or (1 if frame_bgr.shape[1] <= 400 else 3)) == 1
+
+    def find(self, frame_bgr: np.ndarray, region: "Region | None" = None,
+             windows: "list[tuple[int, int, int, int]] | None" = None) -> Spots | None:
         """The frame's spots; with a `region`, plate colours only where plates can be and the
-        ball's only where the ball can be."""
+        ball's only where the ball can be. `windows` (x0, y0, x1, y1): only the spots whose
+        centres are inside these rectangles, looked for only there (a tracker's windows around
+        where its targets are expected); for small frames (the one-pass path) only, a larger
+        frame is searched whole. Inside a window the spots are the whole frame's, to the bit,
+        when nothing of them is within the margin the pass's filters reach (`WINDOW_PAD_PX`)
+        of the frame's part the window reads; None (search the whole frame) when a blob is
+        where a window was cut out of the frame."""
         h, w = frame_bgr.shape[:2]
         s = self.scale or (1 if w <= 400 else 3 if w <= 800 else 4)
         area_k = (w * h) / (640.0 * 480.0)
         if s == 1:
+            if windows is not None:
+                return self._find_windows(frame_bgr, region, area_k, windows)
             return self._find_whole(frame_bgr, region, area_k)
         # every s-th row only (a strided view: half or a third of the frame is read), then every
         # s-th pixel of those: the blobs are found on this, their spots measured at full resolution
         small = cv2.resize(frame_bgr[::s], (w // s, h // s), interpolation=cv2.INTER_NEAREST)
         planes = cv2.split(cv2.cvtColor(small, cv2.COLOR_BGR2HSV))
-        bits, loose = self._classify(planes, CONTRAST_RING_PX * np.sqrt(area_k) / s, region, s)
+        bits, loose = self._classify(planes, CONTRAST_RING_PX * np.sqrt(area_k) / s,
+                                     None if region is None else region.small("plates", s, planes[0].shape))
         rois: list[list[int]] = []
         present: list[set[str]] = []
         pad = int(3 * np.sqrt(area_k)) + s
@@ -188,18 +209,18 @@ class SpotFinder:
                 self._measure(hsv, name, x0, y0, area_k, cols, xs, ys, areas, bright)
         return _found(cols, xs, ys, areas, region, self.max_per_colour)
 
-    def _classify(self, planes, ring: float, region: "Region | None", s: int):
+    def _classify(self, planes, ring: float, plates: np.ndarray | None):
         """(each pixel's box bits, those only the looser boxes gave or None): inside a box,
         or inside a looser box of a plate colour and brighter than the ring around it; plate
-        colours' bits cleared off the plates' region."""
+        colours' bits cleared off the plates' region (`plates`: its mask over these pixels)."""
         bits = self.lut.classify_planes(*planes)
         loose = None
         if self.lut_relaxed is not None:
             loose = cv2.bitwise_and(self.lut_relaxed.classify_planes(*planes), _brighter(planes[2], ring))
             cv2.bitwise_and(loose, cv2.bitwise_not(bits), dst=loose)  # (what the boxes alone do not have)
             cv2.bitwise_or(bits, loose, dst=bits)
-        if region is not None:  # 255 on the plates' region; elsewhere only red's bits are kept
-            keep = cv2.bitwise_or(region.small("plates", s, bits.shape), self.lut.bits.get("red", 0))
+        if plates is not None:  # 255 on the plates' region; elsewhere only red's bits are kept
+            keep = cv2.bitwise_or(plates, self.lut.bits.get("red", 0))
             cv2.bitwise_and(bits, keep, dst=bits)
         return bits, loose
 
@@ -207,19 +228,101 @@ class SpotFinder:
         """Small frames (a JPEG decoded at half size, say): one pass at full resolution, the
         blobs measured where they are found."""
         planes = self._hsv_planes(frame_bgr)
-        bits, _ = self._classify(planes, CONTRAST_RING_PX * np.sqrt(area_k), region, 1)
+        bits, _ = self._classify(planes, CONTRAST_RING_PX * np.sqrt(area_k),
+                                 None if region is None else region.small("plates", 1, planes[0].shape))
         cols: list = []
         xs: list = []
         ys: list = []
         areas: list = []
+        self._blobs_of(bits, area_k, 0, 0, cols, xs, ys, areas)
+        return _found(cols, xs, ys, areas, region, self.max_per_colour)
+
+    def _find_windows(self, frame_bgr: np.ndarray, region: "Region | None", area_k: float,
+                      windows: list[tuple[int, int, int, int]]) -> Spots | None:
+        """The one-pass search over the windows only. Each window is read with a margin of
+        WINDOW_PAD_PX for the blur and the contrast ring (windows whose reads would overlap are
+        merged), and the reads are copied side by side into one small image, WINDOW_GAP_PX of
+        black between them (no blob crosses it), searched in one pass (a pass per window cost
+        as much as the whole frame's, in calls). A read touching the frame's left or right
+        border goes first or last, one touching its bottom is aligned to the image's bottom, so
+        the filters see the frame's own border there. A spot is kept by the window its centre
+        is in, in the frame's pixels. None when a blob lies within the filters' reach of an
+        edge where a read was cut out of the frame: what the windows saw may then not be the
+        frame's, and the frame is searched whole."""
+        h, w = frame_bgr.shape[:2]
+        near = int(round(CONTRAST_RING_PX * np.sqrt(area_k))) + 2  # the filters' reach, and a pixel more
+        pad = near + WINDOW_PAD_PX
+        grown = [[max(0, x0) - pad, max(0, y0) - pad, min(w, x1) + pad, min(h, y1) + pad] for x0, y0, x1, y1 in windows
+                 if x1 > 0 and y1 > 0 and x0 < w and y0 < h and x1 > x0 and y1 > y0]
+        grown, _ = _merge(grown, [set() for _ in grown])
+        if not grown:
+            return Spots.empty()
+        reads = [(max(0, x0), max(0, y0), min(w, x1), min(h, y1)) for x0, y0, x1, y1 in grown]
+        keeps = [(x0 + pad, y0 + pad, x1 - pad, y1 - pad) for x0, y0, x1, y1 in grown]
+        order = sorted(range(len(reads)), key=lambda k: (reads[k][0] > 0) + (reads[k][2] >= w) * 2)
+        height = max(r[3] - r[1] for r in reads)
+        parts = []  # (read rectangle, kept rectangle, its top-left in the mosaic, its cut edges)
+        left = 0
+        for n, k in enumerate(order):
+            a0, b0, a1, b1 = reads[k]
+            top = height - (b1 - b0) if b1 >= h else 0
+            cut = (a0 > 0 or n > 0, b0 > 0 or top > 0, a1 < w or n < len(order) - 1,
+                   b1 < h or top + b1 - b0 < height)  # left, top, right, bottom: not the frame's border as the filters see it
+            parts.append((reads[k], keeps[k], (left, top), cut))
+            left += a1 - a0 + WINDOW_GAP_PX
+        mosaic = np.zeros((height, left - WINDOW_GAP_PX, 3), np.uint8)
+        plates = None if region is None else np.zeros(mosaic.shape[:2], np.uint8)
+        for (a0, b0, a1, b1), _, (ox, oy), _ in parts:
+            mosaic[oy:oy + b1 - b0, ox:ox + a1 - a0] = frame_bgr[b0:b1, a0:a1]
+            if plates is not None:
+                plates[oy:oy + b1 - b0, ox:ox + a1 - a0] = region.plates[b0:b1, a0:a1]
+        hsv = cv2.cvtColor(cv2.GaussianBlur(mosaic, (3, 3), 0), cv2.COLOR_BGR2HSV)
+        bits, _ = self._classify(cv2.split(hsv), CONTRAST_RING_PX * np.sqrt(area_k), plates)
+        c: list = []
+        x: list = []
+        y: list = []
+        a: list = []
+        seen: list = []
+        self._blobs_of(bits, area_k, 0, 0, c, x, y, a, seen)
+        starts = [p[2][0] for p in parts]
+        # a blob (any colour, any size) reaching from a window into the filters' reach of a cut
+        # edge may be cut by it, or shaped across it: the windows do not tell, search whole.
+        # (One that does not reach into the window is not kept, and neither would the whole of
+        # it be: what lies beyond the edge only moves its centre farther out.)
+        for bx, by, bw, bh in seen:
+            (a0, b0, a1, b1), (x0, y0, x1, y1), (ox, oy), (cl, ct, cr, cb) = \
+                parts[bisect.bisect_right(starts, bx) - 1]
+            fx0, fy0 = bx - ox + a0, by - oy + b0  # in the frame
+            fx1, fy1 = fx0 + bw, fy0 + bh
+            if fx1 <= x0 or fx0 >= x1 or fy1 <= y0 or fy0 >= y1:
+                continue
+            if ((cl and fx0 < a0 + near) or (ct and fy0 < b0 + near) or (cr and fx1 > a1 - near)
+                    or (cb and fy1 > b1 - near)):
+                return None
+        cols: list = []
+        xs: list = []
+        ys: list = []
+        areas: list = []
+        for k in range(len(c)):
+            (a0, b0, _, _), (x0, y0, x1, y1), (ox, oy), _ = parts[bisect.bisect_right(starts, x[k]) - 1]
+            fx, fy = x[k] - ox + a0, y[k] - oy + b0
+            if x0 - 0.5 <= fx < x1 - 0.5 and y0 - 0.5 <= fy < y1 - 0.5:  # (pixel centres at whole numbers)
+                cols.append(c[k])
+                xs.append(fx)
+                ys.append(fy)
+                areas.append(a[k])
+        return _found(cols, xs, ys, areas, region, self.max_per_colour)
+
+    def _blobs_of(self, bits: np.ndarray, area_k: float, x0: int, y0: int,
+                  cols: list, xs: list, ys: list, areas: list, rects: list | None = None) -> None:
+        """Every colour's blobs in a pass's box bits, whose top-left pixel is (x0, y0)."""
         for name in COLOURS:
             b = self.lut.bits.get(name)
             if not b:
                 continue
             mask = cv2.bitwise_and(bits, b)
             lo_a = self.min_area[name] * area_k
-            _contour_blobs(mask, lo_a, lo_a * MAX_AREA_FACTOR, COLOUR_INDEX[name], 0, 0, cols, xs, ys, areas)
-        return _found(cols, xs, ys, areas, region, self.max_per_colour)
+            _contour_blobs(mask, lo_a, lo_a * MAX_AREA_FACTOR, COLOUR_INDEX[name], x0, y0, cols, xs, ys, areas, rects)
 
     def _hsv_planes(self, frame_bgr: np.ndarray) -> list[np.ndarray]:
         """The frame blurred (3x3), in HSV, split into its planes: into buffers kept from frame to
@@ -319,9 +422,12 @@ def _blobs(hsv: np.ndarray, boxes: list, lo_a: float, hi_a: float, ci: int, x0: 
 
 
 def _contour_blobs(mask: np.ndarray, lo_a: float, hi_a: float, ci: int, x0: int, y0: int,
-                   cols: list, xs: list, ys: list, areas: list) -> None:
+                   cols: list, xs: list, ys: list, areas: list, rects: list | None = None) -> None:
+    """`rects`, if given, gets every blob's bounding rectangle (x, y, w, h), kept or not."""
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     for c in contours:
+        if rects is not None:
+            rects.append(cv2.boundingRect(c))
         if len(c) < 4:
             continue
         m = cv2.moments(c)

@@ -104,11 +104,16 @@ flash: $(BUILD)/venus.hex
 	avrdude -p $(MCU) -c arduino -P $(PORT) -b 115200 -D -U flash:w:$<:i
 
 # ---- host binary ------------------------------------------------------------------------------
-host: $(BUILD)/venus_host
+host: $(BUILD)/venus_host $(BUILD)/venus_linecheck
 
 $(BUILD)/venus_host: $(CORE_SRC) emu/boards.cpp host/main_host.cpp $(CORE_HDR)
 	@mkdir -p $(BUILD)
 	$(HOST_CXX) $(HOST_CXXFLAGS) -o $@ $(CORE_SRC) emu/boards.cpp host/main_host.cpp
+
+# The board's line check as a filter (tools/line_check.cpp): statistics over damaged lines.
+$(BUILD)/venus_linecheck: src/line.cpp src/parse.cpp src/crc8.cpp tools/line_check.cpp $(CORE_HDR)
+	@mkdir -p $(BUILD)
+	$(HOST_CXX) $(HOST_CXXFLAGS) -Isrc -o $@ src/line.cpp src/parse.cpp src/crc8.cpp tools/line_check.cpp
 
 # ---- GoogleTest (CMake + ctest) ---------------------------------------------------------------
 tests:

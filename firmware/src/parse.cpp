@@ -31,6 +31,10 @@ static const int32_t parse_range[PROTO_V_COUNT][2] VENUS_ROM = {PROTO_VALUES(PAR
 
 static bool parse_is_space(char c) { return c == ' ' || c == '\t'; }
 
+// Leading spaces a canonical line may have (the gateway's encoder picks 0..2 to spell a line
+// whose likely damage changes its CRC; see services/arduino_gateway/protocol.py).
+#define PARSE_LEAD_MAX 2
+
 static int8_t parse_hex(char c)
 {
   if (c >= '0' && c <= '9') { return (int8_t)(c - '0'); }
@@ -62,6 +66,9 @@ void parse_tok_init(parse_tok_t *t)
   t->cmd = PARSE_CMD_COUNT;
   t->worst = PARSE_TOK_NUM;
   t->worst_prev = PARSE_TOK_NUM;
+  t->lead = 0;
+  t->first_c = 0;
+  t->canon = true;
 }
 
 // The token that has just ended (by a separator, or by the end of the line).
@@ -80,6 +87,16 @@ static void parse_tok_close(parse_tok_t *t)
 void parse_tok_put(parse_tok_t *t, uint8_t c)
 {
   if (parse_is_space((char)c)) {
+    // Canonical spelling: up to PARSE_LEAD_MAX spaces in front, then exactly one space between
+    // two tokens, no tab (a space after the last token is seen by parse_tokens).
+    if (c != ' ') {
+      t->canon = false;
+    } else if (t->ntok == 0) {
+      if (t->lead < 255) { t->lead++; }
+      if (t->lead > PARSE_LEAD_MAX) { t->canon = false; }
+    } else if (!t->in_tok) {
+      t->canon = false;
+    }
     if (t->in_tok) { parse_tok_close(t); }
     t->crc_sp = t->crc;
   } else {
@@ -92,7 +109,11 @@ void parse_tok_put(parse_tok_t *t, uint8_t c)
       t->neg = false;
       t->bad = false;
       t->v = 0;
+      t->first_c = c;
       if (t->ntok < 255) { t->ntok++; }
+    } else if (t->ntok > 1 && t->last_len == 1) {
+      // A number spelt with a zero in front ("05", "-0", "-07", "00"): not canonical.
+      if ((t->first_c == '0' && c >= '0' && c <= '9') || (t->first_c == '-' && c == '0')) { t->canon = false; }
     }
     if (t->ntok == 1 && t->last_len == 0) {
       // The letter: looked up now, while the rest of the line is still on the wire.
@@ -119,6 +140,7 @@ void parse_tok_put(parse_tok_t *t, uint8_t c)
 
 char parse_tokens(const char *buf, parse_tok_t *t, bool crc_required, parse_msg_t *msg)
 {
+  bool trailing = t->ntok > 0 && !t->in_tok;   // the line ends in a separator
   if (t->in_tok) { parse_tok_close(t); }
   // 1. Blank.
   if (t->ntok == 0) { return PARSE_EMPTY; }
@@ -142,6 +164,16 @@ char parse_tokens(const char *buf, parse_tok_t *t, bool crc_required, parse_msg_
   // In CRC mode every line needs its token, H included: a bit flip can turn the gateway's bare
   // probe `I` (0x49) into `H` (0x48), which must not switch CRC mode off and forget the seq.
   if (crc_required && !msg->has_crc) { return PROTO_REPLY_CHECKSUM; }
+
+  // In CRC mode the line must also be spelt canonically: at most PARSE_LEAD_MAX spaces in front,
+  // one space between tokens and none after the last, numbers without a zero in front ("05",
+  // "-0"). The legacy checksum cannot see a sign (|-50| = |50|), so a dropped '-' is caught by
+  // the CRC-8 alone; a second change that leaves the command as it was (a doubled space, "0"
+  // doubled into "00", '-' turned into '0' or ' ') then gave the CRC a 1-in-256 chance of
+  // passing a command with a flipped sign (1.5 per million copies under 5 % byte drops, 1 %
+  // corruption and 1 % doubled bytes: one wrong command in 10^4 over such a radio). Such a line
+  // is damaged, not a request: C, resend.
+  if (crc_required && (!t->canon || trailing)) { return PROTO_REPLY_CHECKSUM; }
 
   // 3. The command letter.
   uint8_t cmd = t->cmd;

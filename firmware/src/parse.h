@@ -6,6 +6,8 @@
 //   2. '*HH' CRC token malformed        -> B;  CRC mismatch -> C
 //      CRC mode on and no CRC token     -> C  (every line, H included: a gateway handshakes
 //                                              with `H 1 *HH`, valid in either mode)
+//      CRC mode on, spelling not canonical -> C (see parse_tokens: the damage a CRC-8 alone
+//                                              lets through one time in 256 is refused outright)
 //   3. first token not a command letter -> U
 //   4. a parameter is not an integer    -> B;  more than PROTO_DIGITS_MAX digits -> O
 //   5. wrong number of parameters       -> K
@@ -61,6 +63,9 @@ struct parse_tok_t {
   int32_t v;              //   the value of its first PROTO_DIGITS_MAX digits
   uint8_t worst;          // worst number status of the parameters closed so far (PARSE_TOK_*)
   uint8_t worst_prev;     // the same before the last token closed (it may be the '*HH' token)
+  uint8_t lead;           // separators before the first token (saturating)
+  uint8_t first_c;        // the current token's first byte
+  bool canon;             // so far the canonical spelling (parse_tokens: CRC mode requires it)
   int32_t raw[PARSE_RAW_MAX];   // tokens 1.. as numbers (0 where not a number)
 };
 

@@ -1,6 +1,7 @@
 // parse_ref.cpp - the parser as it was before the line reader tokenised lines as their bytes arrived
 // (commit 5b194f5): kept unchanged, with its own bitwise CRC-8, as the reference that the
 // differential tests (test_parse_diff.cpp) and the fuzz target compare parse_line against.
+// One rule added since, written here on the whole buffer: CRC mode's canonical spelling.
 #include "parse_ref.h"
 #include "../src/rom.h"
 
@@ -92,6 +93,25 @@ static char parse_letter(uint8_t cmd)
   return c;
 }
 
+// CRC mode's canonical spelling, on the whole line: no tab; at most two spaces in front, one
+// between tokens, none at the end; no token after the first starting "0<digit>" or "-0".
+static bool canonical(const char *buf, uint8_t len)
+{
+  uint8_t lead = 0;
+  while (lead < len && buf[lead] == ' ') { lead++; }
+  if (lead > 2 || buf[len - 1] == ' ') { return false; }
+  for (uint8_t i = 0; i < len; i++) {
+    if (buf[i] == '\t') { return false; }
+    if (i > lead && buf[i] == ' ' && buf[i - 1] == ' ') { return false; }
+    bool starts = i > lead && buf[i - 1] == ' ' && buf[i] != ' ';
+    if (starts && i + 1 < len && ((buf[i] == '0' && buf[i + 1] >= '0' && buf[i + 1] <= '9') ||
+                                  (buf[i] == '-' && buf[i + 1] == '0'))) {
+      return false;
+    }
+  }
+  return true;
+}
+
 char parse_line(const char *buf, uint8_t len, bool crc_required, parse_msg_t *msg)
 {
   // Find the first and the last token; the tokens in between are walked again below.
@@ -122,6 +142,7 @@ char parse_line(const char *buf, uint8_t len, bool crc_required, parse_msg_t *ms
   // In CRC mode every line needs its token, H included: a bit flip can turn the gateway's bare
   // probe `I` (0x49) into `H` (0x48), which must not switch CRC mode off and forget the seq.
   if (crc_required && !msg->has_crc) { return PROTO_REPLY_CHECKSUM; }
+  if (crc_required && !canonical(buf, len)) { return PROTO_REPLY_CHECKSUM; }
 
   // 3. The command letter: one character, in the table.
   uint8_t i = first;

@@ -226,3 +226,41 @@ TEST(Parse, CrcBodyIsTheLegacyLine)
   two.insert(body.size(), " ");                       // "S 4 0  *HH": body becomes "S 4 0 "
   EXPECT_EQ(parse(two), PROTO_REPLY_CHECKSUM);
 }
+
+TEST(Parse, CrcModeRequiresTheCanonicalSpelling)
+{
+  // The legacy checksum cannot see a sign, so a dropped '-' is left to the CRC-8 alone; any
+  // second change that keeps the command (a doubled space, "0" doubled into "00", '-' turned
+  // into '0') then passed a flipped sign one time in 256. In CRC mode such spellings are C.
+  const char *good[] = {"V 5 207 0 20 1 -39 2 -47 3 95", " V 5 207 0 20 1 -39 2 -47 3 95",
+                        "  V 5 207 0 20 1 -39 2 -47 3 95", "V 1 0 0 0", "Y 0", "I"};
+  for (const char *g : good) {
+    EXPECT_EQ(parse(crc(g), true), PARSE_OK) << g;
+    EXPECT_EQ(parse(crc(g)), PARSE_OK) << g;
+  }
+  const char *odd[] = {"   V 5 207 0 20 1 -39 2 -47 3 95",   // three spaces in front
+                       "V  5 207 0 20 1 -39 2 -47 3 95",     // two between tokens
+                       "V 5 207 0 20 1 -39 2 -47 3 95 ",     // one after the last
+                       "V 5 207 0 20\t1 -39 2 -47 3 95",     // a tab
+                       "V 1 242 00 84 1 43 2 67 3 42",       // "0" doubled
+                       "V 5 207 0 20 1 039 2 -47 3 95",      // '-' turned into '0'
+                       "V 5 0207 0 20 1 -39 2 -47 3 95",
+                       "V 1 0 0 -0", "Y 05", "Y -0"};
+  for (const char *o : odd) {
+    EXPECT_EQ(parse(crc(o), true), PROTO_REPLY_CHECKSUM) << o;   // its CRC is right: refused all the same
+    EXPECT_NE(parse(crc(o)), PROTO_REPLY_CHECKSUM) << o;         // the original format keeps them
+  }
+  EXPECT_EQ(parse(crc("S 4 0 ")), PARSE_OK);                       // "S 4 0  *HH", the CRC of "S 4 0 "
+  EXPECT_EQ(parse(crc("S 4 0 "), true), PROTO_REPLY_CHECKSUM);
+  EXPECT_EQ(parse(crc("A 82"), true), PARSE_OK);      // "A 82 *01": a token with a 0 in front is no number
+}
+
+TEST(Parse, CrcModeRefusesTheDamagedCopyThatRan)
+{
+  // A copy damaged by the fault relay's model (5 % drops, 1 % corruption, 1 % doubled bytes)
+  // that the CRC-8 and the legacy checksum both passed: "V 1 242 0 84 1 43 2 -67 3 42 *24" lost
+  // its '-' and doubled a '0', and ran with motor 2 at +67. (The gateway's encoder covers the
+  // other kind, a lost '-' and a token digit changed: tests/gateway/test_protocol.py.)
+  EXPECT_EQ(parse("V 1 242 00 84 1 43 2 67 3 42 *24", true), PROTO_REPLY_CHECKSUM);
+  EXPECT_EQ(parse("V 1 242 00 84 1 43 2 67 3 42 *24"), PARSE_OK);
+}

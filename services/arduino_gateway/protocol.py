@@ -9,11 +9,20 @@ Two wire formats:
 - Venus CRC mode (switched on with `H 1`): the same line plus ` *HH`, a CRC-8/SMBUS of the line
   body before the space in front of the `*`.
 
-The CRC-8 catches every single changed byte, but a *dropped* byte (a lost `-` flips a power's
-sign and leaves the original checksum intact) escapes it one time in 256. So `encode` hardens
-each CRC line: among equivalent spellings (motor pairs in another order, one or two leading
-spaces) it picks one whose every sign-flipping deletion (one or two `-` lost, with or without a
-leading space lost too) changes the CRC. Those lines are then rejected by the board for certain.
+The legacy checksum cannot see a sign (|-50| = |50|), so a dropped `-` is caught by the CRC-8
+alone, and any second change that leaves the command as it was (a doubled space, "0" doubled,
+a leading space lost or doubled, a `-` turned into `0`) or one digit of the ` *HH` token changed
+to match gave a flipped sign a 1-in-256 (or 1-in-46,000) chance to run: 1.5 copies in 10^6
+under 5 % byte drops, 1 % corruption and 1 % doubled bytes, one wrong command in about 10^4 over
+such a radio. Two things close that:
+- in CRC mode the board refuses (`C`) a line not spelt canonically (one space between tokens,
+  at most two in front, numbers without a zero in front): a change of spacing or of a number's
+  spelling is damage, not the same command;
+- `encode` spells each CRC line, among equivalent spellings (motor pairs in another order, one
+  or two leading spaces), as one whose likely sign flips (any set of lost `-`, with or without
+  a leading space lost or doubled) all change the CRC, and change both of its hex digits, so no
+  single changed token digit can mend it (`sign_flip_risk`: the least risk wins, the first
+  spelling with none at once).
 """
 from __future__ import annotations
 
@@ -200,10 +209,12 @@ class Codec:
         bodies = [_body(letter, head, params)]
         if use_crc and self.harden:
             bodies = self._candidates(letter, head, params, cmd)
-        data = None
+        data, risk = None, None
         for body in bodies:
-            data = body
-            if not use_crc or not self.harden or self._hard(body):
+            r = sign_flip_risk(body, self.spec.crc_poly, self.spec.crc_init) if use_crc and self.harden else 0.0
+            if risk is None or r < risk:
+                data, risk = body, r
+            if not r:
                 break
         if use_crc:
             data = data + b" *%02X" % crc8(data, self.spec.crc_poly, self.spec.crc_init)
@@ -222,21 +233,56 @@ class Codec:
                 flat = fixed + tuple(v for pair in order for v in pair)
                 yield lead + _body(letter, head, flat)
 
-    def _hard(self, body: bytes) -> bool:
-        """True if every sign-flipping deletion of one or two bytes changes the CRC."""
-        minus = [i for i, b in enumerate(body) if b == 0x2D]
-        if not minus:
-            return True
-        lead = [i for i, b in enumerate(body) if b == 0x20 and i < len(body) - len(body.lstrip(b" ")) ]
-        poly, init = self.spec.crc_poly, self.spec.crc_init
-        good = crc8(body, poly, init)
-        drops = [(i,) for i in minus] + list(itertools.combinations(minus, 2))
-        drops += [(j, i) for j in lead for i in minus]
-        for drop in drops:
-            mutated = bytes(b for k, b in enumerate(body) if k not in drop)
-            if crc8(mutated, poly, init) == good:
-                return False
-        return True
+
+# The radio the spelling is chosen for (the fault bench's model): a byte lost, changed, doubled.
+P_DROP, P_CORRUPT, P_DUP = 0.05, 0.01, 0.01
+LEAD_MAX = 2  # leading spaces a canonical line may have (the board refuses more in CRC mode)
+FLIPS_MAX = 3  # lost '-' considered together (4 at 5 %: 6e-6, below the rest)
+# A changed token digit mends a CRC whose change is confined to that digit: it must be changed
+# (P_CORRUPT) into the one right character (of 255; a letter counts in either case).
+P_MEND = P_CORRUPT * 1.5 / 255
+
+
+def sign_flip_risk(body: bytes, poly: int = 0x07, init: int = 0) -> float:
+    """Relative chance that damage flipping a sign of this CRC line's body passes its CRC-8.
+
+    Every set of lost `-` (up to FLIPS_MAX), alone or with a leading space lost or doubled (the
+    only changes a canonical line survives), weighted by its probability: all of it if the CRC
+    comes out the same, P_MEND of it if it differs in one hex digit only; 0 means every likely
+    sign flip is refused for certain."""
+    minus = [i for i, b in enumerate(body) if b == 0x2D]
+    if not minus:
+        return 0.0
+    lead = len(body) - len(body.lstrip(b" "))
+    leads = [(b"", 1.0)]
+    if lead:
+        leads.append((b"-", P_DROP))  # one leading space lost
+        if lead < LEAD_MAX:
+            leads.append((b"+", P_DUP))  # one doubled
+    table = _crc_table(poly)
+    prefix = [init]  # prefix[i]: the CRC of body[:i]
+    for b in body:
+        prefix.append(table[prefix[-1] ^ b])
+    good = prefix[-1]
+    risk = 0.0
+    for k in range(1, min(len(minus), FLIPS_MAX) + 1):
+        for drop in itertools.combinations(minus, k):
+            for change, p_lead in leads:
+                if change == b"+":  # a space doubled in front: nothing of the prefix is shared
+                    crc, start, skip = table[init ^ 0x20], 0, drop
+                elif change == b"-":  # the first space lost, as if it were one more deletion
+                    crc, start, skip = init, 1, drop
+                else:
+                    crc, start, skip = prefix[drop[0]], drop[0], drop
+                for i in range(start, len(body)):
+                    if i not in skip:
+                        crc = table[crc ^ body[i]]
+                diff = crc ^ good
+                if diff == 0:
+                    risk += P_DROP ** k * p_lead
+                elif not diff & 0x0F or not diff & 0xF0:
+                    risk += P_DROP ** k * p_lead * P_MEND
+    return risk
 
 
 def _body(letter: str, head: tuple, params: tuple[int, ...]) -> bytes:

@@ -82,7 +82,8 @@ def test_primitives_run_once_per_seq():
     assert len(lines(w, "M")) <= 2 and gw.status().primitives[0].seq == 7
     gw.offer(MotionCommand(source="strategy", seq=8, kick="clockwise", lease_ms=2000), w.now)
     run(gw, w, 0.05)
-    assert len(lines(w, "R")) == 2 and lines(w, "R")[-1].endswith(b"3 -100")
+    kick = [int(v) for v in lines(w, "R")[-1].split()[4:]]  # R seq chk units (m p)...: any order
+    assert len(lines(w, "R")) == 2 and dict(zip(kick[0::2], kick[1::2])) == {0: -100, 1: -100, 2: -100, 3: -100}
 
 
 def test_bad_commands_are_refused_counted_and_never_sent():

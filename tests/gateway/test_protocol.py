@@ -1,6 +1,7 @@
 """The line codec: both wire formats, the shared vectors, the hardened CRC spelling."""
 from __future__ import annotations
 
+import itertools
 import json
 import sys
 from pathlib import Path
@@ -134,3 +135,62 @@ def test_hardened_lines_catch_every_lost_minus(pairs, seq):
         for j in minus:
             if i < j:
                 assert crc8(body[:i] + body[i + 1:j] + body[j + 1:]) != good
+
+
+def naive_sign_flip_risk(body: bytes) -> float:
+    """sign_flip_risk spelt out: every mutated body built whole, its CRC computed afresh."""
+    from services.arduino_gateway.protocol import FLIPS_MAX, LEAD_MAX, P_DROP, P_DUP, P_MEND
+    minus = [i for i, b in enumerate(body) if b == ord("-")]
+    lead = len(body) - len(body.lstrip(b" "))
+    good, risk = crc8(body), 0.0
+    for k in range(1, min(len(minus), FLIPS_MAX) + 1):
+        for drop in itertools.combinations(minus, k):
+            kept = bytes(b for i, b in enumerate(body) if i not in drop)
+            variants = [(kept, 1.0)]
+            if lead:
+                variants.append((kept[1:], P_DROP))
+            if 0 < lead < LEAD_MAX:
+                variants.append((b" " + kept, P_DUP))
+            for mutated, p in variants:
+                diff = crc8(mutated) ^ good
+                if diff == 0:
+                    risk += P_DROP ** k * p
+                elif diff < 16 or diff % 16 == 0:
+                    risk += P_DROP ** k * p * P_MEND
+    return risk
+
+
+@settings(max_examples=300, deadline=None)
+@given(pairs=st.lists(st.tuples(st.integers(0, 5), powers), min_size=1, max_size=6, unique_by=lambda p: p[0]),
+       seq=st.integers(0, 9), lead=st.integers(0, 2))
+def test_sign_flip_risk_is_what_it_says(pairs, seq, lead):
+    from services.arduino_gateway.protocol import sign_flip_risk
+    params = tuple(v for p in pairs for v in p)
+    body = b" " * lead + b"V %d %d " % (seq, sum(map(abs, params))) + " ".join(map(str, params)).encode()
+    assert sign_flip_risk(body) == pytest.approx(naive_sign_flip_risk(body), rel=1e-12, abs=0)
+
+
+@settings(max_examples=200, deadline=None)
+@given(pairs=st.lists(st.tuples(st.integers(0, 5), powers), min_size=1, max_size=4, unique_by=lambda p: p[0]),
+       seq=st.integers(0, 9), letter=st.sampled_from("VMR"))
+def test_the_encoder_picks_the_spelling_of_least_risk(pairs, seq, letter):
+    from services.arduino_gateway.protocol import sign_flip_risk
+    codec = Codec(crc=True)
+    fixed = () if letter == "V" else (500,)
+    params = fixed + tuple(v for p in pairs for v in p)
+    body = codec.encode(letter, params, seq).data.rsplit(b" *", 1)[0]
+    head = (seq, sum(abs(p) for p in params))
+    risks = [sign_flip_risk(b) for b in codec._candidates(letter, head, params, codec.spec.commands[letter])]
+    assert sign_flip_risk(body) == min(risks)
+
+
+def test_bench_commands_leave_no_likely_sign_flip():
+    """The fault bench's commands (four pairs, both signs): every lost '-', any two, any three, with
+    or without a leading space lost or doubled, changes the CRC in both hex digits, but for a few
+    lines whose leftover risk is a leading-space change and a mended digit together."""
+    import faults
+    from services.arduino_gateway.protocol import sign_flip_risk
+    codec = Codec(crc=True)
+    risks = [sign_flip_risk(codec.encode("V", faults.command(i), i % 10).data.rsplit(b" *", 1)[0])
+             for i in range(3000)]
+    assert sum(r > 0 for r in risks) <= 10 and max(risks) < 1e-6

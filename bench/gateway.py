@@ -13,8 +13,17 @@
    flags: firmware auto, 20 ms ack margin, --retries 30, the reset probe, confirm noisy) against
    the AVR image in simavr through the fault relay, 5 % drops, 1 % corruption, 1 % duplicates
    and up to 1 ms of delay on every byte, both ways: 10,000 commands, each executed exactly
-   once, none corrupted executed, none lost (BENCH_GATEWAY_SHIPPED for fewer).
+   once, none corrupted executed, none lost (BENCH_GATEWAY_SHIPPED or --shipped for fewer).
+   The run is kept in out/bench_gateway_shipped/ (--keep-log DIR elsewhere): the board's event
+   log, the relay's byte trace and the result with what ran that no command asked for and which
+   commands never ran, so a failure can be replayed (tests/gateway/faults.py `board_bytes`);
+   the relay's faults follow --seed (one random stream each way: the k-th byte's fate depends on
+   the seed and k alone).
 Peak RSS of the processes involved. The last line is one JSON object.
+
+    bench/gateway.py                                  # everything, the shipped defaults' seed 7
+    bench/gateway.py --phases shipped --seed 8 --shipped 3000
+    bench/gateway.py --phases wire                    # the wire fraction alone (about 30 s)
 """
 from __future__ import annotations
 
@@ -147,9 +156,40 @@ def floor_run(kind: str, n: int) -> dict:
 def main() -> int:
     parser = argparse.ArgumentParser(prog="bench/gateway.py", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.parse_args()
+    parser.add_argument("--phases", default="wire,faults,shipped",
+                        help="which of wire, faults, shipped to run, comma-separated (default: all)")
+    parser.add_argument("--seed", type=int, default=7, help="the fault relay's seed in the shipped phase (default 7)")
+    parser.add_argument("--shipped", type=int, default=N_SHIPPED, help="commands in the shipped phase (default 10000)")
+    parser.add_argument("--keep-log", type=Path, default=ROOT / "out" / "bench_gateway_shipped",
+                        help="folder for the shipped phase's board log, relay trace and result")
+    args = parser.parse_args()
+    phases = set(args.phases.split(","))
+    unknown = phases - {"wire", "faults", "shipped"}
+    if unknown:
+        parser.error(f"unknown phases {sorted(unknown)}: wire, faults, shipped")
     out: dict = {}
+    summary: dict = {}
+    met = True
     kind = "simavr" if available("simavr") else "host"
+    print(f"load average {os.getloadavg()[0]:.1f} at the start", flush=True)
+    if "wire" in phases:
+        met = wire_phase(kind, out, summary) and met
+    if "faults" in phases:
+        met = faults_phase(out, summary) and met
+    if "shipped" in phases:
+        met = shipped_phase(kind, args, out, summary) and met
+    out["gateway_peak_rss_kb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    out["load_average_end"] = os.getloadavg()[0]
+    out["summary"] = summary
+    Path(ROOT / "out").mkdir(exist_ok=True)
+    (ROOT / "out" / "bench_gateway.json").write_text(json.dumps(out, indent=1))
+    print(f"load average {os.getloadavg()[0]:.1f} at the end", flush=True)
+    print("targets met" if met else "TARGETS NOT MET", flush=True)
+    print(json.dumps(summary))
+    return 0
+
+
+def wire_phase(kind: str, out: dict, summary: dict) -> bool:
     w = wire_run(kind, N_WIRE)
     f = floor_run(kind, min(N_WIRE, 1500))
     with_reply = (w["line_bytes"] + 1) / w["line_bytes"]
@@ -168,6 +208,12 @@ def main() -> int:
           f"{100 * f['wire_fraction']:.1f} % of the wire ({100 * f['wire_fraction_with_reply']:.1f} % counting "
           f"the reply byte); rtt median {f['rtt_median_ms']:.3f} ms p99 {f['rtt_p99_ms']:.3f} ms; "
           f"the gateway reaches {100 * w['of_floor']:.1f} % of it", flush=True)
+    summary.update({"cmds_per_s": round(w["cmds_per_s"], 1), "wire_fraction": round(w["wire_fraction"], 4),
+                    "floor_wire_fraction": round(f["wire_fraction"], 4), "of_floor": round(w["of_floor"], 4)})
+    return w["wire_fraction"] >= 0.85
+
+
+def faults_phase(out: dict, summary: dict) -> bool:
     runs = {}
     for name, fw, n in (("original", "original", N_LEGACY), ("venus_crc", "venus", N_FAULT)):
         r = faults.run(n, drop=0.05, corrupt=0.01, firmware=fw, margin_s=0.003, seed=5, timeout_s=1800)
@@ -176,28 +222,26 @@ def main() -> int:
               f"once {r.executed_exactly_once}, twice+ {r.executed_twice_or_more}, never {r.never_executed}, "
               f"corrupted executed {r.corrupted_executed}; link {r.link}", flush=True)
         out[f"faults_{name}"] = vars(r)
-    s = faults.run(N_SHIPPED, drop=0.05, corrupt=0.01, dup=0.01, delay_ms=1.0, kind=kind, shipped=True, seed=7,
-                   timeout_s=4 * 3600)
+    crc = runs["venus_crc"]
+    summary.update({"fault_commands": crc.commands, "executed_exactly_once": crc.executed_exactly_once,
+                    "corrupted_executed": crc.corrupted_executed})
+    return crc.executed_exactly_once == crc.commands and crc.corrupted_executed == 0
+
+
+def shipped_phase(kind: str, args, out: dict, summary: dict) -> bool:
+    s = faults.run(args.shipped, drop=0.05, corrupt=0.01, dup=0.01, delay_ms=1.0, kind=kind, shipped=True,
+                   seed=args.seed, timeout_s=4 * 3600, keep=args.keep_log)
     print(f"[faults 5% drop 1% corrupt 1% dup 1 ms delay, shipped defaults, {kind}] {s.commands} commands in "
           f"{s.seconds:.0f} s: executed exactly once {s.executed_exactly_once}, twice+ {s.executed_twice_or_more}, "
-          f"never {s.never_executed}, corrupted executed {s.corrupted_executed}, failed {s.failed}; link {s.link}",
-          flush=True)
+          f"never {s.never_executed}, corrupted executed {s.corrupted_executed}, failed {s.failed}; link {s.link}; "
+          f"seed {s.seed}, kept in {args.keep_log}", flush=True)
+    for c in s.corrupted_runs:
+        print(f"  ran, asked by no command: {c}", flush=True)
     out["faults_shipped"] = vars(s)
-    out["gateway_peak_rss_kb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    crc = runs["venus_crc"]
-    out["summary"] = {"cmds_per_s": round(w["cmds_per_s"], 1), "wire_fraction": round(w["wire_fraction"], 4),
-                      "floor_wire_fraction": round(f["wire_fraction"], 4), "of_floor": round(w["of_floor"], 4),
-                      "fault_commands": crc.commands, "executed_exactly_once": crc.executed_exactly_once,
-                      "corrupted_executed": crc.corrupted_executed,
-                      "shipped_fault_commands": s.commands, "shipped_executed_exactly_once": s.executed_exactly_once,
-                      "shipped_corrupted_executed": s.corrupted_executed, "shipped_lost": s.never_executed}
-    Path(ROOT / "out").mkdir(exist_ok=True)
-    (ROOT / "out" / "bench_gateway.json").write_text(json.dumps(out, indent=1))
-    targets = (w["wire_fraction"] >= 0.85 and crc.executed_exactly_once == crc.commands and crc.corrupted_executed == 0
-               and s.executed_exactly_once == s.commands and s.corrupted_executed == 0 and s.never_executed == 0)
-    print("targets met" if targets else "TARGETS NOT MET", flush=True)
-    print(json.dumps(out["summary"]))
-    return 0
+    summary.update({"shipped_fault_commands": s.commands, "shipped_executed_exactly_once": s.executed_exactly_once,
+                    "shipped_corrupted_executed": s.corrupted_executed, "shipped_lost": s.never_executed,
+                    "shipped_seed": s.seed})
+    return s.executed_exactly_once == s.commands and s.corrupted_executed == 0 and s.never_executed == 0
 
 
 if __name__ == "__main__":

@@ -8,6 +8,13 @@ duplicated or delayed (0..--delay-ms, order kept) at the given rates. It prints
 `ready pty=PATH` on stdout once the gateway may open PATH, and on SIGTERM or stdin closing a last
 line `stats {json}` with what it did to how many bytes, each way. A radio link is the model:
 noise eats and garbles bytes, never reorders them.
+
+Each way has its own random stream, seeded from `--seed` and the direction, so what happens to
+the k-th byte each way depends on the seed and k alone, not on how the two ways' reads
+interleave: a run replays exactly as long as the gateway sends the same bytes. `--trace FILE`
+writes what each side was given, as it was given (`TIME > HEX` to the board, `TIME < HEX` to the
+gateway, monotonic seconds), so a failure can be replayed byte for byte (tests/gateway/faults.py
+`board_bytes` reads it back).
 """
 from __future__ import annotations
 
@@ -78,15 +85,17 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--corrupt", type=float, default=0.0, help="probability a byte is changed")
     p.add_argument("--dup", type=float, default=0.0, help="probability a byte arrives twice")
     p.add_argument("--delay-ms", type=float, default=0.0, help="each byte held 0..this long (order kept)")
-    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--seed", type=int, default=1, help="the faults' random streams (one each way)")
+    p.add_argument("--trace", help="write every chunk each side was given to this file")
     p.add_argument("--both-ways", action=argparse.BooleanOptionalAction, default=True,
                    help="faults on replies too (default: yes)")
     args = p.parse_args(argv)
 
-    rng = random.Random(args.seed)
     rates = (args.drop, args.corrupt, args.dup, args.delay_ms / 1000.0)
-    to_board = Direction("to_board", rng, *rates)
-    to_gateway = Direction("to_gateway", rng, *(rates if args.both_ways else (0.0, 0.0, 0.0, 0.0)))
+    to_board = Direction("to_board", random.Random(f"{args.seed}:to_board"), *rates)
+    to_gateway = Direction("to_gateway", random.Random(f"{args.seed}:to_gateway"),
+                           *(rates if args.both_ways else (0.0, 0.0, 0.0, 0.0)))
+    trace = open(args.trace, "w") if args.trace else None
     board = os.open(args.board, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
     _raw(board)
     master, slave = os.openpty()
@@ -114,14 +123,18 @@ def main(argv: list[str] | None = None) -> int:
                     direction.take(os.read(fd, 4096), now)
                 except (BlockingIOError, OSError):
                     pass  # the gateway side between two opens: nothing to read
-        for fd, direction in ((board, to_board), (master, to_gateway)):
+        for fd, direction, mark in ((board, to_board, ">"), (master, to_gateway, "<")):
             out = direction.due(now)
             if out:
+                if trace is not None:
+                    trace.write(f"{now:.6f} {mark} {out.hex()}\n")
                 try:
                     os.write(fd, out)
                 except (BlockingIOError, OSError):
                     pass  # nobody listening: the bytes are lost, as on a radio
     print("stats " + json.dumps({"to_board": to_board.stats, "to_gateway": to_gateway.stats}), flush=True)
+    if trace is not None:
+        trace.close()
     for fd in (master, slave, board):
         os.close(fd)
     return 0

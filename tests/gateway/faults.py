@@ -7,6 +7,7 @@ set of four powers that is no command's is a corrupted command that the board ra
 """
 from __future__ import annotations
 
+import json
 import random
 import subprocess
 import sys
@@ -46,21 +47,27 @@ class FaultResult:
     seconds: float
     link: dict = field(default_factory=dict)
     relay: str = ""
+    seed: int = 0
+    corrupted_runs: list = field(default_factory=list)  # what ran that no command asked for
 
 
-def match(board: Board, n: int) -> tuple[Counter, int, bool]:
+def match(board: Board, n: int, details: list | None = None) -> tuple[Counter, int, bool]:
+    """How often each command ran, how many runs were of no command, whether in order.
+    `details` gets one dict per such run: the board's clock, the powers, the command before it."""
     want = {powers_for(i): i for i in range(n)}
     runs: Counter = Counter()
     corrupted = 0
     order_ok = True
     last = -1
     current: dict[int, int] = {}
-    for word, args in board.motor_events():
+    for us, word, args in board.events():
         if word != "motor":
             continue
         m, p = int(args[0]), int(args[1])
         if m in current:  # a motor twice before all four: a broken command
             corrupted += 1
+            if details is not None:
+                details.append({"us": us, "motors": dict(current), "after": last, "why": f"motor {m} twice"})
             current = {}
         current[m] = p
         if len(current) == 4:
@@ -73,6 +80,9 @@ def match(board: Board, n: int) -> tuple[Counter, int, bool]:
                 last = i
             else:
                 corrupted += 1
+                if details is not None:
+                    details.append({"us": us, "powers": key, "after": last,
+                                    "next_asked": powers_for(last + 1) if last + 1 < n else None})
     return runs, corrupted, order_ok
 
 
@@ -84,14 +94,20 @@ def shipped_link() -> Link:
 
 def run(n: int, drop: float, corrupt: float, dup: float = 0.0, delay_ms: float = 0.0, firmware: str = "venus",
         kind: str = "host", margin_s: float = 0.003, seed: int = 1, timeout_s: float = 600.0,
-        confirm: str = "noisy", shipped: bool = False) -> FaultResult:
+        confirm: str = "noisy", shipped: bool = False, keep: Path | None = None) -> FaultResult:
     """`shipped`: the gateway's own link on its defaults (firmware auto, ack margin, retries,
-    confirm, the reset probe), instead of the tuned one the other arguments describe."""
+    confirm, the reset probe), instead of the tuned one the other arguments describe.
+    `keep`: a folder for the board's event log (`board_events.txt`: clock in us, word, args),
+    the relay's byte trace (`relay_trace.txt`, see `board_bytes`) and the result
+    (`result.json`), so that a failure can be looked at and replayed."""
     board = Board(kind)
-    relay = subprocess.Popen([sys.executable, "-m", "services.arduino_gateway.fault_relay", "--board", board.pty,
-                              "--drop", str(drop), "--corrupt", str(corrupt), "--dup", str(dup),
-                              "--delay-ms", str(delay_ms), "--seed", str(seed)],
-                             cwd=ROOT, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    argv = [sys.executable, "-m", "services.arduino_gateway.fault_relay", "--board", board.pty,
+            "--drop", str(drop), "--corrupt", str(corrupt), "--dup", str(dup),
+            "--delay-ms", str(delay_ms), "--seed", str(seed)]
+    if keep is not None:
+        keep.mkdir(parents=True, exist_ok=True)
+        argv += ["--trace", str(keep / "relay_trace.txt")]
+    relay = subprocess.Popen(argv, cwd=ROOT, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:
         pty = relay.stdout.readline().split("=", 1)[1].strip()
         if shipped:
@@ -114,22 +130,42 @@ def run(n: int, drop: float, corrupt: float, dup: float = 0.0, delay_ms: float =
         seconds = time.monotonic() - t0
         driver.close(time.monotonic())
         time.sleep(0.3)
-        runs, corrupted, in_order = match(board, n)
+        details: list = []
+        runs, corrupted, in_order = match(board, n, details)
         relay.send_signal(15)
         out, _ = relay.communicate(timeout=5)
         stats = link.stats
-        return FaultResult(
+        result = FaultResult(
             commands=n, acked=sum(r == "done" for r in results), failed=sum(r is None for r in results),
             executed_exactly_once=sum(1 for i in range(n) if runs[i] == 1),
             executed_twice_or_more=sum(1 for i in range(n) if runs[i] > 1),
             never_executed=sum(1 for i in range(n) if runs[i] == 0), corrupted_executed=corrupted,
             in_order=in_order, seconds=seconds,
-            link={k: v for k, v in vars(stats).items() if k != "rtts"}, relay=out.strip().splitlines()[-1] if out else "")
+            link={k: v for k, v in vars(stats).items() if k != "rtts"}, relay=out.strip().splitlines()[-1] if out else "",
+            seed=seed, corrupted_runs=details)
+        if keep is not None:
+            with open(keep / "board_events.txt", "w") as f:
+                for us, word, args in board.events():
+                    f.write(" ".join((str(us), word, *args)) + "\n")
+            lost = [i for i in range(n) if runs[i] == 0]
+            (keep / "result.json").write_text(json.dumps({**vars(result), "lost": lost}, indent=1))
+        return result
     finally:
         if relay.poll() is None:
             relay.kill()
             relay.wait()
         board.stop()
+
+
+def board_bytes(trace: Path) -> bytes:
+    """What the board was given, in order, from a relay's `--trace` file: replay it to a board
+    (or through the firmware's parser) to see a failure again byte for byte."""
+    out = bytearray()
+    for row in Path(trace).read_text().splitlines():
+        _, mark, data = row.split(" ", 2)
+        if mark == ">":
+            out += bytes.fromhex(data)
+    return bytes(out)
 
 
 if __name__ == "__main__":

@@ -200,19 +200,25 @@ class RateStats:
                 f"\tmin: {min(gaps):.3f}s max: {max(gaps):.3f}s std dev: {std:.5f}s window: {len(gaps) + 1}")
 
 
-def cmd_hz(args: argparse.Namespace) -> int:
-    _, key_expr = _resolve(args)
-    stats = RateStats(args.window)
+def _report_every_second(args: argparse.Namespace, key_expr: str, on_sample, report) -> int:
+    """Subscribe `on_sample` to key_expr and print `report()` once a second (as `ros2 topic hz` and
+    `delay` do), until Ctrl-C or --duration."""
     with _node(args) as node:
-        sub = node.session.declare_subscriber(key_expr, lambda s: stats.add(time.monotonic()))
+        sub = node.session.declare_subscriber(key_expr, on_sample)
         start = time.monotonic()
         while node.sleep(1.0):
-            text = stats.report()
+            text = report()
             print(text if text else f"no new messages on {key_expr}", flush=True)
             if args.duration is not None and time.monotonic() - start >= args.duration:
                 break
         sub.undeclare()
     return 0
+
+
+def cmd_hz(args: argparse.Namespace) -> int:
+    _, key_expr = _resolve(args)
+    stats = RateStats(args.window)
+    return _report_every_second(args, key_expr, lambda s: stats.add(time.monotonic()), stats.report)
 
 
 # each hop of a Hops record, named by where the time went: the field it ends at
@@ -278,16 +284,7 @@ def cmd_delay(args: argparse.Namespace) -> int:
         except codec.DecodeError:
             pass  # not a message of this type: no age to tell
 
-    with _node(args) as node:
-        sub = node.session.declare_subscriber(key_expr, on_sample)
-        start = time.monotonic()
-        while node.sleep(1.0):
-            text = stats.report()
-            print(text if text else f"no new messages on {key_expr}", flush=True)
-            if args.duration is not None and time.monotonic() - start >= args.duration:
-                break
-        sub.undeclare()
-    return 0
+    return _report_every_second(args, key_expr, on_sample, stats.report)
 
 
 def _parse_values(topic: keys.Topic, text: str) -> Message:
@@ -357,9 +354,22 @@ def cmd_list(args: argparse.Namespace) -> int:
     seen: dict[str, int] = {}
     lock = threading.Lock()
 
+    heard: list[Heartbeat] = []
+
     def on_sample(sample: zenoh.Sample) -> None:
+        key = str(sample.key_expr)
         with lock:
-            seen[str(sample.key_expr)] = seen.get(str(sample.key_expr), 0) + 1
+            seen[key] = seen.get(key, 0) + 1
+        found = keys.resolve(ns, key)
+        if found and found[0] is keys.HEARTBEAT:
+            # a heartbeat heard in the window counts as much as one answered on request: on a loaded
+            # machine the query's replies may come after the window while the periodic ones arrived
+            try:
+                hb = codec.decode(sample.payload.to_bytes(), Heartbeat)
+            except codec.DecodeError:
+                return
+            with lock:
+                heard.append(hb)
 
     with _node(args) as node:
         sub = node.session.declare_subscriber(f"{ns}/**", on_sample)
@@ -382,7 +392,10 @@ def cmd_list(args: argparse.Namespace) -> int:
 
     alive.pop("venus-cli", None)
     live: dict[str, list[str]] = {}
-    for hb in instances:
+    answered = {(hb.service, hb.instance) for hb in instances}
+    with lock:
+        instances += [hb for hb in heard if (hb.service, hb.instance) not in answered]
+    for hb in {(hb.service, hb.instance): hb for hb in instances}.values():
         if hb.service == "venus-cli" or hb.instance not in alive.get(hb.service, {hb.instance}):
             continue
         for key in hb.publishes:

@@ -32,6 +32,7 @@ from aiohttp import WSMsgType, web
 from schemas.messages import FieldMap, MotionCommand, now_ns
 from services.dashboard.board import ROBOTS, Board
 from services.dashboard.estop import EStops
+from venus.web import error, json_object, serve_app
 
 log = logging.getLogger("venus.dashboard")
 _json = msgspec.json.Encoder()
@@ -220,10 +221,6 @@ class Hub:
         return self.board.estops
 
 
-def _error(status: int, text: str) -> web.Response:
-    return web.json_response({"error": text}, status=status)
-
-
 def make_app(hub: Hub) -> web.Application:
     async def index(request: web.Request) -> web.FileResponse:
         return web.FileResponse(STATIC / "index.html", headers={"Cache-Control": "no-cache"})
@@ -237,20 +234,15 @@ def make_app(hub: Hub) -> web.Application:
     async def feed(request: web.Request) -> web.Response:
         f = hub.board.feed_jpeg()
         if f is None:
-            return _error(404, "no annotated feed yet (vision publishes it on vision/feed)")
+            return error(404, "no annotated feed yet (vision publishes it on vision/feed)")
         return web.Response(body=f[1], content_type="image/jpeg", headers={"Cache-Control": "no-store"})
 
     async def estop(request: web.Request) -> web.Response:
         try:
-            body = json.loads(await request.text() or "{}")
-        except ValueError as exc:
-            return _error(400, f"the body is not JSON: {exc}")
-        if not isinstance(body, dict):
-            return _error(400, 'the body must be a JSON object: {"robot": ..., "engage": true|false}')
-        try:
+            body = await json_object(request, '{"robot": ..., "engage": true|false}')
             return web.json_response({"estops": hub.estop(body.get("robot"), body.get("engage"))})
         except ValueError as exc:
-            return _error(400, str(exc))
+            return error(400, str(exc))
 
     async def socket(request: web.Request) -> web.WebSocketResponse:
         # no per-message deflate: JPEG and float32 cells do not shrink, and zlib would cost a core's share
@@ -290,21 +282,4 @@ def make_app(hub: Hub) -> web.Application:
 
 async def serve(hub: Hub, host: str, port: int, running: Callable[[], bool]) -> None:
     """Serve until `running()` turns false."""
-    runner = web.AppRunner(make_app(hub), handle_signals=False, access_log=None)
-    await runner.setup()
-    try:
-        await web.TCPSite(runner, host, port).start()
-    except OSError as exc:
-        await runner.cleanup()
-        raise SystemExit(f"dashboard: cannot serve on {host}:{port}: {exc}") from None
-    bound = runner.addresses[0][1] if runner.addresses else port
-    log.info("dashboard on http://%s:%d/", host, bound)
-    pusher = asyncio.create_task(hub.run(running))
-    try:
-        while running() and not pusher.done():
-            await asyncio.sleep(0.1)
-        if pusher.done() and pusher.exception() is not None:
-            raise pusher.exception()
-    finally:
-        pusher.cancel()
-        await runner.cleanup()
+    await serve_app(make_app(hub), host, port, running, name="dashboard", log=log, tasks=[hub.run(running)])

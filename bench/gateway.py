@@ -5,7 +5,8 @@
    own bytes allow at 115200 8N1), ack round trip (median, p99). Beside it, the floor: the same
    lines written stop-and-wait by a bare loop (os.write, select, os.read, nothing else), so
    what the gateway itself costs is the gap between the two; and both fractions counting the
-   reply byte too, as bench/firmware.py does.
+   reply byte too, as bench/firmware.py does. The two run in alternating blocks, side by side,
+   so that both see the same load (`of_floor` is the figure a loaded machine leaves honest).
 2. Through the fault relay (5 % of bytes dropped, 1 % corrupted, both ways) on the host build:
    >= 10,000 distinct commands in CRC mode, and a shorter run in the original format to show
    that its checksum alone lets corrupted commands run. Counted from the board's side channel.
@@ -31,6 +32,7 @@ import argparse
 import json
 import os
 import resource
+import select
 import statistics
 import sys
 import time
@@ -74,83 +76,116 @@ def pct(values: list[float], q: float) -> float:
     return s[min(len(s) - 1, int(q * len(s)))]
 
 
-def wire_run(kind: str, n: int) -> dict:
-    board = Board(kind)
-    try:
-        link = Link(firmware="venus", keep_rtts=n + 100)
-        driver = SerialDriver(link, board.pty, tick=lambda now: None)
+class GatewayWire:
+    """Back-to-back four-motor V commands through the gateway's link, run a block at a time."""
+
+    def __init__(self, kind: str, n: int) -> None:
+        self.kind, self.n = kind, n
+        self.board = Board(kind)
+        self.link = Link(firmware="venus", keep_rtts=n + 100)
+        self.driver = SerialDriver(self.link, self.board.pty, tick=lambda now: None)
         t0 = time.monotonic()
-        while not link.up and time.monotonic() - t0 < 10:
-            driver.turn()
-        assert link.up, "no handshake with the board"
-        link.stats.rtts.clear()
-        done: list[str | None] = []
-        i = 0
-        t0 = time.monotonic()
-        while len(done) < n and time.monotonic() - t0 < 120:
-            if i < n and link.queued() == 0:  # one waiting in the queue, one on the wire
-                link.submit(Request("V", faults.command(i), on_done=done.append))
-                i += 1
-            driver.turn()
-        seconds = time.monotonic() - t0
-        rss = vm_hwm_kb(board.proc.pid)
-        driver.close(time.monotonic())
-        time.sleep(0.3)
-        runs, corrupted, in_order = faults.match(board, n)
-        sizes = [len(link.codec.encode("V", faults.command(k), (k + 1) % 10).data) for k in range(n)]
-        line_bytes = statistics.mean(sizes)
-        wire_limit = link.spec.baud / link.spec.bits_per_byte / line_bytes
-        cps = len(done) / seconds
-        return {"board": kind, "commands": n, "acked": sum(r == "done" for r in done), "seconds": seconds,
-                "cmds_per_s": cps, "line_bytes": line_bytes, "wire_limit_cmds_per_s": wire_limit,
-                "wire_fraction": cps / wire_limit, "rtt_median_ms": 1e3 * statistics.median(link.stats.rtts),
-                "rtt_p99_ms": 1e3 * pct(link.stats.rtts, 0.99), "line_wire_ms": 1e3 * line_bytes * 10 / 115200,
-                "executed_exactly_once": sum(1 for k in range(n) if runs[k] == 1), "corrupted_executed": corrupted,
-                "retries": link.stats.retries, "board_peak_rss_kb": rss}
-    finally:
-        board.stop()
+        while not self.link.up and time.monotonic() - t0 < 10:
+            self.driver.turn()
+        assert self.link.up, "no handshake with the board"
+        self.link.stats.rtts.clear()
+        self.done: list[str | None] = []
+        self.i = 0
+        self.seconds = 0.0
+
+    def block(self, upto: int) -> None:
+        link, t0 = self.link, time.monotonic()
+        while len(self.done) < upto and time.monotonic() - t0 < 120:
+            if self.i < upto and link.queued() == 0:  # one waiting in the queue, one on the wire
+                link.submit(Request("V", faults.command(self.i), on_done=self.done.append))
+                self.i += 1
+            self.driver.turn()
+        self.seconds += time.monotonic() - t0
+
+    def finish(self) -> dict:
+        n, link, board = self.n, self.link, self.board
+        try:
+            rss = vm_hwm_kb(board.proc.pid)
+            self.driver.close(time.monotonic())
+            time.sleep(0.3)
+            runs, corrupted, in_order = faults.match(board, n)
+            sizes = [len(link.codec.encode("V", faults.command(k), (k + 1) % 10).data) for k in range(n)]
+            line_bytes = statistics.mean(sizes)
+            wire_limit = link.spec.baud / link.spec.bits_per_byte / line_bytes
+            cps = len(self.done) / self.seconds
+            return {"board": self.kind, "commands": n, "acked": sum(r == "done" for r in self.done),
+                    "seconds": self.seconds, "cmds_per_s": cps, "line_bytes": line_bytes,
+                    "wire_limit_cmds_per_s": wire_limit, "wire_fraction": cps / wire_limit,
+                    "rtt_median_ms": 1e3 * statistics.median(link.stats.rtts),
+                    "rtt_p99_ms": 1e3 * pct(link.stats.rtts, 0.99), "line_wire_ms": 1e3 * line_bytes * 10 / 115200,
+                    "executed_exactly_once": sum(1 for k in range(n) if runs[k] == 1),
+                    "corrupted_executed": corrupted, "retries": link.stats.retries, "board_peak_rss_kb": rss}
+        finally:
+            board.stop()
 
 
-def floor_run(kind: str, n: int) -> dict:
-    """The same CRC lines, stop-and-wait, by the barest loop: what the board and the pty allow."""
-    import select
-    board = Board(kind)
-    try:
+class FloorWire:
+    """The same CRC lines, stop-and-wait, by the barest loop (os.write, select, os.read): what
+    the board and the pty allow, run a block at a time beside the gateway's."""
+
+    def __init__(self, kind: str, n: int) -> None:
+        import termios
+        import tty
+        self.board = Board(kind)
         codec = Link(firmware="venus").codec
         codec.crc = True
-        lines = [codec.encode("V", faults.command(k), (k + 1) % 10).data for k in range(n)]
-        fd = os.open(board.pty, os.O_RDWR | os.O_NOCTTY)
+        self.lines = [codec.encode("V", faults.command(k), (k + 1) % 10).data for k in range(n)]
+        self.fd = fd = os.open(self.board.pty, os.O_RDWR | os.O_NOCTTY)
+        tty.setraw(fd)
+        attrs = termios.tcgetattr(fd)
+        attrs[4] = attrs[5] = termios.B115200
+        termios.tcsetattr(fd, termios.TCSANOW, attrs)
+        time.sleep(0.3)
+        os.write(fd, codec.encode("H", (1,)).data)
+        select.select([fd], [], [], 2.0)
+        assert os.read(fd, 16).endswith(b"D"), "no D to the handshake"
+        self.rtts: list[float] = []
+        self.i = 0
+        self.seconds = 0.0
+
+    def block(self, upto: int) -> None:
+        fd, t0 = self.fd, time.monotonic()
+        for line in self.lines[self.i:upto]:
+            a = time.monotonic()
+            os.write(fd, line)
+            got = b""
+            while not got:
+                if not select.select([fd], [], [], 1.0)[0]:
+                    raise RuntimeError("no reply")
+                got = os.read(fd, 16)
+            self.rtts.append(time.monotonic() - a)
+        self.i = max(self.i, min(upto, len(self.lines)))
+        self.seconds += time.monotonic() - t0
+
+    def finish(self) -> dict:
         try:
-            import termios, tty
-            tty.setraw(fd)
-            attrs = termios.tcgetattr(fd)
-            attrs[4] = attrs[5] = termios.B115200
-            termios.tcsetattr(fd, termios.TCSANOW, attrs)
-            time.sleep(0.3)
-            hs = codec.encode("H", (1,)).data
-            os.write(fd, hs)
-            select.select([fd], [], [], 2.0)
-            assert os.read(fd, 16).endswith(b"D"), "no D to the handshake"
-            rtts: list[float] = []
-            t0 = time.monotonic()
-            for line in lines:
-                a = time.monotonic()
-                os.write(fd, line)
-                got = b""
-                while not got:
-                    if not select.select([fd], [], [], 1.0)[0]:
-                        raise RuntimeError("no reply")
-                    got = os.read(fd, 16)
-                rtts.append(time.monotonic() - a)
-            seconds = time.monotonic() - t0
+            os.close(self.fd)
         finally:
-            os.close(fd)
-        line_bytes = statistics.mean(len(x) for x in lines)
-        cps = n / seconds
-        return {"commands": n, "cmds_per_s": cps, "wire_fraction": cps * line_bytes * 10 / 115200,
-                "rtt_median_ms": 1e3 * statistics.median(rtts), "rtt_p99_ms": 1e3 * pct(rtts, 0.99)}
+            self.board.stop()
+        line_bytes = statistics.mean(len(x) for x in self.lines)
+        cps = self.i / self.seconds
+        return {"commands": self.i, "cmds_per_s": cps, "wire_fraction": cps * line_bytes * 10 / 115200,
+                "rtt_median_ms": 1e3 * statistics.median(self.rtts), "rtt_p99_ms": 1e3 * pct(self.rtts, 0.99)}
+
+
+def wire_runs(kind: str, n: int, n_floor: int, blocks: int = 10) -> tuple[dict, dict]:
+    """The gateway and the floor in alternating blocks (two boards), so that both see the same
+    load: on a shared machine the floor alone moved from 0.63 to 0.81 of the wire in two runs a
+    minute apart, so a ratio taken from runs minutes apart measures the neighbours."""
+    gw, floor = GatewayWire(kind, n), FloorWire(kind, n_floor)
+    try:
+        for b in range(1, blocks + 1):
+            gw.block(n * b // blocks)
+            floor.block(n_floor * b // blocks)
     finally:
-        board.stop()
+        w = gw.finish()
+        f = floor.finish()
+    return w, f
 
 
 def main() -> int:
@@ -190,8 +225,7 @@ def main() -> int:
 
 
 def wire_phase(kind: str, out: dict, summary: dict) -> bool:
-    w = wire_run(kind, N_WIRE)
-    f = floor_run(kind, min(N_WIRE, 1500))
+    w, f = wire_runs(kind, N_WIRE, min(N_WIRE, 1500))
     with_reply = (w["line_bytes"] + 1) / w["line_bytes"]
     w["wire_fraction_with_reply"] = w["wire_fraction"] * with_reply
     f["wire_fraction_with_reply"] = f["wire_fraction"] * with_reply

@@ -96,7 +96,8 @@ class GatewayWire:
     def block(self, upto: int) -> None:
         link, t0 = self.link, time.monotonic()
         while len(self.done) < upto and time.monotonic() - t0 < 120:
-            if self.i < upto and link.queued() == 0:  # one waiting in the queue, one on the wire
+            while self.i < upto and link.queued() < 2:  # one on the wire, the next waiting all the time
+                # (a turn pops one: with one queued, the turn that sends it left none to encode ahead)
                 link.submit(Request("V", faults.command(self.i), on_done=self.done.append))
                 self.i += 1
             self.driver.turn()

@@ -25,6 +25,7 @@ Peak RSS of the processes involved. The last line is one JSON object.
     bench/gateway.py                                  # everything, the shipped defaults' seed 7
     bench/gateway.py --phases shipped --seed 8 --shipped 3000
     bench/gateway.py --phases wire                    # the wire fraction alone (about 30 s)
+    bench/gateway.py --replay out/bench_gateway_shipped   # a kept run through the board's parser
 """
 from __future__ import annotations
 
@@ -198,7 +199,17 @@ def main() -> int:
     parser.add_argument("--shipped", type=int, default=N_SHIPPED, help="commands in the shipped phase (default 10000)")
     parser.add_argument("--keep-log", type=Path, default=ROOT / "out" / "bench_gateway_shipped",
                         help="folder for the shipped phase's board log, relay trace and result")
+    parser.add_argument("--replay", type=Path, metavar="DIR",
+                        help="replay a kept shipped run (DIR/relay_trace.txt) through the board's own line check "
+                             "and print the V lines it would take that no command asked for; run nothing else")
     args = parser.parse_args()
+    if args.replay is not None:
+        result = json.loads((args.replay / "result.json").read_text())
+        r = faults.replay(args.replay / "relay_trace.txt", result["commands"])
+        for off, seq, pairs in r["unasked"]:
+            print(f"byte {off}: V seq {seq} {pairs}: no command's", flush=True)
+        print(json.dumps({"taken": r["taken"], "unasked": len(r["unasked"])}))
+        return 0
     phases = set(args.phases.split(","))
     unknown = phases - {"wire", "faults", "shipped"}
     if unknown:

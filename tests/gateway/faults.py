@@ -168,6 +168,28 @@ def board_bytes(trace: Path) -> bytes:
     return bytes(out)
 
 
+def replay(trace: Path, n: int) -> dict:
+    """A kept run's board-bound bytes through the board's own line check (venus_linecheck, CRC
+    mode): seconds instead of the run's minutes. Every V line the board would take, matched to
+    the commands 0..n-1 by its powers: `unasked` lists those that are no command's (offset in
+    the bytes, seq, pairs), `taken` counts the commands' own lines."""
+    linecheck = ROOT / "firmware" / "build" / "venus_linecheck"
+    subprocess.run(["make", "-s", "-C", str(ROOT / "firmware"), "host"], check=True)
+    out = subprocess.run([str(linecheck)], input=board_bytes(trace), capture_output=True, check=True).stdout
+    want = {tuple(sorted(zip(command(i)[0::2], command(i)[1::2]))) for i in range(n)}
+    taken, unasked = 0, []
+    for row in out.decode().splitlines():
+        off, letter, seq, *nums = row.split()
+        if letter != "V":
+            continue
+        pairs = tuple(sorted(zip(map(int, nums[0::2]), map(int, nums[1::2]))))
+        if pairs in want:
+            taken += 1
+        else:
+            unasked.append((int(off), int(seq), pairs))
+    return {"taken": taken, "unasked": unasked}
+
+
 if __name__ == "__main__":
     import json
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 1000

@@ -159,3 +159,20 @@ def test_no_sign_flip_passes_under_the_relay_model(linecheck):
     with a flipped sign; now none does."""
     data, ends, asked = sign_flipped_copies(100_000, seed=3, codec=Codec(crc=True))
     assert wrong_commands(linecheck, data, ends, asked) == []
+
+
+def test_a_kept_run_replays_through_the_board_parser(tmp_path, linecheck):
+    """bench/gateway.py --replay: the relay's trace, board-bound bytes only, in order, through the
+    board's parser; a line the board would take that no command asked for is named."""
+    codec = Codec(crc=True)
+    flipped = list(faults.command(1))
+    flipped[1] = -flipped[1]
+    lines = [Codec().encode("H", (1,), crc=True).data, codec.encode("V", faults.command(0), 1).data,
+             codec.encode("V", tuple(flipped), 2).data]
+    data = b"".join(lines)
+    trace = tmp_path / "relay_trace.txt"
+    trace.write_text(f"1.0 > {data[:20].hex()}\n1.1 < 44\n1.2 > {data[20:].hex()}\n")
+    assert faults.board_bytes(trace) == data
+    got = faults.replay(trace, 2)
+    assert got["taken"] == 1
+    assert [(seq, pairs) for _, seq, pairs in got["unasked"]] == [(2, tuple(sorted(zip(flipped[0::2], flipped[1::2]))))]

@@ -357,9 +357,9 @@ def _motion_blur(img: np.ndarray, centre, smear_px, radius: float) -> None:
         dx, dy, length = dx * MAX_SMEAR_PX / length, dy * MAX_SMEAR_PX / length, float(MAX_SMEAR_PX)
     n = int(math.ceil(length / 2))  # the kernel's half size: the smear runs from -length/2 to +length/2
     size = 2 * n + 1
-    kernel = np.zeros((size, size), np.float32)
     t = np.linspace(-0.5, 0.5, 2 * int(math.ceil(length)) + 1)  # the path's points, rounded to the kernel's cells
-    np.add.at(kernel, (np.rint(n + t * dy).astype(np.intp), np.rint(n + t * dx).astype(np.intp)), 1.0)
+    cells = np.rint(n + t * dy).astype(np.intp) * size + np.rint(n + t * dx).astype(np.intp)
+    kernel = np.bincount(cells, minlength=size * size).astype(np.float32).reshape(size, size)  # points a cell
     kernel /= kernel.sum()
     h, w = img.shape[:2]
     r = int(radius + n + 2)

@@ -96,6 +96,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     setup_logging()
     sys.setswitchinterval(SWITCH_S)
+    # OpenCV's own thread pool off, as in vision: its workers woke for a frame's few full-frame
+    # operations, on cores the deployment's other processes want (render + JPEG side by side at
+    # load 7: 2.77 ms CPU a frame with one thread, 2.93 with the pool; wall 3.8 against 4.0 ms)
+    import cv2
+    cv2.setNumThreads(1)
     from services.sim.service import ServiceOptions, SimService
 
     opts = ServiceOptions(pitch=args.pitch, fps=args.fps, camera_id=args.camera_id, width=args.width,

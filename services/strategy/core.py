@@ -36,6 +36,8 @@ from venus.strategy.states import pick
 STATUS_PERIOD_S = 0.1  # StrategyStatus at 10 Hz, and at every state change
 UNDISTORT_EVERY_S = 5.0  # asking vision for undistortion, at most this often
 GRAB_RETRY_S = 0.5
+PROGRESS_M = 0.05  # a plan with no satisfactory potential that moves the robot less than this in
+# local_minimum_s is stuck in a local minimum (see VenusBrain._progress)
 SENSOR_SEES_M = 0.08  # the light sensor's "ball" is believed with the seen ball this close to the mouth  # after a missed grab, the field drives this long before the next try
 
 
@@ -229,9 +231,12 @@ class VenusBrain:
     memory: P.PlanMemory = field(default_factory=P.PlanMemory)
     behaviour: Behaviour | None = None
     state: str = ""
+    plan_key: str = ""  # the plan the memory and the timers belong to (the state, or CARRY)
     unsatisfied_since: float | None = None
     retry_at: float = 0.0
     has_since: float | None = None
+    progress_xy: tuple[float, float] | None = None  # where the robot was when it last made headway, and when
+    progress_t: float = 0.0
 
     def __post_init__(self) -> None:
         self.planner = PLANNERS[self.core.cfg.planner]()
@@ -249,8 +254,15 @@ class VenusBrain:
         self.has_since = (self.has_since if self.has_since is not None else now) if has else None
         facts = S.facts(scene, cfg, mate_fetching, now - self.has_since if self.has_since is not None else 0.0)
         row = pick(facts)
+        # rows 8-11 holding the ball are one plan (the carry out of the goal's shadows, every
+        # enemy's shadow in it): the goal-side set flickering between them (self-play: every few
+        # frames by the end wall) must not reset its local-minimum timers
+        plan_key = "CARRY" if facts.venus_has_ball and row.state in P.POSITION_STATES else row.state
         if row.state != self.state:
-            self.state, self.memory.dropped, self.unsatisfied_since = row.state, 0, None
+            self.state = row.state
+        if plan_key != self.plan_key:
+            self.plan_key, self.memory.dropped, self.unsatisfied_since = plan_key, 0, None
+            self.progress_xy = None
         ctx = _context(self.core, scene, inp, now, any(facts.enemy_has_ball))
         plan = P.plan_for(row.state, scene, facts, cfg, self.memory)
         if self.behaviour is None:
@@ -267,6 +279,8 @@ class VenusBrain:
         if holding(self.core, scene) and plan.grabber == "open":
             plan.grabber = "none"  # never let go of the ball but to kick it
         hold = plan.satisfied is not None and self._satisfied(plan, scene, now)
+        if plan.satisfied is None:
+            self._progress(plan, scene, now)
         u = self.planner.drive(ctx, plan, hold)
         what = plan.action + (" (satisfied)" if hold else "")
         if plan.dropped:
@@ -287,6 +301,20 @@ class VenusBrain:
             self.memory.dropped += 1
             self.unsatisfied_since = now
         return False
+
+    def _progress(self, plan: P.Plan, scene: S.Scene, now: float) -> None:
+        """The local-minimum timer of a plan with no satisfactory potential (carrying the ball out
+        of the goal's shadows): one that has not moved the robot PROGRESS_M in `local_minimum_s`
+        sits in a local minimum (self-play: a goal shadow pinned the holder against the end wall,
+        driving into it, for the 20 s until its kick timer fired), so its least important field
+        is dropped, as `_satisfied` drops one of an unsatisfied plan."""
+        xy = scene.me.xy
+        if self.progress_xy is None or math.dist(xy, self.progress_xy) > PROGRESS_M:
+            self.progress_xy, self.progress_t = xy, now
+        elif now - self.progress_t >= self.core.cfg.local_minimum_s and plan.droppable \
+                and self.memory.dropped < len(plan.droppable):
+            self.memory.dropped += 1
+            self.progress_xy, self.progress_t = xy, now
 
     def _start(self, ctx: Context, plan: P.Plan, facts: S.Facts, now: float) -> Behaviour | None:
         """A behaviour the plan calls for now, if any."""

@@ -203,3 +203,43 @@ def test_a_held_ball_in_range_and_in_front_is_shot():
     w = world(ball=in_mouth(0.7, 0.0), yellow_green=(0.7, 0.0, 0.0))
     out = play(c, w)
     assert out.status.state == "ATTACK_GOAL" and out.status.action.startswith("shot")
+
+
+def test_a_stuck_ball_carrier_drops_goal_shadows_though_the_goal_side_set_flickers():
+    """Self-play (issue #17): holding the ball by their end wall, a goal shadow pinned the
+    carrier there, driving into the wall, until its 20 s kick timer fired; the goal-side set
+    flickering between rows 8-11 reset the plan's memory every few frames besides. The carry
+    plan (rows 8-11 holding the ball: one plan) gets the local-minimum timer too: no headway in
+    local_minimum_s, and its least important field goes, whichever of rows 8-11 it is in."""
+    cfg = StrategyConfig(local_minimum_s=1.0, defend="left")
+    c = Strategy(cfg, GEOMETRY)
+    c.cmd.grabber = "close"
+    me = (1.25, 0.91, 2.95)
+    states, actions = set(), []
+    for k in range(75):  # 2.5 s of world updates, nothing moves; an enemy steps in and out of the channel
+        t = STAMP + k * 33 * MS
+        blue_pink = (1.35, -0.3, 1.1) if (k // 3) % 2 else (1.1, -0.3, 1.1)  # goal-side, then not
+        w = world(ball=in_mouth(*me), yellow_green=me, blue_green=(1.24, 0.61, 1.92), blue_pink=blue_pink,
+                  stamp_ns=t)
+        out = c.tick(inputs(w, now_ns=t + MS))
+        states.add(out.status.state)
+        actions.append(out.status.action)
+    assert len(states) > 1 and states <= set(P.POSITION_STATES), states  # it flickered, and it held the ball
+    first = next((k for k, a in enumerate(actions) if "dropped" in a), None)
+    assert first is not None and 28 <= first <= 34, actions[-1]  # after ~1 s without headway
+    assert "dropped goal_shadow" in actions[-1]
+
+
+def test_the_shield_never_turns_the_ball_into_a_wall():
+    """Self-play: shielding the ball in our own corner from enemies at its front, the holder
+    faced the side wall with the ball against it (which holds a holder where it is) until its
+    kick timer fired. The shield heading keeps the ball inside the pitch, wherever the enemies are."""
+    cfg = StrategyConfig(defend="left")
+    for me, enemies in [((-1.2, 0.9), ((-1.0, 0.55), (-0.8, 0.75))), ((-1.23, -0.92), ((-0.9, -0.7), (-1.1, -0.5))),
+                        ((-0.9, 0.93), ((-0.9, 0.6), (-0.6, 0.8)))]:
+        w = world(ball=in_mouth(*me, 0.0), yellow_green=(*me, 0.0), blue_green=(*enemies[0], 0.0),
+                  blue_pink=(*enemies[1], 0.0))
+        scene, _ = facts_of(w, cfg, side=-1.0)
+        h = P.shield_heading(scene)
+        mouth = (me[0] + 0.25 * math.cos(h), me[1] + 0.25 * math.sin(h))
+        assert abs(mouth[0]) < GEOMETRY.half_length - 0.05 and abs(mouth[1]) < GEOMETRY.half_width - 0.05, (me, h)

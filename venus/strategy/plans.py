@@ -238,8 +238,10 @@ def receive_spot(scene: Scene, memory: PlanMemory) -> Point:
 
 def shield_heading(scene: Scene) -> float:
     """The heading that keeps the ball away from the nearest enemies (which then push on our
-    back), leaning towards their goal, and never with the ball towards our own goal line."""
-    me = scene.me
+    back), leaning towards their goal, never with the ball towards our own goal line, nor into
+    a wall (a held ball against a wall stops its holder: self-play pinned a holder facing the
+    wall in its own corner, the enemies waiting, until its kick timer fired)."""
+    me, g = scene.me, scene.geometry
     near = [e for e in scene.enemies if e is not None and math.dist(me.xy, e.xy) < 0.8]
     away = [math.atan2(me.y - e.y, me.x - e.x) for e in near]
     forward = math.atan2(scene.their_goal[1] - me.y, scene.their_goal[0] - me.x)
@@ -248,8 +250,11 @@ def shield_heading(scene: Scene) -> float:
         h = -math.pi + k * math.pi / 8
         s = 0.6 * math.cos(h - forward) + sum(math.cos(h - a) for a in away)
         mouth_x = me.x + 0.25 * math.cos(h)
-        if abs(mouth_x - scene.own_goal[0]) < 0.35 and abs(me.y + 0.25 * math.sin(h)) < 0.5:
+        mouth_y = me.y + 0.25 * math.sin(h)
+        if abs(mouth_x - scene.own_goal[0]) < 0.35 and abs(mouth_y) < 0.5:
             s -= 3.0  # the ball over our own goal line: never
+        if abs(mouth_x) > g.half_length - 0.05 or abs(mouth_y) > g.half_width - 0.05:
+            s -= 3.0  # the ball into a wall, which holds us where we are
         if s > score:
             best, score = h, s
     return best
@@ -305,6 +310,9 @@ def position(state: str) -> Callable:
     return build
 
 
+POSITION_STATES = ("FREE_BALL_NONE_GOALSIDE", "FREE_BALL_1_GOALSIDE", "FREE_BALL_2_GOALSIDE",
+                   "FREE_BALL_BOTH_GOALSIDE")  # rows 8-11: one `position` plan
+
 PLANS: dict[str, Callable[[Scene, Facts, StrategyConfig, PlanMemory], Plan]] = {
     "ATTACK_GOAL": attack,
     "ATTACK_PASS": attack_pass,
@@ -313,8 +321,5 @@ PLANS: dict[str, Callable[[Scene, Facts, StrategyConfig, PlanMemory], Plan]] = {
     "ENEMY_BALL_TAKE_PASS": take_pass,
     "FREE_BALL_YOURS": free_ball,
     "RECEIVE_PASS": receive,
-    "FREE_BALL_NONE_GOALSIDE": position("FREE_BALL_NONE_GOALSIDE"),
-    "FREE_BALL_1_GOALSIDE": position("FREE_BALL_1_GOALSIDE"),
-    "FREE_BALL_2_GOALSIDE": position("FREE_BALL_2_GOALSIDE"),
-    "FREE_BALL_BOTH_GOALSIDE": position("FREE_BALL_BOTH_GOALSIDE"),
+    **{state: position(state) for state in POSITION_STATES},
 }

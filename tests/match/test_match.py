@@ -12,6 +12,7 @@ the strategy's, through vision, the gateway and the firmware.
 from __future__ import annotations
 
 import math
+import re
 import urllib.request
 
 import pytest
@@ -34,10 +35,13 @@ def test_make_run_plays_a_match_and_teleop_takes_a_robot_over():
         with urllib.request.urlopen(url, timeout=10) as page:
             assert page.status == 200 and b"<html" in page.read().lower()
         run.wait_line("Ctrl-C stops the match", 30)
-        run.wait_line("yellow 0 - 0 blue", 30)   # the score, from the start
+        # the score, from when the watcher joins (on a loaded machine the match may have a goal by then)
+        first = run.wait_line(" blue", 30)
+        assert re.fullmatch(r"venus: \d\d:\d\d yellow \d+ - \d+ blue.*", first), first
         with bus.Node("match-test", run.options(), heartbeat=False, handle_signals=False) as node:
             referee = node.latest(keys.REFEREE)
             wait_for(lambda: (m := referee.poll()) is not None and m.phase == "play", 60, 0.1)
+            scored = referee.msg.score_yellow  # yellow's goals before ours
             attacks = 1.0 if referee.msg.yellow_attacks == "right" else -1.0
             hl = referee.msg.pitch.length_m / 2
             control = node.publisher(keys.SIM_CONTROL)
@@ -47,8 +51,8 @@ def test_make_run_plays_a_match_and_teleop_takes_a_robot_over():
             control.put(SimControl(action="place_robot", robot="yellow-green", x=attacks * (hl - 0.6), y=0.0,
                                    heading=0.0 if attacks > 0 else math.pi))
             control.put(SimControl(action="place_ball", x=attacks * (hl - 0.38), y=0.0))
-            goal = run.wait_line("goal: yellow", 90)
-            assert goal.startswith("venus: ") and "yellow 1 - 0 blue" in goal, goal
+            goal = run.wait_line(f"yellow {scored + 1} - ", 90)
+            assert goal.startswith("venus: ") and goal.endswith("goal: yellow"), goal
 
             # teleop from another terminal takes a robot over, and hands it back
             status = node.latest(keys.ROBOT_STATUS, robot="blue-pink")

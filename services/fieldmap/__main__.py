@@ -4,11 +4,14 @@
     python -m services.fieldmap --robots yellow-green    # only ours
     python -m services.fieldmap --input truth            # as strategies run with --input truth
 
-For each robot whose `strategy/<robot>/status` keeps coming, twice a second: the potential and
+For each robot whose `strategy/<robot>/status` keeps coming and whose map someone subscribes to
+(the dashboard while a page shows it, a recorder, `venus topic echo`), twice a second: the potential and
 force of the state it names, on a grid of about 2 cm cells over the pitch, built by the
 strategy's own plans and field functions (venus/strategy/plans.py over venus/fields.py) on the
 latest world, published as a FieldMap on `fieldmap/<robot>`. A state without fields (a
-chaser's, STOPPED, KICKOFF) gets an empty map, `valid` false, naming the state.
+chaser's, STOPPED, KICKOFF) gets an empty map, `valid` false, naming the state. A map nobody
+subscribes to is not computed (Zenoh's matching status says whether anyone does; counted as
+`field_map.unwatched`): in a match with no page open the service costs next to nothing.
 
 The strategies' settings: the defaults, or the same `--params-file` and `--set` the strategy
 instances run with (applied to every robot, its id replaced). Sides and pitch: the referee's,
@@ -78,7 +81,16 @@ def run(node: bus.Node, mapper: FieldMapper, source: str) -> None:
     node.subscribe(keys.STRATEGY_STATUS, on_status)
     world = node.latest(keys.TRUTH if source == "truth" else keys.WORLD)
     referee = node.latest(keys.REFEREE)
-    pubs: dict[str, bus.Publisher] = {}
+    # one publisher a robot from the start: its matching status says whether anyone reads its map
+    pubs: dict[str, bus.Publisher] = {r: node.publisher(keys.FIELD_MAP, robot=r) for r in ROBOTS}
+    unwatched: set[str] = set()
+
+    def watched(robot: str) -> bool:
+        if pubs[robot].matched:
+            return True
+        unwatched.add(robot)
+        return False
+
     running: list[str] = []
     next_t = time.monotonic()
     while node.sleep(max(0.0, next_t - time.monotonic())):
@@ -94,7 +106,8 @@ def run(node: bus.Node, mapper: FieldMapper, source: str) -> None:
         t0 = time.perf_counter()
         with lock:
             try:
-                outcomes = mapper.maps(w, referee.poll(), now)
+                unwatched.clear()
+                outcomes = mapper.maps(w, referee.poll(), now, watched)
             except Exception as exc:  # a bug on one world must not end the maps
                 node.counters.add("field_map.errors")
                 node.ratelog.warning("maps", "field maps failed: %r", exc)
@@ -102,6 +115,7 @@ def run(node: bus.Node, mapper: FieldMapper, source: str) -> None:
                 continue
             now_running = mapper.running(now)
         node.counters.add("field_map.compute_us", int((time.perf_counter() - t0) * 1e6))
+        node.counters.add("field_map.unwatched", len(unwatched))
         if now_running != running:
             log.info("mapping %s", ", ".join(now_running) or "nobody (no strategy status)")
             running = now_running
@@ -110,8 +124,6 @@ def run(node: bus.Node, mapper: FieldMapper, source: str) -> None:
                 node.counters.add("field_map.skipped")
                 node.ratelog.warning(f"skip:{o.robot}", "%s: no field map: %s", o.robot, o.problem)
                 continue
-            if o.robot not in pubs:
-                pubs[o.robot] = node.publisher(keys.FIELD_MAP, robot=o.robot)
             pubs[o.robot].put(o.msg)
 
 

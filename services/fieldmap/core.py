@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass, field
+from typing import Callable
 
 from schemas.messages import FieldMap, Referee, StrategyStatus, WorldState
 from venus.fieldmap.grid import (DEFAULT_RESOLUTION_M, Grid, NotComposable, field_over, geometry_for, no_fields,
@@ -70,9 +71,14 @@ class FieldMapper:
     def running(self, now: float) -> list[str]:
         return sorted(r for r, f in self.followed.items() if now - f.seen <= STATUS_TIMEOUT_S)
 
-    def maps(self, world: WorldState | None, referee: Referee | None, now: float) -> list[Outcome]:
+    def maps(self, world: WorldState | None, referee: Referee | None, now: float,
+             watched: Callable[[str], bool] | None = None) -> list[Outcome]:
+        """The maps of the robots whose strategy runs; with `watched`, only of those it is true for
+        (the service: someone subscribes to that robot's map; a map nobody reads is not computed)."""
         out = []
         for robot in self.running(now):
+            if watched is not None and not watched(robot):
+                continue
             f = self.followed[robot]
             state = f.status.state
             if state not in P.PLANS or not f.status.valid:

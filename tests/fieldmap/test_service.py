@@ -11,7 +11,7 @@ import time
 import pytest
 
 from schemas import keys
-from schemas.messages import FieldMap, Referee, now_ns
+from schemas.messages import FieldMap, Referee, StrategyStatus, now_ns
 from tests.conftest import wait_for
 from tests.fieldmap.test_maps import BUSY, CFG, GEOMETRY, GRID, chosen_cells
 from tests.strategy.worlds import world
@@ -114,3 +114,46 @@ def test_venus_map_draws_the_world_live_from_the_bus(router, procs, tmp_path):
     # with nothing on the bus, it says so
     out = venus_map("auto", "--timeout", "1", "--no-show", *router.argv(), cwd=tmp_path)
     assert out.returncode == 2 and "no world state on" in out.stderr
+
+
+def test_a_map_nobody_subscribes_to_is_not_computed(router, procs):
+    """In a match with no dashboard page open nobody reads the maps: the service computes none
+    (its heartbeat counts them as unwatched) until a subscriber to a robot's map appears, and
+    then only that robot's."""
+    fieldmap = procs.python("-m", "services.fieldmap", "--log-level", "WARNING", *router.argv())
+    stop = threading.Event()
+    beats: list = []
+    with bus.Node("probe", router.options(), heartbeat=False, handle_signals=False) as node:
+        world_pub, referee_pub = node.publisher(keys.WORLD), node.publisher(keys.REFEREE)
+        status_pubs = {r: node.publisher(keys.STRATEGY_STATUS, robot=r) for r in ("yellow-green", "yellow-pink")}
+        node.subscribe(keys.HEARTBEAT, lambda m, k: beats.append(m) if m.service == "fieldmap" else None)
+
+        def publish() -> None:  # the world at 30 Hz; the referee and two strategies' statuses at 10 Hz
+            k = 0
+            while not stop.wait(1 / 30):
+                t = now_ns()
+                world_pub.put(world(**BUSY, stamp_ns=t))
+                if k % 3 == 0:
+                    referee_pub.put(Referee(stamp_ns=t, phase="play", yellow_attacks="right", blue_attacks="left"))
+                    for robot, pub in status_pubs.items():
+                        pub.put(StrategyStatus(stamp_ns=t, robot=robot, state="FREE_BALL_YOURS"))
+                k += 1
+
+        feeder = threading.Thread(target=publish, daemon=True)
+        feeder.start()
+        try:
+            # nobody subscribes: none is computed, both are counted as unwatched
+            wait_for(lambda: beats and beats[-1].counters.get("field_map.unwatched", 0) >= 8, 40)
+            assert beats[-1].counters.get("field_map.sent", 0) == 0, beats[-1].counters
+            # a subscriber to yellow-pink's map: its maps come, twice a second; yellow-green's still not
+            maps: list[FieldMap] = []
+            node.subscribe(keys.FIELD_MAP, lambda m, k: maps.append(m), robot="yellow-pink")
+            wait_for(lambda: len(maps) >= 2, 10)
+            assert all(m.robot == "yellow-pink" and m.valid for m in maps)
+            before = beats[-1].counters.get("field_map.unwatched", 0)
+            wait_for(lambda: beats[-1].counters.get("field_map.unwatched", 0) >= before + 2, 10)
+            assert beats[-1].counters["field_map.sent"] < beats[-1].counters["field_map.unwatched"]
+            assert fieldmap.poll() is None
+        finally:
+            stop.set()
+            feeder.join()

@@ -49,7 +49,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def wire(node: bus.Node, board: Board, hub: Hub) -> None:
-    """Every input onto the board; a new world or feed frame wakes the pages."""
+    """Every input onto the board; a new world or feed frame wakes the pages. The feed only
+    while the hub wants it (a page open): vision draws it only for someone subscribed."""
     ns = node.namespace
 
     def robot_of(topic: keys.Topic, key: str) -> str | None:
@@ -80,7 +81,7 @@ def wire(node: bus.Node, board: Board, hub: Hub) -> None:
             board.on_heartbeat(msg, found["team"], time.monotonic())
 
     node.subscribe(keys.WORLD, on_world)
-    node.subscribe(keys.FEED, on_feed)
+    hub.subscribe_feed = lambda: node.subscribe(keys.FEED, on_feed)
     node.subscribe(keys.REFEREE, lambda m, k: board.on_referee(m, time.monotonic()))
     node.subscribe(keys.STRATEGY_STATUS, on_strategy)
     node.subscribe(keys.ROBOT_STATUS, on_gateway)

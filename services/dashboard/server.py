@@ -13,6 +13,10 @@ more). The page drives nothing; the one exception is the e-stop, `POST /api/esto
 
 Each page has its own sender that keeps only the newest of each kind, so a slow page skips
 states rather than queueing them, and never holds up another page.
+
+The feed is subscribed to only while a page is open or `/api/feed.jpg` was asked for (and
+`MAP_KEEP_S` after): vision draws and encodes the annotated feed only for someone watching (its
+publisher's matching status), so with no browser open the match pays for no feed at all.
 """
 from __future__ import annotations
 
@@ -20,6 +24,7 @@ import array
 import asyncio
 import json
 import logging
+import math
 import struct
 import sys
 import time
@@ -103,7 +108,8 @@ class Hub:
 
     def __init__(self, board: Board, estops: EStops, publish_cmd: Callable[[str, MotionCommand], None],
                  subscribe_map: Callable[[str], object] | None = None,
-                 unsubscribe: Callable[[object], None] | None = None) -> None:
+                 unsubscribe: Callable[[object], None] | None = None,
+                 subscribe_feed: Callable[[], object] | None = None) -> None:
         self.board = board
         self.estops = estops
         self.publish_cmd = publish_cmd
@@ -112,6 +118,10 @@ class Hub:
         self.subscribe_map = subscribe_map
         self.unsubscribe = unsubscribe or (lambda latest: latest.undeclare())
         self.field_maps: dict[str, object] = {}
+        # the feed's subscription, declared while a page is open or the feed was asked for lately
+        self.subscribe_feed = subscribe_feed
+        self.feed_sub: object | None = None
+        self._feed_wanted_at = -math.inf
         self._unwanted_since: dict[str, float] = {}
         self.pages: set[Page] = set()
         self.loop: asyncio.AbstractEventLoop | None = None
@@ -149,6 +159,23 @@ class Hub:
                 self.board.on_field_map(msg, robot, now)
                 self._newest[robot] = (latest.recv_mono, msg)
 
+    def want_feed(self, now: float) -> None:
+        """Someone asked for the feed (a page is open, /api/feed.jpg): subscribe, if not yet."""
+        self._feed_wanted_at = now
+        self._poll_feed(now)
+
+    def _poll_feed(self, now: float) -> None:
+        if self.subscribe_feed is None:
+            return
+        if self.pages:
+            self._feed_wanted_at = now
+        wanted = now - self._feed_wanted_at < MAP_KEEP_S
+        if wanted and self.feed_sub is None:
+            self.feed_sub = self.subscribe_feed()
+        elif not wanted and self.feed_sub is not None:
+            self.unsubscribe(self.feed_sub)
+            self.feed_sub = None
+
     def _map_for(self, robot: str) -> tuple[float, bytes] | None:
         """(arrival, encoded) of the robot's newest map, encoded once for every page that wants it."""
         newest = self._newest.get(robot)
@@ -181,6 +208,7 @@ class Hub:
             now = last = time.monotonic()
             self.ticks += 1
             self._poll_maps(now)
+            self._poll_feed(now)
             self._estops(now)
             if not self.pages:
                 continue
@@ -236,9 +264,11 @@ def make_app(hub: Hub) -> web.Application:
         return web.json_response(hub.board.snapshot(time.monotonic()))
 
     async def feed(request: web.Request) -> web.Response:
+        hub.want_feed(time.monotonic())
         f = hub.board.feed_jpeg()
         if f is None:
-            return _error(404, "no annotated feed yet (vision publishes it on vision/feed)")
+            return _error(404, "no annotated feed yet (vision publishes it on vision/feed, for whoever "
+                               "subscribes: the dashboard does now, ask again in a moment)")
         return web.Response(body=f[1], content_type="image/jpeg", headers={"Cache-Control": "no-store"})
 
     async def estop(request: web.Request) -> web.Response:

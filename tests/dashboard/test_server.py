@@ -124,3 +124,46 @@ def test_one_websocket_at_the_worlds_rate_with_the_feed_and_the_chosen_map_and_t
         finally:
             stop.set()
             t.join()
+
+
+def test_the_feed_is_subscribed_to_only_while_someone_watches(router, procs):
+    """Vision draws and encodes the annotated feed only for a subscriber (its publisher's
+    matching status): the dashboard subscribes only while a page is open or the feed was asked
+    for, and lets it go MAP_KEEP_S (10 s) after the last page has gone."""
+    from services.dashboard.server import MAP_KEEP_S
+
+    port = free_port()
+    dash = procs.python("-m", "services.dashboard", "--port", str(port), *router.argv())
+    wait_port(port, 30)
+    with bus.Node("probe", router.options(), heartbeat=False, handle_signals=False) as node:
+        feed = node.publisher(keys.FEED)
+        assert not feed.wait_matched(3.0)  # up, and no page: nobody wants the feed
+
+        async def page(seconds: float) -> None:
+            async with aiohttp.ClientSession() as http, http.ws_connect(f"http://127.0.0.1:{port}/ws"):
+                await asyncio.sleep(seconds)
+                assert feed.matched  # while the page is open
+
+        asyncio.run(page(2.0))
+        closed = time.monotonic()
+        wait_for(lambda: not feed.matched, MAP_KEEP_S + 10, 0.1)
+        assert time.monotonic() - closed >= MAP_KEEP_S - 1.0  # kept a while for a page reloading
+        # /api/feed.jpg asks for it too: no frame yet, then the frame
+        try:
+            urllib.request.urlopen(f"http://127.0.0.1:{port}/api/feed.jpg", timeout=5)
+            raise AssertionError("a feed before there was any")
+        except urllib.error.HTTPError as exc:
+            assert exc.code == 404 and "ask again" in json.loads(exc.read())["error"]
+        assert feed.wait_matched(5.0)
+        feed.put(CameraFrame(stamp_ns=now_ns(), seq=1, width_px=640, height_px=480, data=JPEG))
+        got = wait_for(lambda: _feed(port), 5, 0.1)
+        assert got == JPEG
+        assert dash.poll() is None
+
+
+def _feed(port: int) -> bytes | None:
+    try:
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/api/feed.jpg", timeout=5) as r:
+            return r.read()
+    except urllib.error.HTTPError:
+        return None

@@ -133,7 +133,11 @@ class Hub:
 
     # -- from any thread
     def notify(self) -> None:
-        """A new world (or feed frame): push now. Safe from Zenoh's threads."""
+        """A new world (or feed frame): push now. Safe from Zenoh's threads. With no page open
+        and no e-stop engaged there is nobody to push to: the loop keeps its IDLE_S tick (the
+        maps' and the feed's subscriptions), and does not wake for each of the 30 worlds a second."""
+        if not self.pages and not self.estops.engaged:
+            return
         loop, wake = self.loop, self.wake
         if loop is not None and wake is not None and not loop.is_closed():
             loop.call_soon_threadsafe(wake.set)

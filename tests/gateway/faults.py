@@ -53,36 +53,46 @@ class FaultResult:
 
 def match(board: Board, n: int, details: list | None = None) -> tuple[Counter, int, bool]:
     """How often each command ran, how many runs were of no command, whether in order.
-    `details` gets one dict per such run: the board's clock, the powers, the command before it."""
+    `details` gets one dict per such run: the board's clock, the motors and powers, the command
+    before it."""
+    motors = [(us, int(a[0]), int(a[1])) for us, w, a in board.events() if w == "motor"]
+    return match_events(motors, n, details)
+
+
+def match_events(motors: list[tuple[int, int, int]], n: int, details: list | None = None) -> tuple[Counter, int, bool]:
+    """`match` over (clock_us, motor, power) events. A command's run is four events, motors 0..3
+    in its line's order; the events are read four at a time, but a run that is no command's is
+    cut short where a command's own four begin within it, so one stray event (a damaged line with
+    fewer motors, a motor twice) costs one corrupted run and never shifts every later group (it
+    did: one such event turned the 1,818 of 2,000 original-format commands run once into 420)."""
     want = {powers_for(i): i for i in range(n)}
+
+    def known(at: int) -> int | None:
+        group = motors[at:at + 4]
+        if len(group) < 4 or sorted(m for _, m, _ in group) != [0, 1, 2, 3]:
+            return None
+        return want.get(tuple(p for _, p in sorted((m, p) for _, m, p in group)))
+
     runs: Counter = Counter()
     corrupted = 0
     order_ok = True
     last = -1
-    current: dict[int, int] = {}
-    for us, word, args in board.events():
-        if word != "motor":
+    at = 0
+    while at < len(motors):
+        i = known(at)
+        if i is not None:
+            runs[i] += 1
+            order_ok = order_ok and i > last
+            last = i
+            at += 4
             continue
-        m, p = int(args[0]), int(args[1])
-        if m in current:  # a motor twice before all four: a broken command
-            corrupted += 1
-            if details is not None:
-                details.append({"us": us, "motors": dict(current), "after": last, "why": f"motor {m} twice"})
-            current = {}
-        current[m] = p
-        if len(current) == 4:
-            key = tuple(current[k] for k in range(4))
-            current = {}
-            if key in want:
-                i = want[key]
-                runs[i] += 1
-                order_ok = order_ok and i > last
-                last = i
-            else:
-                corrupted += 1
-                if details is not None:
-                    details.append({"us": us, "powers": key, "after": last,
-                                    "next_asked": powers_for(last + 1) if last + 1 < n else None})
+        size = next((j for j in range(1, 4) if known(at + j) is not None), min(4, len(motors) - at))
+        corrupted += 1
+        if details is not None:
+            group = motors[at:at + size]
+            details.append({"us": group[0][0], "motors": [[m, p] for _, m, p in group], "after": last,
+                            "next_asked": powers_for(last + 1) if last + 1 < n else None})
+        at += size
     return runs, corrupted, order_ok
 
 

@@ -176,3 +176,18 @@ def test_a_kept_run_replays_through_the_board_parser(tmp_path, linecheck):
     got = faults.replay(trace, 2)
     assert got["taken"] == 1
     assert [(seq, pairs) for _, seq, pairs in got["unasked"]] == [(2, tuple(sorted(zip(flipped[0::2], flipped[1::2]))))]
+
+
+def test_one_stray_motor_event_costs_one_corrupted_run_not_every_later_one():
+    """faults.match read events four at a time: one lone event (a damaged line that ran with
+    fewer motors) shifted every later group, and 2,000 commands then looked corrupted."""
+    def run(i, order=(0, 1, 2, 3)):
+        p = faults.powers_for(i)
+        return [(0, m, p[m]) for m in order]
+
+    events = run(0) + run(1, (2, 0, 3, 1)) + [(0, 3, 55)] + run(2) + run(3) + run(4)[:2] + run(5) + run(5)
+    runs, corrupted, in_order = faults.match_events(events, 6)
+    assert [runs[i] for i in range(6)] == [1, 1, 1, 1, 0, 2] and corrupted == 2 and not in_order
+    sign = [(0, m, -p if m == 2 else p) for _, m, p in run(1)]
+    runs, corrupted, in_order = faults.match_events(run(0) + sign + run(2), 3)
+    assert [runs[i] for i in range(3)] == [1, 0, 1] and corrupted == 1 and in_order

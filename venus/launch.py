@@ -30,7 +30,8 @@ the command line's `--mode` overrides it, and without either sessions are peers.
 
 The launcher is generic: it starts each process in order, prefixes its output with its name,
 restarts a process that dies (doubling the wait up to 10 s, reset after 30 s of good running),
-and on SIGINT/SIGTERM/SIGHUP stops them all in reverse order, by pid (SIGTERM, then SIGKILL).
+and on SIGINT/SIGTERM/SIGHUP stops them all by pid (SIGTERM, then SIGKILL after 5 s): all
+but the first at once, then the first (the router the others lean on).
 
 It also restarts a process that hangs: every service sends a heartbeat a second (venus/bus.py,
 with its pid), and the launcher follows its own processes' heartbeats on a session of its own
@@ -226,18 +227,32 @@ class Supervised:
             pass
 
     def stop(self) -> None:
+        self.terminate()
+        self.wait_stopped(time.monotonic() + STOP_GRACE_S)
+
+    def terminate(self) -> None:
+        """SIGTERM, if it runs (wait_stopped then waits for it)."""
         proc = self.proc
         if proc is None or proc.poll() is not None:
             return
         try:
             os.killpg(proc.pid, signal.SIGTERM)
         except ProcessLookupError:
+            pass
+
+    def wait_stopped(self, deadline: float) -> None:
+        """Wait for a terminated process until `deadline` (monotonic), then SIGKILL it."""
+        proc = self.proc
+        if proc is None:
             return
         try:
-            proc.wait(STOP_GRACE_S)
+            proc.wait(max(0.0, deadline - time.monotonic()))
         except subprocess.TimeoutExpired:
             log.warning("%s did not stop in %.0f s: SIGKILL", self.spec.name, STOP_GRACE_S)
-            os.killpg(proc.pid, signal.SIGKILL)
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
             proc.wait()
 
 
@@ -339,8 +354,14 @@ def run(args: argparse.Namespace) -> int:
                 break
     finally:
         stop.set()
-        for child in reversed(children):
-            child.stop()
+        # all at once, then the first started (the router the others lean on): one after the
+        # other, each a second or two on a loaded machine, 17 processes took over 40 s
+        for wave in (children[1:], children[:1]):
+            for child in reversed(wave):
+                child.terminate()
+            deadline = time.monotonic() + STOP_GRACE_S
+            for child in reversed(wave):
+                child.wait_stopped(deadline)
         if watcher is not None:
             watcher.join(10.0)
     log.info("all stopped")

@@ -280,6 +280,8 @@ def run_service(args: argparse.Namespace) -> int:
             world.hops = hops
             world_pub.put(world)
             node.counters.add("frames.processed")
+            if vision.windowed or vision.window_refused:  # the tracking windows' share, in the heartbeat
+                node.counters.add("frames.windowed" if vision.windowed else "frames.windows_refused")
             # what is for the next frames only, after the world is out: the robots' looks, the
             # colours' adaptation
             vision.settle()

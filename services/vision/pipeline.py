@@ -107,6 +107,7 @@ class Vision:
         self.track_windows = True  # look in windows around the tracks between whole-frame searches
         self._since_full = FULL_EVERY  # frames since the last whole-frame search
         self.windowed = False  # the last frame was searched in windows only
+        self.window_refused = False  # ... or its windows were tried and sent it to the whole search
 
     # -- settings
     def set_thresholds(self, thresholds: Thresholds) -> None:
@@ -178,6 +179,7 @@ class Vision:
         region = self._region_for(pitch)
         spots = self.finder.find(frame, region, windows) if windows is not None else None
         self.windowed = spots is not None
+        self.window_refused = windows is not None and spots is None
         if spots is None:  # (windows not wanted, or not enough: a blob cut by one)
             spots = self.finder.find(frame, region)
         self._since_full = self._since_full + 1 if self.windowed else 1

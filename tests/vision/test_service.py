@@ -66,6 +66,8 @@ def test_service_over_zenoh_survives_bad_frames(router, procs):
         assert 1 <= c.get("frames.bad", 0) <= n_bad, c  # garbage JPEGs and wrong claimed sizes
         assert c.get("frames.processed", 0) >= len(worlds) - 1, c
         assert c.get("camera_frame.received", 0) >= c["frames.processed"] + c["frames.bad"] - 1, c
+        # the same frame again and again: after the first whole search, read in tracking windows
+        assert 1 <= c.get("frames.windowed", 0) < c["frames.processed"], c
     assert all(isinstance(w, WorldState) for w in worlds)
     assert worlds[-1].stamp_ns > 0 and worlds[-1].ball.visible
     assert feeds and feeds[0].encoding == "jpeg" and cv2.imdecode(np.frombuffer(feeds[0].data, np.uint8), 1) is not None

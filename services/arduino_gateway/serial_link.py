@@ -191,6 +191,18 @@ class SerialDriver:
             self.close(time.monotonic(), str(exc))
 
     def _send(self, now: float) -> None:
+        # With no line on the wire, bytes already waiting arrived before the next line can go:
+        # they answer nothing. Read after its write they would be taken for its answer, and a
+        # host that stalled past a settle (the link's wait for a late copy's reply is counted
+        # in wall time) would let a late D of the last line ack the next one, which then never
+        # runs. (A line on the wire keeps the order it had: its timeout is judged first.)
+        fd = self.port.fd
+        while self.link.inflight is None and select.select([fd], [], [], 0)[0]:
+            data = os.read(fd, 1024)
+            if not data:
+                raise OSError("port returned no data (device gone)")
+            now = time.monotonic()
+            self.link.feed(data, now)
         out = self.link.poll(now)
         if out:
             sent = time.monotonic()

@@ -24,7 +24,9 @@ Rules (measured-notes: the Uno's 64-byte receive buffer loses bytes of lines sen
 - on a noisy link a single `C` can be corrupted into `D`. With `confirm="noisy"` an ack that
   comes while the link has shown corruption (a damaged-line reply, a byte that is no possible
   answer) in the last `noisy_window_s` is confirmed by sending the line once more and getting a
-  second ack (the board cannot run a duplicate twice), which costs one round trip;
+  second ack (the board cannot run a duplicate twice), which costs one round trip. Only a byte
+  read after the confirming copy (or a resend) was written can answer it: late replies of the
+  last line's copies that come in one read would otherwise ack and confirm a line unseen;
 - CRC mode (Venus firmware): the handshake is `H 1 *HH`, with its CRC token, which the board
   takes whether or not it is in CRC mode (in CRC mode a bare `H` is refused like any token-less
   line, so a bit flip of the probe cannot switch CRC mode off). A bare `I` without CRC must then
@@ -50,6 +52,7 @@ from services.arduino_gateway.protocol import Codec, Line, ProtocolError, reply_
 
 RTT_WINDOW = 16  # acks in the median that RobotStatus.rtt_s shows
 MAX_SENDS = 2000  # copies of one line to a board that keeps answering, at most
+LATE_MAX_S = 0.25  # the settle after a line of several copies grows with late replies up to this
 ORIGINAL_REPEAT = 10  # the original firmware sends each reply byte this many times
 DAMAGED = {"checksum", "unknown", "bad_token", "count", "too_long", "range"}
 # The answers each command can give when its line arrived whole; any other byte is noise.
@@ -134,6 +137,7 @@ class Link:
         self._timed_out = False  # the line in flight timed out once: a reply may be an older copy's
         self._heard_at = 0.0  # when the board last sent a byte that is a reply code
         self._recent_rtts: deque[float] = deque(maxlen=RTT_WINDOW)
+        self._late: deque[tuple[float, float]] = deque()  # (when, how long after the last write) of replies
         self._settle_until = 0.0
         self._noisy_until = 0.0
         self._next_probe = 0.0
@@ -345,12 +349,20 @@ class Link:
         name = reply_name(self.spec, b)
         if name is not None:
             self._heard_at = now
+            self._note_late(now)
         if self._drain_left and b == self._drain_byte:
             self._drain_left -= 1  # one more copy of the original's repeated reply
             self.stats.drained += 1
             return
         if req is not None and name is not None:
             req.heard = True
+        if req is not None and self._why:
+            # a copy is due to go (the confirming one, or a resend after a damaged-line reply):
+            # bytes before it cannot be its answer. Two late Ds of the last line's copies in one
+            # read (a relay or a radio that held them) acked a line and then confirmed it,
+            # before the confirming copy had even been written, and the line never ran.
+            self.stats.stray_bytes += 1
+            return
         if req is None:
             if self._settle_until:
                 self._settle_until = max(self._settle_until, now + 3 * self.byte_s)
@@ -394,6 +406,19 @@ class Link:
                 return
         self._complete(req, name, now)
 
+    def _note_late(self, now: float) -> None:
+        """A reply byte came this long after the last write (a lower bound on how late it is)."""
+        if not self._last_tx:
+            return  # nothing written yet: no lateness to tell
+        late = self._late
+        late.append((now, now - self._last_tx))
+        while late and late[0][0] < now - self.noisy_window_s:
+            late.popleft()
+
+    def _late_s(self, now: float) -> float:
+        """How late replies have come in the last noisy_window_s, at most LATE_MAX_S."""
+        return min(max((d for t, d in self._late if t >= now - self.noisy_window_s), default=0.0), LATE_MAX_S)
+
     def _rtt(self, req: Request, now: float) -> None:
         if not req.line.state_changing or self._timed_out:
             return
@@ -409,9 +434,12 @@ class Link:
         self._settle_until = now + 2 * self.byte_s if now < self._noisy_until else 0.0
         if req.sends > 1 or self._confirming:
             # a copy's reply may still come: wait out its timeout, and one margin more for a
-            # board (or a host) that was late (a late D taken as the next line's ack loses it)
-            self._settle_until = max(self._settle_until,
-                                     self._last_tx + self._timeout(req.line) + self.margin_s)
+            # board (or a host) that was late (a late D taken as the next line's ack loses it);
+            # longer while replies have come later than that (a loaded host, a relay or a radio
+            # that held bytes: replies 15 ms after the last copy, past a 5 ms margin, acked and
+            # confirmed the next line with two Ds, and it never ran)
+            wait = max(self._timeout(req.line), self._late_s(now)) + self.margin_s
+            self._settle_until = max(self._settle_until, self._last_tx + wait)
         if self.state == "handshake":
             self._handshake_step(req, name, now)
             return

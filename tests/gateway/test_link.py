@@ -247,3 +247,54 @@ def test_one_garbled_probe_reply_is_no_reset_two_are():
     w.board.reset()  # a real reset: every probe now answers D
     w.run(0.1)
     assert link.stats.resets_detected == 1 and link.stats.handshakes == 2 and link.up
+
+
+def test_late_replies_in_one_read_neither_ack_nor_confirm_a_line():
+    """Replies of the last line's copies that a relay (or a radio) held come in one read right
+    after the next line went: the first D acked it, the second confirmed it before the confirming
+    copy was even written, and the line never ran (1 of 1,500 in the host fault test at a load
+    of 6). A confirmation now counts only after its copy went."""
+    board = FakeBoard()
+    link = Link(firmware="venus", confirm="noisy")
+    w = Wire(link, board)
+    w.up()
+    link._mark_noisy(w.now)
+    swallowed = {"n": 0}
+    orig = board.feed
+
+    def feed(data):
+        if data.lstrip().startswith(b"V") and swallowed["n"] == 0:
+            swallowed["n"] += 1
+            return b"DD"  # the line was lost on the way; two late Ds arrive instead, together
+        return orig(data)
+
+    board.feed = feed
+    link.submit(Request("V", (0, 40)))
+    w.run(0.2)
+    assert len(board.executed) == 1 and not link.busy
+    assert link.stats.stray_bytes >= 1
+
+
+def test_the_settle_grows_with_late_replies():
+    """A line that took two copies, whose reply came 15 ms after the last one: a second late D
+    18 ms after it, past the settle of a 5 ms margin, acked the next line unseen. The settle now
+    covers replies as late as they have lately come."""
+    board = FakeBoard()
+    link = Link(firmware="venus", confirm="never", margin_s=0.005, probe_period_s=0)
+    w = Wire(link, board)
+    w.up()
+    t = w.now
+    link.submit(Request("V", (0, 40)))
+    assert link.poll(t)  # copy 1: lost
+    t += 0.02
+    copy2 = link.poll(t)
+    assert copy2  # the timeout: copy 2, which the board runs
+    late_d = board.feed(copy2)
+    assert late_d == b"D"
+    link.feed(late_d, t + 0.015)  # its D, 15 ms later
+    link.submit(Request("V", (0, 60)))
+    assert link.poll(t + 0.016) is None  # still settling: a later reply may come
+    link.feed(b"D", t + 0.018)  # and one does (a doubled copy's)
+    w.now = t + 0.018
+    w.run(0.1)
+    assert [int(l.split()[-1]) for l in board.executed] == [40, 60] and not link.busy

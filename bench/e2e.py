@@ -43,7 +43,6 @@ import math
 import os
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -59,7 +58,9 @@ import numpy as np  # noqa: E402
 
 from schemas import keys  # noqa: E402
 from schemas.messages import MotionCommand, now_ns  # noqa: E402
-from venus import bus  # noqa: E402
+from venus import bus, child  # noqa: E402
+from venus.measure import free_port, pss_kb, status_kb, wait_port  # noqa: E402
+from venus.measure import pct as _pct  # noqa: E402
 
 TICK = os.sysconf("SC_CLK_TCK")
 CLIENT_SOURCE = "e2e-client"
@@ -94,26 +95,6 @@ def tree(root_pid: int) -> dict[int, tuple[str, float]]:
             out[pid] = (procs[pid][1], procs[pid][2])
             todo.extend(p for p, s in procs.items() if s[0] == pid)
     return out
-
-
-def _status_kb(pid: int, field: str) -> int:
-    try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith(field + ":"):
-                return int(line.split()[1])
-    except OSError:
-        pass
-    return 0
-
-
-def pss_kb(pid: int) -> int:
-    try:
-        for line in Path(f"/proc/{pid}/smaps_rollup").read_text().splitlines():
-            if line.startswith("Pss:"):
-                return int(line.split()[1])
-    except OSError:
-        pass
-    return 0
 
 
 def cmdline(pid: int) -> str:
@@ -204,34 +185,14 @@ class Recorder:
 
 
 def pct(xs, q: float) -> float | None:
-    return round(float(np.percentile(np.asarray(xs, float), q)), 2) if len(xs) else None
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def wait_port(port: int, timeout_s: float) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        with socket.socket() as s:
-            if s.connect_ex(("127.0.0.1", port)) == 0:
-                return True
-        time.sleep(0.1)
-    return False
+    """venus.measure.pct rounded for the JSON line; None (null) when there are none."""
+    v = _pct(xs, q)
+    return None if math.isnan(v) else round(v, 2)
 
 
 def stop(proc: subprocess.Popen | None, grace_s: float = 10.0) -> None:
-    if proc is None or proc.poll() is not None:
-        return
-    proc.send_signal(signal.SIGTERM)
-    try:
-        proc.wait(grace_s)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
+    if proc is not None:
+        child.end(proc, signal.SIGTERM, grace_s)
 
 
 def hop_breakdown(worlds, writes, q: float = 50) -> dict[str, float | None]:
@@ -367,7 +328,7 @@ def measure(args: argparse.Namespace, watch=None, done=None) -> dict:
                 pids = tree(launcher.pid)
                 peak_pss = max(peak_pss, sum(pss_kb(p) for p in pids))
                 for p in pids:
-                    peak_hwm[p] = max(peak_hwm.get(p, 0), _status_kb(p, "VmHWM"))
+                    peak_hwm[p] = max(peak_hwm.get(p, 0), status_kb(p, "VmHWM"))
             rec.on = False
             wall, t1_ns = time.monotonic() - t0, now_ns()
             procs1 = tree(launcher.pid)

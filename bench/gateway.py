@@ -48,6 +48,7 @@ from board import Board  # noqa: E402
 import faults  # noqa: E402
 from services.arduino_gateway.link import Link, Request  # noqa: E402
 from services.arduino_gateway.serial_link import SerialDriver  # noqa: E402
+from venus.measure import pct, status_kb  # noqa: E402
 
 N_WIRE = int(os.environ.get("BENCH_GATEWAY_WIRE", "3000"))
 N_FAULT = int(os.environ.get("BENCH_GATEWAY_FAULTS", "10000"))
@@ -60,21 +61,6 @@ def available(kind: str) -> bool:
     if kind == "host":
         return board_mod.HOST.exists()
     return board_mod.SIMAVR.exists() and board_mod.ELF.exists()
-
-
-def vm_hwm_kb(pid: int) -> int:
-    try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1])
-    except OSError:
-        pass
-    return 0
-
-
-def pct(values: list[float], q: float) -> float:
-    s = sorted(values)
-    return s[min(len(s) - 1, int(q * len(s)))]
 
 
 class GatewayWire:
@@ -107,7 +93,7 @@ class GatewayWire:
     def finish(self) -> dict:
         n, link, board = self.n, self.link, self.board
         try:
-            rss = vm_hwm_kb(board.proc.pid)
+            rss = status_kb(board.proc.pid, "VmHWM")
             self.driver.close(time.monotonic())
             time.sleep(0.3)
             runs, corrupted, in_order = faults.match(board, n)
@@ -119,7 +105,7 @@ class GatewayWire:
                     "seconds": self.seconds, "cmds_per_s": cps, "line_bytes": line_bytes,
                     "wire_limit_cmds_per_s": wire_limit, "wire_fraction": cps / wire_limit,
                     "rtt_median_ms": 1e3 * statistics.median(link.stats.rtts),
-                    "rtt_p99_ms": 1e3 * pct(link.stats.rtts, 0.99), "line_wire_ms": 1e3 * line_bytes * 10 / 115200,
+                    "rtt_p99_ms": 1e3 * pct(link.stats.rtts, 99), "line_wire_ms": 1e3 * line_bytes * 10 / 115200,
                     "executed_exactly_once": sum(1 for k in range(n) if runs[k] == 1),
                     "corrupted_executed": corrupted, "retries": link.stats.retries, "board_peak_rss_kb": rss}
         finally:
@@ -172,7 +158,7 @@ class FloorWire:
         line_bytes = statistics.mean(len(x) for x in self.lines)
         cps = self.i / self.seconds
         return {"commands": self.i, "cmds_per_s": cps, "wire_fraction": cps * line_bytes * 10 / 115200,
-                "rtt_median_ms": 1e3 * statistics.median(self.rtts), "rtt_p99_ms": 1e3 * pct(self.rtts, 0.99)}
+                "rtt_median_ms": 1e3 * statistics.median(self.rtts), "rtt_p99_ms": 1e3 * pct(self.rtts, 99)}
 
 
 def wire_runs(kind: str, n: int, n_floor: int, blocks: int = 10) -> tuple[dict, dict]:

@@ -41,8 +41,9 @@ sys.path.insert(0, str(ROOT / "tests" / "gateway"))
 from netcut import NetCut  # noqa: E402
 from schemas import keys  # noqa: E402
 from services.arduino_gateway import primitives as prim  # noqa: E402
-from venus import bus  # noqa: E402
+from venus import bus, measure  # noqa: E402
 from venus.drive import DriveSpec  # noqa: E402
+from venus.measure import free_port, pct, status_kb  # noqa: E402
 from venus.sidechannel import BoardProcess  # noqa: E402
 
 ROBOT = "yellow-green"
@@ -53,41 +54,13 @@ CUT_S = float(os.environ.get("BENCH_SAFETY_CUT_S", "3.0"))
 PY = sys.executable
 
 
-def free_port() -> int:
-    import socket
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def wait_port(port: int, timeout_s: float = 10.0) -> None:
-    import socket
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        with socket.socket() as s:
-            if s.connect_ex(("127.0.0.1", port)) == 0:
-                return
-        time.sleep(0.05)
-    raise TimeoutError(f"nothing on port {port}")
+    if not measure.wait_port(port, timeout_s):
+        raise TimeoutError(f"nothing on port {port}")
 
 
 def powers(speed: float) -> list[int]:
     return prim.velocity(DriveSpec.for_robot(ROBOT), 0.0, speed, 0.0).powers
-
-
-def pct(values: list[float], q: float) -> float:
-    s = sorted(values)
-    return s[min(len(s) - 1, int(round(q * (len(s) - 1))))]
-
-
-def vm_hwm_kb(pid: int) -> int:
-    try:
-        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1])
-    except OSError:
-        pass
-    return 0
 
 
 class Bench:
@@ -211,7 +184,7 @@ def kill_gateway_trials(b: Bench, n: int) -> tuple[list[float], list[float]]:
         b.wait_motion(0.3, time.monotonic())
         time.sleep(0.4 + 0.017 * i)  # kill at a different point of the refresh cycle each time
         t = time.monotonic()
-        b.gateway_rss_kb = max(b.gateway_rss_kb, vm_hwm_kb(b.gateway.pid))
+        b.gateway_rss_kb = max(b.gateway_rss_kb, status_kb(b.gateway.pid, "VmHWM"))
         b.gateway.kill()
         b.gateway.wait()
         stopped = b.wait_stop(t)
@@ -250,7 +223,7 @@ def cut_trials(b: Bench, n: int) -> tuple[list[float], list[float], int]:
 
 
 def figures(name: str, values: list[float]) -> dict:
-    med, p99 = statistics.median(values), pct(values, 0.99)
+    med, p99 = statistics.median(values), pct(values, 99)
     print(f"{name}: median {med:.0f} ms, p99 {p99:.0f} ms, max {max(values):.0f} ms over {len(values)} "
           f"trials ({', '.join(f'{v:.0f}' for v in values)})", flush=True)
     return {f"{name}_ms_median": round(med, 1), f"{name}_ms_p99": round(p99, 1)}

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import collections
 import errno
+import math
 import sys
 import threading
 import time
@@ -26,6 +27,8 @@ from venus.bag.writer import COMPRESSIONS, DEFAULT_CHUNK_BYTES, DEFAULT_CHUNK_S,
 
 TICK_S = 0.2  # how often the writer thread closes an old chunk and flushes
 QUIET_HINT_S = 3.0  # say so when nothing but our own messages has come in by then
+CALIBRATION_ASKS = 10  # how many times a recording of vision_calibration asks vision for it
+CALIBRATION_ASK_PERIOD_S = 1.0
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -75,18 +78,37 @@ class Recorder:
         self.received = 0
         self.dropped = 0
         self.error: str | None = None
+        self._calibration_key = (node.key(keys.VISION_CALIBRATION)
+                                 if any(t is keys.VISION_CALIBRATION for t, _ in subscriptions) else None)
+        self.has_calibration = False
         self._subs = [node.session.declare_subscriber(k, self._on_sample) for _, k in subscriptions]
         self._thread = threading.Thread(target=self._write_loop, name="record-writer", daemon=True)
         self._thread.start()
-        if any(t is keys.VISION_CALIBRATION for t, _ in subscriptions):
-            # vision publishes its calibration when it changes and when asked (an empty
-            # vision_control): ask, so the recording starts with the calibration in force
-            node.publisher(keys.VISION_CONTROL).put(VisionControl(stamp_ns=now_ns()))
+        # vision publishes its calibration when it changes and when asked (an empty vision_control):
+        # ask, so the recording starts with the calibration in force; and ask again until one is
+        # recorded, for vision's answer can beat this session's subscription to the router (CI saw
+        # a recording with none while a recorder started beside it got two)
+        self._ask = node.publisher(keys.VISION_CONTROL) if self._calibration_key else None
+        self._asks, self._asked_at = 0, -math.inf
+        self.ask_calibration()
+
+    def ask_calibration(self, now: float | None = None) -> bool:
+        """Ask vision for its calibration if none is recorded yet: at most CALIBRATION_ASKS times,
+        CALIBRATION_ASK_PERIOD_S apart. True if it asked now."""
+        now = time.monotonic() if now is None else now
+        if (self._ask is None or self.has_calibration or self._asks >= CALIBRATION_ASKS
+                or now - self._asked_at < CALIBRATION_ASK_PERIOD_S):
+            return False
+        self._ask.put(VisionControl(stamp_ns=now_ns()))
+        self._asks, self._asked_at = self._asks + 1, now
+        return True
 
     def _on_sample(self, sample: zenoh.Sample) -> None:
         key = str(sample.key_expr)
         if key in self.skip_keys:
             return
+        if key == self._calibration_key:
+            self.has_calibration = True
         payload = sample.payload.to_bytes()
         with self._lock:
             if self._stop_taking:
@@ -213,6 +235,7 @@ def cmd_record(args: argparse.Namespace) -> int:
                     line.note(f"venus record: nothing from the bus after {QUIET_HINT_S:g} s: is the router up "
                               f"({where}), and is anything publishing in {ns}? (still recording)")
                 node.sleep(0.25)
+                recorder.ask_calibration()
                 line.update(_status(recorder, started))
         finally:
             recorder.stop()

@@ -4,7 +4,6 @@ the strategy's fields at the same points; a chaser's map names its state and has
 strategy that stops is no longer mapped."""
 from __future__ import annotations
 
-import math
 import threading
 import time
 
@@ -19,6 +18,25 @@ from venus import bus
 from venus.fieldmap.grid import from_message, state_plan
 from venus.strategy import plans as P
 
+
+
+def feed(world_pub, referee_pub, stop: threading.Event, every_tenth=None) -> threading.Thread:
+    """The world at 30 Hz (the same poses, fresh stamps); the referee, and `every_tenth(stamp)`, at
+    10 Hz; until `stop` is set."""
+    def publish() -> None:
+        k = 0
+        while not stop.wait(1 / 30):
+            t = now_ns()
+            world_pub.put(world(**BUSY, stamp_ns=t))
+            if k % 3 == 0:
+                referee_pub.put(Referee(stamp_ns=t, phase="play", yellow_attacks="right", blue_attacks="left"))
+                if every_tenth is not None:
+                    every_tenth(t)
+            k += 1
+
+    feeder = threading.Thread(target=publish, daemon=True)
+    feeder.start()
+    return feeder
 
 def test_fieldmap_maps_each_running_strategy_with_the_strategys_own_fields(router, procs):
     ours = procs.python("-m", "services.strategy", "--robot", "yellow-green", "--log-level", "WARNING", *router.argv())
@@ -36,17 +54,7 @@ def test_fieldmap_maps_each_running_strategy_with_the_strategys_own_fields(route
         node.subscribe(keys.FIELD_MAP, lambda m, k: maps[m.robot].append((time.monotonic(), m))
                        if m.robot in maps else None)
 
-        def publish() -> None:  # the world at 30 Hz (the same poses, fresh stamps), the referee at 10 Hz
-            k = 0
-            while not stop.wait(1 / 30):
-                t = now_ns()
-                world_pub.put(world(**BUSY, stamp_ns=t))
-                if k % 3 == 0:
-                    referee_pub.put(Referee(stamp_ns=t, phase="play", yellow_attacks="right", blue_attacks="left"))
-                k += 1
-
-        feeder = threading.Thread(target=publish, daemon=True)
-        feeder.start()
+        feeder = feed(world_pub, referee_pub, stop)
         try:
             got = wait_for(lambda: [m for _, m in maps["yellow-green"] if m.valid], 40)[-1]
             st = wait_for(lambda: (s := status.poll()) is not None and s.state == got.state and s, 5)
@@ -128,19 +136,8 @@ def test_a_map_nobody_subscribes_to_is_not_computed(router, procs):
         status_pubs = {r: node.publisher(keys.STRATEGY_STATUS, robot=r) for r in ("yellow-green", "yellow-pink")}
         node.subscribe(keys.HEARTBEAT, lambda m, k: beats.append(m) if m.service == "fieldmap" else None)
 
-        def publish() -> None:  # the world at 30 Hz; the referee and two strategies' statuses at 10 Hz
-            k = 0
-            while not stop.wait(1 / 30):
-                t = now_ns()
-                world_pub.put(world(**BUSY, stamp_ns=t))
-                if k % 3 == 0:
-                    referee_pub.put(Referee(stamp_ns=t, phase="play", yellow_attacks="right", blue_attacks="left"))
-                    for robot, pub in status_pubs.items():
-                        pub.put(StrategyStatus(stamp_ns=t, robot=robot, state="FREE_BALL_YOURS"))
-                k += 1
-
-        feeder = threading.Thread(target=publish, daemon=True)
-        feeder.start()
+        feeder = feed(world_pub, referee_pub, stop, lambda t: [pub.put(StrategyStatus(
+            stamp_ns=t, robot=robot, state="FREE_BALL_YOURS")) for robot, pub in status_pubs.items()])
         try:
             # nobody subscribes: none is computed, both are counted as unwatched
             wait_for(lambda: beats and beats[-1].counters.get("field_map.unwatched", 0) >= 8, 40)

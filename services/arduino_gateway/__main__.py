@@ -110,13 +110,13 @@ def main(argv: list[str] | None = None) -> int:
     with bus.Node("arduino_gateway", bus.SessionOptions.from_args(args), instance=args.robot, unique=True) as node:
         status_pub = node.publisher(keys.ROBOT_STATUS, robot=args.robot)
 
-        wake = [lambda: None]  # the serial driver's wake(), once it exists
+        act_now = [lambda: None]  # the serial driver's act_now(), once it exists
 
         def on_command(cmd: MotionCommand, key: str, info: bus.SampleInfo) -> None:
             arrival = Arrival(time.time_ns(), info.timestamp_ns, info.sender)
             why = gateway.offer(cmd, time.monotonic(), arrival)
             if why is None:
-                wake[0]()  # the serial thread acts on it now, not at its next tick
+                act_now[0]()  # its line written now, from this thread (or the serial thread woken to)
             else:
                 node.counters.add("robot_cmd.rejected")
                 node.ratelog.warning(f"reject:{cmd.source}", "refused a command from %r on %s: %s",
@@ -158,6 +158,9 @@ def main(argv: list[str] | None = None) -> int:
                 node.counters.add("arduino_gateway.errors")
                 node.ratelog.warning("step", "gateway step failed: %r", exc)
                 log.debug("step traceback", exc_info=True)
+
+        def publish_status(now: float) -> None:
+            """After the turn's line is written: the status never delays a command."""
             if now >= next_status[0] or gateway.ball_fresh:
                 next_status[0] = max(next_status[0] + period, now) if now < next_status[0] + period else now + period
                 msg = gateway.status(node.counters.by_reason(keys.ROBOT_CMD))
@@ -170,8 +173,8 @@ def main(argv: list[str] | None = None) -> int:
 
         driver = SerialDriver(link, "" if sim_board is not None else args.port, tick, baud=args.baud,
                               on_open=on_open, may_reopen=gateway.may_reopen, stuck_s=args.reopen_after_s,
-                              on_written=gateway.written)
-        wake[0] = driver.wake
+                              on_written=gateway.written, after=publish_status)
+        act_now[0] = driver.act_now
         node.spawn(lambda: driver.run(lambda: node.running), name="serial")
         node.wait()
     log.info("stopped")

@@ -11,6 +11,7 @@ import glob
 import logging
 import os
 import select
+import threading
 import time
 from typing import Callable
 
@@ -38,16 +39,25 @@ def find_ports(spec: str) -> list[str]:
 
 
 class SerialDriver:
-    """Owns the port; call `run` on one thread. `tick(now)` runs the gateway core each turn."""
+    """Owns the port; call `run` on one thread. `tick(now)` runs the gateway core each turn, and
+    `after(now)`, if given, once the turn's line is written (the status: it never delays a line).
+
+    `act_now()` (from another thread: a command's arrival) runs the core and writes its line on
+    the calling thread when the serial thread is waiting, rather than waking that thread to do it:
+    one thread hand-off less between a command's arrival and its bytes on the wire. The two
+    threads take turns under one lock (the port, the link and the core are never touched by both
+    at once), and a caller that finds the serial thread busy never waits: it wakes it instead."""
 
     def __init__(self, link: Link, port_spec: str, tick: Callable[[float], None], baud: int | None = None,
                  tick_s: float = 0.005, reopen_s: float = 0.1, stuck_s: float = 5.0,
                  on_open: Callable[[str], None] | None = None,
                  may_reopen: Callable[[], bool] | None = None,
-                 on_written: Callable[[Request | None, int], None] | None = None) -> None:
+                 on_written: Callable[[Request | None, int], None] | None = None,
+                 after: Callable[[float], None] | None = None) -> None:
         self.link = link
         self.port_spec = port_spec
         self.tick = tick
+        self.after = after
         self.baud = baud or link.spec.baud
         self.tick_s = tick_s
         self.reopen_s = reopen_s
@@ -61,6 +71,7 @@ class SerialDriver:
         # `wake()` ends the turn's wait at once (a command arrived on another thread): the core
         # runs now rather than at the next tick
         self._wake_r, self._wake_w = os.pipe()
+        self._turn_lock = threading.Lock()  # the serial thread's turn, or act_now's, never both
         os.set_blocking(self._wake_r, False)
         os.set_blocking(self._wake_w, False)
         self.held_open = 0  # times a stuck port was kept open for that reason
@@ -70,6 +81,7 @@ class SerialDriver:
         self._opened_at = 0.0
         self._up_at = 0.0
         self._next_open = 0.0
+        self._closed = False  # run() has ended: act_now leaves the port alone
 
     # -- port handling
     def _open(self, now: float) -> bool:
@@ -129,14 +141,38 @@ class SerialDriver:
         except BlockingIOError:
             pass
 
+    def act_now(self) -> None:
+        """Run the core and write what it has to say now, on this thread, if the serial thread is
+        waiting (else it is woken to: this never blocks the caller). The serial thread is woken
+        either way, to wait afresh for the line's reply and its deadline."""
+        if self._turn_lock.acquire(blocking=False):
+            try:
+                if self.port is not None and not self._closed:
+                    now = time.monotonic()
+                    self.tick(now)
+                    try:
+                        if self.port is not None:  # (the core may have moved it: --port sim)
+                            self._send(now)
+                            self.link.prepare()
+                    except (OSError, serial.SerialException) as exc:
+                        self.close(time.monotonic(), str(exc))
+                    if self.after is not None:
+                        self.after(now)
+            finally:
+                self._turn_lock.release()
+        self.wake()
+
     # -- the pump
     def run(self, running: Callable[[], bool]) -> None:
         try:
             while running():
                 self.turn()
+            self._closed = True  # from here on the last S is the last line: act_now only wakes
             self.stop_motors()
         finally:
-            self.close(time.monotonic(), "stopping")
+            with self._turn_lock:
+                self._closed = True
+                self.close(time.monotonic(), "stopping")
             os.close(self._wake_r)
             os.close(self._wake_w)
 
@@ -150,14 +186,27 @@ class SerialDriver:
             self.turn(tick=False)
 
     def turn(self, tick: bool = True) -> None:
+        with self._turn_lock:
+            wait_on = self._work(tick)
+        if wait_on is not None:
+            self._wait(*wait_on)
+
+    def _work(self, tick: bool) -> tuple[int | None, float] | None:
+        """A turn's work (under the turn lock): what to wait on next, (port fd or None, seconds)."""
         now = time.monotonic()
         if tick:
             self.tick(now)
+        try:
+            return self._port_work(now)
+        finally:
+            if tick and self.after is not None:
+                self.after(now)
+
+    def _port_work(self, now: float) -> tuple[int | None, float] | None:
         if self.port is None:
             if not self._open(now):
-                if select.select([self._wake_r], [], [], self.tick_s)[0]:
-                    self._woken()
-            return
+                return None, self.tick_s
+            return None
         if self.link.up:
             self._up_at = now
         # stuck: no handshake for stuck_s since the port opened or the link was last up (not
@@ -170,25 +219,40 @@ class SerialDriver:
             self._opened_at = now  # keep handshaking on this port; ask again in stuck_s
             log.warning("no handshake in %g s, but motors may run on a board with no watchdog: "
                         "not reopening the port (that would reset it); still trying", self.stuck_s)
-        fd = self.port.fd
         try:
             self._send(now)
             # the next queued line is encoded while this one is on the wire, not after its reply
             self.link.prepare()
-            deadline = self.link.next_deadline()
-            wait = self.tick_s if deadline is None else min(max(deadline - time.monotonic(), 0.0), self.tick_s)
-            ready, _, _ = select.select([fd, self._wake_r], [], [], wait)
-            if self._wake_r in ready:
-                self._woken()
-            if fd in ready:
+        except (OSError, serial.SerialException) as exc:
+            self.close(time.monotonic(), str(exc))
+            return None
+        deadline = self.link.next_deadline()
+        wait = self.tick_s if deadline is None else min(max(deadline - time.monotonic(), 0.0), self.tick_s)
+        return self.port.fd, wait
+
+    def _wait(self, fd: int | None, wait: float) -> None:
+        """Wait (not under the turn lock: act_now may write meanwhile) for the port's bytes, a
+        wake or `wait` seconds; what the port said is fed to the link at once, and the line that
+        its reply lets go is written now, not a turn later."""
+        ready, _, _ = select.select([self._wake_r] if fd is None else [fd, self._wake_r], [], [], wait)
+        if self._wake_r in ready:
+            self._woken()
+        if fd is None or fd not in ready:
+            return
+        with self._turn_lock:
+            if self.port is None or self.port.fd != fd:
+                return  # closed (or reopened) meanwhile
+            try:
+                if not select.select([fd], [], [], 0)[0]:
+                    return  # act_now read them meanwhile (before writing its line)
                 data = os.read(fd, 1024)
                 if not data:
                     raise OSError("port returned no data (device gone)")
                 now = time.monotonic()
                 self.link.feed(data, now)
                 self._send(now)  # the reply freed the wire: the next line goes now, not a turn later
-        except (OSError, serial.SerialException) as exc:
-            self.close(time.monotonic(), str(exc))
+            except (OSError, serial.SerialException) as exc:
+                self.close(time.monotonic(), str(exc))
 
     def _send(self, now: float) -> None:
         # With no line on the wire, bytes already waiting arrived before the next line can go:

@@ -69,11 +69,13 @@ def test_sources_hand_over_and_motors_stop_when_the_last_goes_quiet(rig):
     board, node, cmds, status, gw = rig
     strategy = MotionCommand(source="strategy", speed=0.3)
     teleop = MotionCommand(source="teleop", priority=PRIORITY_TELEOP, speed=1.5, direction=3.14159265)
+    # (the powers follow the board's ack: a status may go out between a line's write and its ack,
+    # with the new source in control and the powers it had)
     publish_for(cmds, 0.5, strategy)
-    s = fresh_status(status, lambda m: m.source_in_control == "strategy")
+    s = fresh_status(status, lambda m: m.source_in_control == "strategy" and any(m.motor_powers))
     assert s.motor_powers[:4] == [34, -34, -34, 34] and s.firmware == "venus" and s.line_check == "crc8"
     publish_for(cmds, 0.5, strategy, teleop)
-    s = fresh_status(status, lambda m: m.source_in_control == "teleop")
+    s = fresh_status(status, lambda m: m.source_in_control == "teleop" and m.motor_powers[0] < 0)
     assert s.motor_powers[:4] == [-100, 100, 100, -100] and "priority" in s.control_reason
     assert s.saturated and s.command_scale == pytest.approx(0.99 / 1.5, abs=0.01)  # 1.5 m/s: beyond the robot
     assert board.wait_for("motor", pred=lambda e: e[2] == ("0", "-100"))

@@ -8,7 +8,9 @@ strategy instance for it instead, `--compose compose/match.yaml --driver none` t
 for `--seconds` of wall time after a warm-up, and prints:
 
 - capture_to_world_ms_p50/_p99: a frame's capture stamp (`stamp_ns`) -> its world state at a
-  subscriber (the test client, which also records what it gets);
+  subscriber (the test client, which also records what it gets; it runs in the scheduling class
+  of the deployment's strategies, `priority: frame` (venus/launch.py), unless VENUS_PRIORITIES=off:
+  an observer of ordinary priority would measure how long it waits behind the frame path);
 - frame_to_serial_ms_p50/_p99: the frame published -> the bytes of the command that answers it
   written to the robot's serial port (the gateway's `RobotStatus.hops`, which carries every
   hop's wall clock of the last command it wrote; null where the deployment does not say);
@@ -58,7 +60,7 @@ import numpy as np  # noqa: E402
 
 from schemas import keys  # noqa: E402
 from schemas.messages import MotionCommand, now_ns  # noqa: E402
-from venus import bus, child  # noqa: E402
+from venus import bus, child, launch  # noqa: E402
 from venus.measure import free_port, pss_kb, status_kb, wait_port  # noqa: E402
 from venus.measure import pct as _pct  # noqa: E402
 
@@ -305,10 +307,13 @@ def measure(args: argparse.Namespace, watch=None, done=None) -> dict:
                                            args.robot, "--record", str(logdir / "worlds.json"), *bus_argv]
                                           + ([] if args.driver == "client" else ["--no-commands"]),
                                           cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT)
+            scheduler = launch.Scheduler(enabled=env.get("VENUS_PRIORITIES", "on") != "off")
+            scheduler.apply(client.pid, "frame")  # as the deployment's strategies run (the doc)
             if args.driver == "strategy":  # one strategy instance of the deployment's checkout drives the robot
                 with open(logdir / "strategy.log", "w") as log:
                     driver = subprocess.Popen([sys.executable, "-m", "services.strategy", "--robot", args.robot,
                                                *bus_argv], cwd=root, env=env, stdout=log, stderr=subprocess.STDOUT)
+                scheduler.apply(driver.pid, "frame")
             deadline = time.monotonic() + 90
             while not rec.link_up and time.monotonic() < deadline:
                 time.sleep(0.1)

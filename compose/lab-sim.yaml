@@ -22,37 +22,40 @@ roles:
   camera-pc:
     - name: router
       module: services.router
+      priority: frame
       args: [--listen, "tcp/${VENUS_ROUTER_HOST:-0.0.0.0}:${VENUS_ROUTER_PORT:-7447}",
              --config, compose/zenoh/router-lab.json5]
       delay_s: 0.5
     - name: sim
       module: services.sim
+      priority: frame
       args: [--start, --match-s, "${VENUS_MATCH_S:-600}"]   # four boards, the AVR image in simavr
       session: true
       delay_s: 1.0
-    - {name: gateway-yellow-green, module: services.arduino_gateway, session: true,
+    - {name: gateway-yellow-green, priority: frame, module: services.arduino_gateway, session: true,
        args: [--robot, yellow-green, --port, sim, --status-hz, "${VENUS_STATUS_HZ:-10}"]}
-    - {name: gateway-yellow-pink, module: services.arduino_gateway, session: true,
+    - {name: gateway-yellow-pink, priority: frame, module: services.arduino_gateway, session: true,
        args: [--robot, yellow-pink, --port, sim, --status-hz, "${VENUS_STATUS_HZ:-10}"]}
-    - {name: gateway-blue-green, module: services.arduino_gateway, session: true,
+    - {name: gateway-blue-green, priority: frame, module: services.arduino_gateway, session: true,
        args: [--robot, blue-green, --port, sim, --status-hz, "${VENUS_STATUS_HZ:-10}"]}
-    - {name: gateway-blue-pink, module: services.arduino_gateway, session: true,
+    - {name: gateway-blue-pink, priority: frame, module: services.arduino_gateway, session: true,
        args: [--robot, blue-pink, --port, sim, --status-hz, "${VENUS_STATUS_HZ:-10}"]}
     - name: vision
       module: services.vision
+      priority: frame
       args: [--source, zenoh, --pitch, "0"]
       session: true
   # team yellow's laptop (user yellow): our pair, the state machine of the specification's 3.4
   yellow:
-    - {name: strategy-yellow-green, module: services.strategy, session: true, args: [--robot, yellow-green]}
-    - {name: strategy-yellow-pink, module: services.strategy, session: true, args: [--robot, yellow-pink]}
-    - {name: fieldmap, module: services.fieldmap, session: true}
-    - {name: dashboard, module: services.dashboard, session: true, args: [--port, "${VENUS_DASHBOARD_PORT:-8080}"]}
+    - {name: strategy-yellow-green, priority: frame, module: services.strategy, session: true, args: [--robot, yellow-green]}
+    - {name: strategy-yellow-pink, priority: frame, module: services.strategy, session: true, args: [--robot, yellow-pink]}
+    - {name: fieldmap, priority: background, module: services.fieldmap, session: true}
+    - {name: dashboard, priority: background, module: services.dashboard, session: true, args: [--port, "${VENUS_DASHBOARD_PORT:-8080}"]}
   # team blue's laptop (user blue): here two chasers; a team runs its own strategies in their place
   blue:
-    - {name: strategy-blue-green, module: services.strategy, session: true,
+    - {name: strategy-blue-green, priority: frame, module: services.strategy, session: true,
        args: [--robot, blue-green, --behaviour, chaser]}
-    - {name: strategy-blue-pink, module: services.strategy, session: true,
+    - {name: strategy-blue-pink, priority: frame, module: services.strategy, session: true,
        args: [--robot, blue-pink, --behaviour, chaser]}
-    - {name: fieldmap, module: services.fieldmap, session: true}
-    - {name: dashboard, module: services.dashboard, session: true, args: [--port, "${VENUS_DASHBOARD_PORT:-8080}"]}
+    - {name: fieldmap, priority: background, module: services.fieldmap, session: true}
+    - {name: dashboard, priority: background, module: services.dashboard, session: true, args: [--port, "${VENUS_DASHBOARD_PORT:-8080}"]}

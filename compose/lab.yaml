@@ -20,15 +20,18 @@ roles:
   camera-pc:
     - name: router
       module: services.router
+      priority: frame
       args: [--listen, "tcp/0.0.0.0:7447", --config, compose/zenoh/router-lab.json5]
       delay_s: 0.5
     - name: vision
       module: services.vision
+      priority: frame
       args: [--source, "camera:0", --pitch, "0", --calibration, services/vision/tuned, --auto, --feed-hz, "10", --raw-hz, "5"]
       session: true
     # one gateway per robot on this pitch: each radio stick found again by its USB id when replugged
     - name: gateway-yellow-green
       module: services.arduino_gateway
+      priority: frame
       args: [--robot, yellow-green, --port, "/dev/ttyACM*"]
       session: true
   # the lab operator's laptop (user `operator`: the only one besides the camera PC who may send
@@ -36,5 +39,6 @@ roles:
   laptop:
     - name: calibration-page
       module: services.vision.calibrate
+      priority: background
       args: [--source, zenoh, --http, "127.0.0.1:8765"]
       session: true

@@ -9,33 +9,36 @@ roles:
   laptop:
     - name: router
       module: services.router
+      priority: frame
       args: [--listen, "tcp/127.0.0.1:${VENUS_ROUTER_PORT:-7447}"]
       delay_s: 0.5
     - name: sim
       module: services.sim
+      priority: frame
       # a 10-minute match from the start (VENUS_MATCH_S=120 make run: a shorter one); the boards
       # run the AVR image in simavr, at real time (--fast-firmware --speed N: the host build, faster)
       args: [--start, --match-s, "${VENUS_MATCH_S:-600}"]
       session: true
       delay_s: 1.0
-    - {name: gateway-yellow-green, module: services.arduino_gateway, session: true,
+    - {name: gateway-yellow-green, priority: frame, module: services.arduino_gateway, session: true,
        args: [--robot, yellow-green, --port, sim]}
-    - {name: gateway-yellow-pink, module: services.arduino_gateway, session: true,
+    - {name: gateway-yellow-pink, priority: frame, module: services.arduino_gateway, session: true,
        args: [--robot, yellow-pink, --port, sim]}
-    - {name: gateway-blue-green, module: services.arduino_gateway, session: true,
+    - {name: gateway-blue-green, priority: frame, module: services.arduino_gateway, session: true,
        args: [--robot, blue-green, --port, sim]}
-    - {name: gateway-blue-pink, module: services.arduino_gateway, session: true,
+    - {name: gateway-blue-pink, priority: frame, module: services.arduino_gateway, session: true,
        args: [--robot, blue-pink, --port, sim]}
     - name: vision
       module: services.vision
+      priority: frame
       args: [--source, zenoh, --pitch, "0"]
       session: true
-    - {name: strategy-yellow-green, module: services.strategy, session: true, args: [--robot, yellow-green]}
-    - {name: strategy-yellow-pink, module: services.strategy, session: true, args: [--robot, yellow-pink]}
-    - {name: strategy-blue-green, module: services.strategy, session: true,
+    - {name: strategy-yellow-green, priority: frame, module: services.strategy, session: true, args: [--robot, yellow-green]}
+    - {name: strategy-yellow-pink, priority: frame, module: services.strategy, session: true, args: [--robot, yellow-pink]}
+    - {name: strategy-blue-green, priority: frame, module: services.strategy, session: true,
        args: [--robot, blue-green, --behaviour, chaser]}
-    - {name: strategy-blue-pink, module: services.strategy, session: true,
+    - {name: strategy-blue-pink, priority: frame, module: services.strategy, session: true,
        args: [--robot, blue-pink, --behaviour, chaser]}
-    - {name: fieldmap, module: services.fieldmap, session: true}
-    - {name: dashboard, module: services.dashboard, session: true,
+    - {name: fieldmap, priority: background, module: services.fieldmap, session: true}
+    - {name: dashboard, priority: background, module: services.dashboard, session: true,
        args: [--port, "${VENUS_DASHBOARD_PORT:-8080}"]}   # scripts/run.sh: one port per deployment

@@ -9,30 +9,37 @@ roles:
   laptop:
     - name: router
       module: services.router
+      priority: frame
       args: [--listen, "tcp/127.0.0.1:${VENUS_ROUTER_PORT:-7447}"]   # scripts/run.sh: one router per deployment
       delay_s: 0.5
     - name: sim
       module: services.sim
+      priority: frame
       args: [--start]            # add --fast-firmware (--speed N) for the host build
       session: true
       delay_s: 1.0
     - name: gateway-yellow-green
       module: services.arduino_gateway
+      priority: frame
       args: [--robot, yellow-green, --port, sim]
       session: true
     - name: gateway-yellow-pink
       module: services.arduino_gateway
+      priority: frame
       args: [--robot, yellow-pink, --port, sim]
       session: true
     - name: gateway-blue-green
       module: services.arduino_gateway
+      priority: frame
       args: [--robot, blue-green, --port, sim]
       session: true
     - name: gateway-blue-pink
       module: services.arduino_gateway
+      priority: frame
       args: [--robot, blue-pink, --port, sim]
       session: true
     - name: vision
       module: services.vision
+      priority: frame
       args: [--source, zenoh, --pitch, "0"]
       session: true

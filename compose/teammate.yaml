@@ -8,5 +8,6 @@ roles:
   laptop:
     - name: strategy-yellow-pink
       script: examples/teammate/keeper.py
+      priority: frame
       args: [--robot, yellow-pink]
       session: true

@@ -39,7 +39,30 @@ with its pid), and the launcher follows its own processes' heartbeats on a sessi
 and then falls silent for `--hang-s` seconds (default 5; 0: never) while the others' heartbeats
 still arrive is killed (SIGKILL: a stopped or deadlocked process cannot stop itself) and
 restarted like one that died. Judging against the others keeps a network cut (when nobody's
-heartbeat arrives) from looking like every process hung at once.
+heartbeat arrives) from looking like every process hung at once. A process with `session: true`
+that has sent no heartbeat at all `--first-beat-s` seconds (default 30; 0: never) after it
+started, while the others' heartbeats arrive, is hung too (stuck in its start-up: a lock, a
+device that never answers, a bus it cannot join) and is killed and restarted the same way.
+
+Scheduling classes: an entry may say `priority: frame` or `priority: background` (default
+`normal`), as real-time robot stacks do (openpilot's config_realtime_process, ROS 2's real-time
+executors): the processes a camera frame passes through on its way to the wheels (the camera or
+simulator, vision, the gateways, the strategies, the router) must not wait behind the ones that
+only show or keep it (the field map's drawing, the dashboard, a recorder). The launcher applies
+the class to each child as it starts it (and to every restart):
+
+- `frame`: SCHED_RR at real-time priority 10 (low: above every ordinary process, below the
+  kernel's own threads at 50), which its threads and child processes inherit (the simulator's
+  boards); where that is refused (no CAP_SYS_NICE, a zero RLIMIT_RTPRIO), nice -10 and its
+  session's autogroup nice -10; where that is refused too, nothing. Either fallback is said once
+  in the log (`priority frame: SCHED_RR refused (...); nice -10 instead`).
+- `background`: nice 10, its autogroup's nice 10 (always permitted: only raising it).
+- `normal`: left as the launcher's.
+
+Each child runs in a session of its own, so (with the kernel's autogroups, on by default) the
+scheduler weighs it against the others by its autogroup's nice, not its own: the launcher sets
+both. `--priorities off` (or VENUS_PRIORITIES=off) leaves every child as the launcher is, e.g. to
+measure what the classes change (bench/e2e.py side by side).
 """
 from __future__ import annotations
 
@@ -64,6 +87,12 @@ log = logging.getLogger("venus.launch")
 
 STOP_GRACE_S = 5.0
 HANG_S = 5.0  # a heartbeat a second: this many missed while the others' arrive is a hung process
+FIRST_BEAT_S = 30.0  # a started process's first heartbeat, at the latest (imports on a loaded machine)
+LISTEN_S = 3.0  # the hang watch judges no silence until it has listened this long (three beats)
+PRIORITIES = ("frame", "normal", "background")
+RT_PRIORITY = 10  # SCHED_RR priority of the frame path (1-99; the kernel's irq threads run at 50)
+FRAME_NICE = -10  # the frame path's nice where real time is refused
+BACKGROUND_NICE = 10
 
 
 @dataclass
@@ -74,6 +103,7 @@ class ProcessSpec:
     session: bool = False
     env: dict[str, str] = field(default_factory=dict)
     delay_s: float = 0.0  # wait this long after starting it before the next one
+    priority: str = "normal"  # its scheduling class (PRIORITIES; see the module's doc)
 
 
 BUS_KEYS = ("mode",)  # what a compose file's `bus:` may set
@@ -167,18 +197,77 @@ def load(path: str | Path, role: str | None = None) -> tuple[str, list[ProcessSp
         else:
             raise ValueError(f"{path}: {entry['name']} needs `module`, `script` or `command`")
         argv += [expand(str(a)) for a in entry.get("args", [])]
+        priority = str(entry.get("priority", "normal"))
+        if priority not in PRIORITIES:
+            raise ValueError(f"{path}: {entry['name']}: priority must be one of {', '.join(PRIORITIES)}, not {priority!r}")
         specs.append(ProcessSpec(name=str(entry["name"]), argv=argv, restart=bool(entry.get("restart", True)),
                                  session=bool(entry.get("session", False)),
                                  env={k: str(v) for k, v in (entry.get("env") or {}).items()},
-                                 delay_s=float(entry.get("delay_s", 0.0))))
+                                 delay_s=float(entry.get("delay_s", 0.0)), priority=priority))
     return role, specs
+
+
+def _threads(pid: int) -> list[int]:
+    """The thread ids of a process (its own pid first), [] if it is gone."""
+    try:
+        return sorted((int(t) for t in os.listdir(f"/proc/{pid}/task")), key=lambda t: t != pid)
+    except OSError:
+        return []
+
+
+def _renice(pid: int, nice: int) -> None:
+    """Every thread of `pid` and its session's autogroup to `nice` (OSError where refused)."""
+    for tid in _threads(pid):
+        os.setpriority(os.PRIO_PROCESS, tid, nice)
+    try:
+        Path(f"/proc/{pid}/autogroup").write_text(str(nice))
+    except FileNotFoundError:  # a kernel without autogroups: the process's own nice is all there is
+        pass
+
+
+class Scheduler:
+    """Gives each started child its scheduling class (see the module's doc); says once per class
+    what was refused and what it did instead."""
+
+    def __init__(self, enabled: bool = True) -> None:
+        self.enabled = enabled
+        self.said: set[str] = set()
+
+    def apply(self, pid: int, priority: str) -> str:
+        """Apply `priority` to the process `pid` (just started: its threads inherit); what it got."""
+        if not self.enabled or priority == "normal":
+            return "normal"
+        if priority == "background":
+            try:
+                _renice(pid, BACKGROUND_NICE)
+                return f"nice {BACKGROUND_NICE}"
+            except OSError as exc:
+                return self._refused(priority, f"nice {BACKGROUND_NICE} refused ({exc.strerror})", "normal")
+        try:
+            for tid in _threads(pid):
+                os.sched_setscheduler(tid, os.SCHED_RR, os.sched_param(RT_PRIORITY))
+            return f"SCHED_RR {RT_PRIORITY}"
+        except OSError as exc:
+            why = f"SCHED_RR {RT_PRIORITY} refused ({exc.strerror})"
+        try:
+            _renice(pid, FRAME_NICE)
+            return self._refused(priority, why, f"nice {FRAME_NICE}")
+        except OSError as exc:
+            return self._refused(priority, f"{why}, nice {FRAME_NICE} refused ({exc.strerror})", "normal")
+
+    def _refused(self, priority: str, why: str, got: str) -> str:
+        if priority not in self.said:
+            self.said.add(priority)
+            log.warning("priority %s: %s; %s instead", priority, why, "left as it is" if got == "normal" else got)
+        return got
 
 
 class Supervised:
     """One child process and its restarts."""
 
-    def __init__(self, spec: ProcessSpec, extra_argv: list[str]) -> None:
+    def __init__(self, spec: ProcessSpec, extra_argv: list[str], scheduler: Scheduler | None = None) -> None:
         self.spec = spec
+        self.scheduler = scheduler or Scheduler(enabled=False)
         self.argv = spec.argv + (extra_argv if spec.session else [])
         self.proc: subprocess.Popen | None = None
         self.started = 0.0
@@ -191,8 +280,9 @@ class Supervised:
         self.proc = subprocess.Popen(self.argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env,
                                      start_new_session=True, text=True, errors="replace")
         self.started = time.monotonic()
+        got = self.scheduler.apply(self.proc.pid, self.spec.priority)
         threading.Thread(target=self._pump, args=(self.proc,), daemon=True).start()
-        log.info("started %s (pid %d)", self.spec.name, self.proc.pid)
+        log.info("started %s (pid %d%s)", self.spec.name, self.proc.pid, "" if got == "normal" else f", {got}")
 
     def _pump(self, proc: subprocess.Popen) -> None:
         for line in proc.stdout:
@@ -215,12 +305,18 @@ class Supervised:
         self.next_start = now + self.backoff
         self.backoff = min(self.backoff * 2, 10.0)
 
-    def kill_hung(self, silent_s: float) -> None:
-        """Its heartbeat stopped while the process is still there: SIGKILL, then `poll` restarts it."""
+    def kill_hung(self, silent_s: float, first: bool = False) -> None:
+        """Its heartbeat stopped (or never came, `first`) while the process is still there:
+        SIGKILL, then `poll` restarts it."""
         proc = self.proc
         if proc is None or proc.poll() is not None:
             return
-        log.warning("%s (pid %d) sent no heartbeat for %.1f s: hung, killing it", self.spec.name, proc.pid, silent_s)
+        if first:
+            log.warning("%s (pid %d) sent no heartbeat in the %.1f s since it started: hung, killing it",
+                        self.spec.name, proc.pid, silent_s)
+        else:
+            log.warning("%s (pid %d) sent no heartbeat for %.1f s: hung, killing it", self.spec.name, proc.pid,
+                        silent_s)
         try:
             os.killpg(proc.pid, signal.SIGKILL)
         except ProcessLookupError:
@@ -260,15 +356,19 @@ class HangWatch:
     """The heartbeats of the launcher's own processes, by pid, on a session of its own; which
     process fell silent while the others still beat (see the module's doc)."""
 
-    def __init__(self, options: bus.SessionOptions, hang_s: float) -> None:
+    def __init__(self, options: bus.SessionOptions, hang_s: float, first_beat_s: float = FIRST_BEAT_S) -> None:
         self.options = options
         self.hang_s = hang_s
+        self.first_beat_s = first_beat_s
         self.lock = threading.Lock()
         self.last: dict[int, float] = {}  # pid -> when its last heartbeat arrived (monotonic)
+        self.heard: set[int] = set()  # every pid that has sent a heartbeat
+        self.listening_since: float | None = None  # when the watch's subscription was declared
 
     def on_heartbeat(self, msg, key) -> None:
         with self.lock:
             self.last[msg.pid] = time.monotonic()
+            self.heard.add(msg.pid)
 
     def run(self, stop: threading.Event) -> None:
         """Join the bus (retrying until the router, maybe our own child, is up) and listen until
@@ -278,6 +378,8 @@ class HangWatch:
                 with bus.Node("launcher", self.options, heartbeat=False, handle_signals=False,
                               switch_interval_s=None) as node:
                     node.subscribe(keys.HEARTBEAT, self.on_heartbeat, team=node.team)
+                    with self.lock:
+                        self.listening_since = time.monotonic()
                     stop.wait()
                     return
             except SystemExit as exc:  # no router yet
@@ -300,6 +402,20 @@ class HangWatch:
                     self.last.pop(pid, None)
         return out
 
+    def never_beat(self, pids: dict[int, "Supervised"], now: float) -> list[tuple["Supervised", float]]:
+        """(child, seconds since it started) of each session child that has sent no heartbeat at
+        all `first_beat_s` after it started, while the others' heartbeats arrive."""
+        if self.first_beat_s <= 0:
+            return []
+        with self.lock:
+            since, heard = self.listening_since, set(self.heard)
+            self.heard &= set(pids)  # forget processes gone
+            newest = max((t for p, t in self.last.items() if p in pids), default=None)
+        if since is None or now - since < LISTEN_S or newest is None or now - newest > (self.hang_s or HANG_S):
+            return []  # not listening long enough to say, or nobody heard lately (a network cut)
+        return [(c, now - c.started) for pid, c in pids.items()
+                if c.spec.session and pid not in heard and now - c.started > self.first_beat_s]
+
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("launch", help="start one machine's services from a compose file")
@@ -309,6 +425,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--hang-s", type=float, default=HANG_S,
                    help=f"restart a process whose heartbeat stops this long while the others' arrive "
                         f"(default {HANG_S:g}; 0: never)")
+    p.add_argument("--first-beat-s", type=float, default=FIRST_BEAT_S,
+                   help=f"restart a session process that has sent no heartbeat this long after it started, "
+                        f"while the others' arrive (default {FIRST_BEAT_S:g}; 0: never)")
+    p.add_argument("--priorities", choices=("on", "off"), default=os.environ.get("VENUS_PRIORITIES", "on"),
+                   help="give each process its compose entry's scheduling class (default on, or "
+                        "VENUS_PRIORITIES; off: every process as the launcher is)")
     bus.add_session_arguments(p)
     p.set_defaults(func=run, mode=None)  # None: the compose file's `bus: mode`, else peer
 
@@ -325,14 +447,17 @@ def run(args: argparse.Namespace) -> int:
     extra = options.to_argv()
     if args.list:
         for s in specs:
-            print(f"{s.name}: {' '.join(s.argv + (extra if s.session else []))}")
+            print(f"{s.name}: {' '.join(s.argv + (extra if s.session else []))}"
+                  + ("" if s.priority == "normal" else f"  [priority {s.priority}]"))
         return 0
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # SIGHUP: its terminal went away
         signal.signal(sig, lambda *_: stop.set())
-    children = [Supervised(s, extra) for s in specs]
+    scheduler = Scheduler(enabled=args.priorities == "on")
+    children = [Supervised(s, extra, scheduler) for s in specs]
     log.info("role %s: %s", role, ", ".join(s.name for s in specs))
-    watch = HangWatch(options, args.hang_s) if args.hang_s > 0 and any(s.session for s in specs) else None
+    watching = (args.hang_s > 0 or args.first_beat_s > 0) and any(s.session for s in specs)
+    watch = HangWatch(options, args.hang_s, args.first_beat_s) if watching else None
     watcher = None
     if watch is not None:
         watcher = threading.Thread(target=watch.run, args=(stop,), name="hang-watch", daemon=True)
@@ -348,6 +473,8 @@ def run(args: argparse.Namespace) -> int:
                 running = {c.proc.pid: c for c in children if c.proc is not None and c.proc.poll() is None}
                 for child, silent_s in watch.hung(running, now):
                     child.kill_hung(silent_s)
+                for child, silent_s in watch.never_beat(running, now):
+                    child.kill_hung(silent_s, first=True)
             for child in children:
                 child.poll(now)
             if all(c.proc is not None and c.proc.poll() is not None and not c.spec.restart for c in children):

@@ -146,3 +146,155 @@ def test_a_silent_process_is_hung_only_while_the_others_still_beat():
     watch.last = {1: 100.0, 3: 109.0}
     assert watch.hung({1: a}, 110.0) == []            # beats of processes not ours do not count
     assert 3 not in watch.last
+
+
+# ---------------------------------------------------------------- scheduling classes, first heartbeat
+
+SLEEPER = """\
+import os, sys, threading, time
+threading.Thread(target=time.sleep, args=(3600,), daemon=True).start()  # a thread started after the class
+with open(sys.argv[1], "a") as f:
+    f.write(f"{os.getpid()} {threading.get_native_id()} {max(t.native_id for t in threading.enumerate())}\\n")
+time.sleep(3600)
+"""
+
+
+def _pids(path: Path) -> list[list[int]]:
+    return [[int(x) for x in line.split()] for line in path.read_text().splitlines()] if path.exists() else []
+
+
+def _sched(tid: int) -> tuple[int, int, int]:
+    """(policy, rt priority, nice) of a thread, from /proc/<tid>/stat (as `ps -o cls,rtprio,ni`)."""
+    f = Path(f"/proc/{tid}/stat").read_text().rsplit(")", 1)[1].split()
+    return int(f[38]), int(f[37]), int(f[16])
+
+
+def _classes_compose(tmp_path: Path) -> Path:
+    script = tmp_path / "sleeper.py"
+    script.write_text(SLEEPER)
+    compose = tmp_path / "classes.yaml"
+    compose.write_text("roles:\n  laptop:\n" + "".join(
+        f"    - {{name: {name}, script: {script}, args: [{tmp_path / name}], priority: {name}}}\n"
+        for name in ("frame", "normal", "background")) + f"    - {{name: frame2, script: {script}, "
+        f"args: [{tmp_path / 'frame2'}], priority: frame}}\n")
+    return compose
+
+
+def _rt_permitted() -> bool:
+    """Whether this user may give a process SCHED_RR (root, CAP_SYS_NICE or an RLIMIT_RTPRIO)."""
+    probe = subprocess.run([PY, "-c", "import os; os.sched_setscheduler(0, os.SCHED_RR, os.sched_param(10))"],
+                           capture_output=True)
+    return probe.returncode == 0
+
+
+def _start_classes(procs, tmp_path: Path, prefix: list[str]):
+    """The launcher (behind `prefix`) on _classes_compose; (launcher, {name: [pid, main tid,
+    later thread's tid]}, its log's path) once every child has started its thread."""
+    compose = _classes_compose(tmp_path)
+    log_path = tmp_path / "launch.log"
+    launcher = procs.start([*prefix, PY, "-m", "venus", "launch", str(compose), "--hang-s", "0"], cwd=ROOT,
+                           stdout=open(log_path, "w"), stderr=subprocess.STDOUT)
+    names = ("frame", "normal", "background", "frame2")
+    wait_for(lambda: all(_pids(tmp_path / n) for n in names), timeout_s=60)
+    return launcher, {n: _pids(tmp_path / n)[0] for n in names}, log_path
+
+
+def _stop(launcher) -> None:
+    launcher.send_signal(signal.SIGINT)
+    launcher.wait(20)
+
+
+def test_the_launcher_gives_each_process_its_scheduling_class(procs, tmp_path):
+    """`priority: frame` runs the process, and the threads it starts, at SCHED_RR 10 where that is
+    permitted (else nice -10), `background` at nice 10 with its autogroup, `normal` as it was."""
+    launcher, got, log_path = _start_classes(procs, tmp_path, [])
+    try:
+        rt = _rt_permitted()
+        for name in ("frame", "frame2"):
+            for tid in got[name][1:]:  # the main thread and the one it started after the class was set
+                assert _sched(tid) == ((os.SCHED_RR, launch.RT_PRIORITY, 0) if rt else (0, 0, launch.FRAME_NICE))
+        for tid in got["background"][1:]:
+            assert _sched(tid) == (0, 0, launch.BACKGROUND_NICE)
+        assert Path(f"/proc/{got['background'][0]}/autogroup").read_text().split()[-1] == str(launch.BACKGROUND_NICE)
+        for tid in got["normal"][1:]:
+            assert _sched(tid) == (0, 0, os.getpriority(os.PRIO_PROCESS, 0))
+    finally:
+        _stop(launcher)
+    log = log_path.read_text()
+    assert ("SCHED_RR 10" in log) == rt, log
+
+
+def test_a_refused_scheduling_class_falls_back_and_says_so_once(procs, tmp_path):
+    """Without CAP_SYS_NICE (setpriv drops it from the launcher, as an ordinary user runs it),
+    SCHED_RR and a negative nice are refused: the frame processes run as they are, the launcher
+    says so once, and the background class (only raising nice) still applies."""
+    launcher, got, log_path = _start_classes(procs, tmp_path, ["setpriv", "--bounding-set", "-sys_nice"])
+    try:
+        base = os.getpriority(os.PRIO_PROCESS, 0)
+        for name in ("frame", "frame2", "normal"):
+            for tid in got[name][1:]:
+                assert _sched(tid) == (0, 0, base), name
+        for tid in got["background"][1:]:
+            assert _sched(tid) == (0, 0, launch.BACKGROUND_NICE)
+    finally:
+        _stop(launcher)
+    log = log_path.read_text()
+    said = [line for line in log.splitlines() if "priority frame:" in line]
+    assert len(said) == 1, log
+    assert "SCHED_RR 10 refused" in said[0] and "nice -10 refused" in said[0] and "left as it is" in said[0]
+
+
+def test_a_process_that_never_sends_a_heartbeat_is_restarted(procs, tmp_path):
+    """A session process stuck before its first heartbeat (here: one that never joins the bus)
+    is hung like one whose heartbeat stopped, once the others' heartbeats show the bus works:
+    killed `--first-beat-s` after its start and started again."""
+    port = free_port()
+    ns = f"venus/launch{port}"
+    script = tmp_path / "silent.py"
+    script.write_text(SLEEPER)
+    compose = tmp_path / "silent.yaml"
+    compose.write_text(f"""
+roles:
+  laptop:
+    - {{name: router, module: services.router, args: [--listen, "tcp/127.0.0.1:{port}", --namespace, {ns}],
+       delay_s: 0.5}}
+    - {{name: echo, module: tests.foundation.echo_node, session: true}}
+    - {{name: silent, script: {script}, args: [{tmp_path / 'silent.pids'}], session: true}}
+""")
+    log_path = tmp_path / "launch.log"
+    launcher = procs.python("-m", "venus", "launch", str(compose), "--connect", f"tcp/127.0.0.1:{port}",
+                            "--namespace", ns, "--first-beat-s", "3", cwd=ROOT, stdout=open(log_path, "w"),
+                            stderr=subprocess.STDOUT)
+    try:
+        wait_for(lambda: len(_pids(tmp_path / "silent.pids")) >= 2, timeout_s=60, period_s=0.2)
+    except TimeoutError:
+        raise AssertionError("the silent process was not restarted:\n" + log_path.read_text()[-3000:])
+    first = _pids(tmp_path / "silent.pids")[0][0]
+    wait_for(lambda: not _exists(first), timeout_s=10)
+    _stop(launcher)
+    log = log_path.read_text()
+    assert f"silent (pid {first}) sent no heartbeat in the" in log, log
+    assert not any("echo (pid" in line and "hung" in line for line in log.splitlines()), log  # the beating one left alone
+
+
+def test_no_first_heartbeat_is_judged_until_the_bus_is_heard():
+    watch = launch.HangWatch(bus.SessionOptions(), hang_s=5.0, first_beat_s=10.0)
+
+    class Child:
+        def __init__(self, started, session=True):
+            self.started, self.spec = started, launch.ProcessSpec("x", [], session=session)
+
+    silent, beating, plain = Child(100.0), Child(100.0), Child(100.0, session=False)
+    children = {1: silent, 2: beating, 3: plain}
+    assert watch.never_beat(children, 200.0) == []         # not listening yet
+    watch.listening_since = 100.0
+    assert watch.never_beat(children, 200.0) == []         # listening, but nobody heard: a cut
+    watch.last, watch.heard = {2: 199.0}, {2}
+    watch.listening_since = 198.0
+    assert watch.never_beat(children, 200.0) == []         # started 100 s ago, but listening for 2 s only
+    watch.listening_since = 190.0
+    assert [c for c, _ in watch.never_beat(children, 200.0)] == [silent]  # not the beating one, nor one with no session
+    watch.last = {2: 150.0}
+    assert watch.never_beat(children, 200.0) == []         # the others went quiet too: a cut, not a hang
+    watch.last, silent.started = {2: 199.0}, 191.0
+    assert watch.never_beat(children, 200.0) == []         # a fresh start gets its first_beat_s

@@ -307,7 +307,7 @@ def measure(args: argparse.Namespace, watch=None, done=None) -> dict:
                                            args.robot, "--record", str(logdir / "worlds.json"), *bus_argv]
                                           + ([] if args.driver == "client" else ["--no-commands"]),
                                           cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT)
-            scheduler = launch.Scheduler(enabled=env.get("VENUS_PRIORITIES", "on") != "off")
+            scheduler = launch.Scheduler.from_env(env)
             scheduler.apply(client.pid, "frame")  # as the deployment's strategies run (the doc)
             if args.driver == "strategy":  # one strategy instance of the deployment's checkout drives the robot
                 with open(logdir / "strategy.log", "w") as log:

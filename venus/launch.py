@@ -61,8 +61,9 @@ the class to each child as it starts it (and to every restart):
 
 Each child runs in a session of its own, so (with the kernel's autogroups, on by default) the
 scheduler weighs it against the others by its autogroup's nice, not its own: the launcher sets
-both. `--priorities off` (or VENUS_PRIORITIES=off) leaves every child as the launcher is, e.g. to
-measure what the classes change (bench/e2e.py side by side).
+both. `--priorities nice` (or VENUS_PRIORITIES=nice) gives the frame class by nice alone, never
+real time; `--priorities off` leaves every child as the launcher is, e.g. to measure what the
+classes change (bench/e2e.py side by side: compose/README.md has the figures).
 """
 from __future__ import annotations
 
@@ -229,13 +230,22 @@ class Scheduler:
     """Gives each started child its scheduling class (see the module's doc); says once per class
     what was refused and what it did instead."""
 
-    def __init__(self, enabled: bool = True) -> None:
-        self.enabled = enabled
+    MODES = ("on", "nice", "off")  # on: real time where permitted; nice: never real time; off: nothing
+
+    def __init__(self, mode: str = "on") -> None:
+        if mode not in self.MODES:
+            raise ValueError(f"priorities must be one of {', '.join(self.MODES)}, not {mode!r}")
+        self.mode = mode
         self.said: set[str] = set()
+
+    @classmethod
+    def from_env(cls, env: dict[str, str] | None = None) -> "Scheduler":
+        """The mode VENUS_PRIORITIES says (default on): for processes started beside a launcher's."""
+        return cls((os.environ if env is None else env).get("VENUS_PRIORITIES") or "on")
 
     def apply(self, pid: int, priority: str) -> str:
         """Apply `priority` to the process `pid` (just started: its threads inherit); what it got."""
-        if not self.enabled or priority == "normal":
+        if self.mode == "off" or priority == "normal":
             return "normal"
         if priority == "background":
             try:
@@ -243,6 +253,12 @@ class Scheduler:
                 return f"nice {BACKGROUND_NICE}"
             except OSError as exc:
                 return self._refused(priority, f"nice {BACKGROUND_NICE} refused ({exc.strerror})", "normal")
+        if self.mode == "nice":
+            try:
+                _renice(pid, FRAME_NICE)
+                return f"nice {FRAME_NICE}"
+            except OSError as exc:
+                return self._refused(priority, f"nice {FRAME_NICE} refused ({exc.strerror})", "normal")
         try:
             for tid in _threads(pid):
                 os.sched_setscheduler(tid, os.SCHED_RR, os.sched_param(RT_PRIORITY))
@@ -267,7 +283,7 @@ class Supervised:
 
     def __init__(self, spec: ProcessSpec, extra_argv: list[str], scheduler: Scheduler | None = None) -> None:
         self.spec = spec
-        self.scheduler = scheduler or Scheduler(enabled=False)
+        self.scheduler = scheduler or Scheduler("off")
         self.argv = spec.argv + (extra_argv if spec.session else [])
         self.proc: subprocess.Popen | None = None
         self.started = 0.0
@@ -428,9 +444,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--first-beat-s", type=float, default=FIRST_BEAT_S,
                    help=f"restart a session process that has sent no heartbeat this long after it started, "
                         f"while the others' arrive (default {FIRST_BEAT_S:g}; 0: never)")
-    p.add_argument("--priorities", choices=("on", "off"), default=os.environ.get("VENUS_PRIORITIES", "on"),
+    p.add_argument("--priorities", choices=Scheduler.MODES, default=os.environ.get("VENUS_PRIORITIES") or "on",
                    help="give each process its compose entry's scheduling class (default on, or "
-                        "VENUS_PRIORITIES; off: every process as the launcher is)")
+                        "VENUS_PRIORITIES; nice: the frame class by nice alone, never real time; off: every "
+                        "process as the launcher is)")
     bus.add_session_arguments(p)
     p.set_defaults(func=run, mode=None)  # None: the compose file's `bus: mode`, else peer
 
@@ -453,7 +470,7 @@ def run(args: argparse.Namespace) -> int:
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # SIGHUP: its terminal went away
         signal.signal(sig, lambda *_: stop.set())
-    scheduler = Scheduler(enabled=args.priorities == "on")
+    scheduler = Scheduler(args.priorities)
     children = [Supervised(s, extra, scheduler) for s in specs]
     log.info("role %s: %s", role, ", ".join(s.name for s in specs))
     watching = (args.hang_s > 0 or args.first_beat_s > 0) and any(s.session for s in specs)

@@ -187,13 +187,14 @@ def _rt_permitted() -> bool:
     return probe.returncode == 0
 
 
-def _start_classes(procs, tmp_path: Path, prefix: list[str]):
+def _start_classes(procs, tmp_path: Path, prefix: list[str], mode: str = "on"):
     """The launcher (behind `prefix`) on _classes_compose; (launcher, {name: [pid, main tid,
     later thread's tid]}, its log's path) once every child has started its thread."""
     compose = _classes_compose(tmp_path)
     log_path = tmp_path / "launch.log"
     launcher = procs.start([*prefix, PY, "-m", "venus", "launch", str(compose), "--hang-s", "0"], cwd=ROOT,
-                           stdout=open(log_path, "w"), stderr=subprocess.STDOUT)
+                           stdout=open(log_path, "w"), stderr=subprocess.STDOUT,
+                           env=dict(os.environ, VENUS_PRIORITIES=mode))
     names = ("frame", "normal", "background", "frame2")
     wait_for(lambda: all(_pids(tmp_path / n) for n in names), timeout_s=60)
     return launcher, {n: _pids(tmp_path / n)[0] for n in names}, log_path
@@ -204,12 +205,14 @@ def _stop(launcher) -> None:
     launcher.wait(20)
 
 
-def test_the_launcher_gives_each_process_its_scheduling_class(procs, tmp_path):
+@pytest.mark.parametrize("mode", ["on", "nice"])
+def test_the_launcher_gives_each_process_its_scheduling_class(procs, tmp_path, mode):
     """`priority: frame` runs the process, and the threads it starts, at SCHED_RR 10 where that is
-    permitted (else nice -10), `background` at nice 10 with its autogroup, `normal` as it was."""
-    launcher, got, log_path = _start_classes(procs, tmp_path, [])
+    permitted (else, or with VENUS_PRIORITIES=nice, at nice -10), `background` at nice 10 with its
+    autogroup, `normal` as it was."""
+    launcher, got, log_path = _start_classes(procs, tmp_path, [], mode)
     try:
-        rt = _rt_permitted()
+        rt = mode == "on" and _rt_permitted()
         for name in ("frame", "frame2"):
             for tid in got[name][1:]:  # the main thread and the one it started after the class was set
                 assert _sched(tid) == ((os.SCHED_RR, launch.RT_PRIORITY, 0) if rt else (0, 0, launch.FRAME_NICE))

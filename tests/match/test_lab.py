@@ -33,7 +33,7 @@ from pathlib import Path
 import pytest
 
 from tests.conftest import PY, ROOT
-from venus import child
+from venus import child, launch
 
 COMPOSE = "compose/lab-sim.yaml"
 NS = "venus/pitch0"
@@ -60,6 +60,9 @@ class Watch:
         self.proc = subprocess.Popen(in_ns(ns, PY, "-m", "tests.match.lab_watch", *login(user, endpoint, secrets)),
                                      cwd=ROOT, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=subprocess.DEVNULL, text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+        # the watch times what it receives: in the class of the processes it watches (compose's
+        # `priority: frame`), or its stamps say how long it waited behind them for a core
+        launch.Scheduler.from_env().apply(self.proc.pid, "frame")
         self.events: list[dict] = []
         self.lock = threading.Lock()
         threading.Thread(target=self._read, daemon=True).start()

@@ -117,15 +117,41 @@ class Renderer:
         self.size = tuple(pitch.camera.size)
         self._bg = _background(pitch, self.field, self.options)
         self._camera_m = pitch.camera.centre_m
+        self._live: np.ndarray | None = None  # `render(reuse=True)`'s frame buffer
+        self._ready: tuple[int, int] | None | bool = None  # its noise window once `prepare`d (False: no noise)
 
     # ------------------------------------------------------------------ the frame
 
-    def render(self, truth: GroundTruth, rng: np.random.Generator) -> Frame:
+    def prepare(self, rng: np.random.Generator) -> None:
+        """The next `render(..., reuse=True)` made ready ahead of its capture: its noise drawn
+        from `rng` (the draws `render` would make) and laid over the background in the
+        renderer's own frame buffer, so the capture itself only draws what moves. The
+        simulator's camera thread calls it once it has published a frame, off the next one's
+        latency."""
+        if self._live is None:
+            self._live = np.empty_like(self._bg.image)
+        self._ready = self._noise_window(rng)
+        self._noisy_background(self._live, self._ready)
+
+    def render(self, truth: GroundTruth, rng: np.random.Generator, reuse: bool = False) -> Frame:
         """The frame of `truth`: every point it needs built at once from the robots' poses and
         put through the camera model in one call, the radii, lighting and fixed-point
         coordinates of every shape computed together, then only the drawing calls per shape,
-        in the order the faces cover each other (over a copy of the background made once)."""
-        img = self._bg.image.copy()
+        in the order the faces cover each other.
+
+        The frame is the background with its noise everywhere (`_noisy_background`: made once
+        per frame in one pass) except in the rectangles the shapes and their blur reach, which
+        are set back to the background, drawn, blurred and given their noise: to the bit the
+        frame drawn whole over the background and then noised (tests/sim/test_frame_path.py).
+        `reuse`: into the renderer's own frame buffer, made ready by `prepare` (or here), not a
+        new array: the image is valid until the next `prepare` or `render(reuse=True)`."""
+        if reuse:
+            if self._ready is None:
+                self.prepare(rng)
+            img, window, self._ready = self._live, self._ready, None
+        else:
+            window = self._noise_window(rng)
+            img = self._noisy_background(None, window)
         w, h = self.size
         robots = [r for r in truth.robots if not r.ghost]
         b = truth.ball
@@ -148,20 +174,37 @@ class Renderer:
         bx, by = float(px[0, 0]), float(px[0, 1])
         spots = [Spot("", "red", "ball", b.x, b.y, BALL_CENTRE_HEIGHT_M, bx, by,
                       bool(0 <= bx < w and 0 <= by < h and not hidden))]
-        g = gains[0]
-        _disc_fx(img, fx[0], ball_rad, _lit(COLOURS_BGR["red"], g))
-        # the shine on top of the ball, as in the real frames
-        _circle(img, px[0] + (-0.25 * ball_rad, -0.25 * ball_rad), 0.45 * ball_rad, _lit(BALL_SHINE_BGR, g))
-        blur_jobs: list[tuple[np.ndarray, np.ndarray, float]] = []  # (pixel centre, smear px, radius px)
+        blurs = []  # (the rectangle it reads and writes, kernel) of each motion blur, in order
         if geo.ball_blur is not None:
             q = px[geo.ball_blur]
-            blur_jobs.append((q[0], q[1] - q[0], ball_rad + 2))
-
+            blurs.append(_blur_plan(img.shape, q[0], q[1] - q[0], ball_rad + 2))
         polys = np.round(px[geo.polys] * _ONE).astype(np.int32).reshape(n, 4, 4, 1, 2)
         spot_fx = fx[geo.spots][0::3].reshape(n, 5, 2)
         spot_px = px[geo.spots][0::3].reshape(n, 5, 2).tolist()
         spot_m = np.stack((geo.spot_x, geo.spot_y), -1).tolist()  # (n, 5, 2)
         size_rad = _radii(px[geo.sizes]).tolist() if geo.sizes is not None else None
+        for i in range(n):
+            at = geo.robot_blur[i]
+            if at is not None:
+                q = px[at:at + 2]
+                blurs.append(_blur_plan(img.shape, q[0], q[1] - q[0], size_rad[i] + 3))
+        blurs = [job for job in blurs if job is not None]
+        # what the shapes and the blurs reach: back to the background there, drawn over, noised last
+        lo = [px[0] - ball_rad]
+        hi = [px[0] + ball_rad]
+        if n:
+            corners = polys.reshape(n, 16, 2) / _ONE
+            lo.extend(np.minimum(corners.min(axis=1), (spot_fx / _ONE - spot_rad[..., None]).min(axis=1)))
+            hi.extend(np.maximum(corners.max(axis=1), (spot_fx / _ONE + spot_rad[..., None]).max(axis=1)))
+        dirty = _dirty(np.array(lo), np.array(hi), [rect for rect, _ in blurs], w, h)
+        bg = self._bg.image
+        for x0, y0, x1, y1 in dirty:
+            img[y0:y1, x0:x1] = bg[y0:y1, x0:x1]
+
+        g = gains[0]
+        _disc_fx(img, fx[0], ball_rad, _lit(COLOURS_BGR["red"], g))
+        # the shine on top of the ball, as in the real frames
+        _circle(img, px[0] + (-0.25 * ball_rad, -0.25 * ball_rad), 0.45 * ball_rad, _lit(BALL_SHINE_BGR, g))
         for i, r in enumerate(robots):
             gc = gains[1 + i]
             for k, colour in enumerate((CHASSIS_BGR, ARM_BGR, ARM_BGR, PLATE_BGR)):  # chassis, arms, plate
@@ -173,23 +216,39 @@ class Renderer:
                 qx, qy = spot_px[i][k]
                 spots.append(Spot(r.robot_id, colour, role, spot_m[i][k][0], spot_m[i][k][1], PLATE_HEIGHT_M, qx, qy,
                                   bool(0 <= qx < w and 0 <= qy < h)))
-            at = geo.robot_blur[i]
-            if at is not None:
-                q = px[at:at + 2]
-                blur_jobs.append((q[0], q[1] - q[0], size_rad[i] + 3))
-        for job in blur_jobs:
-            _motion_blur(img, *job)
-        self._noise(img, rng)
+        for (x0, y0, x1, y1), kernel in blurs:
+            roi = img[y0:y1, x0:x1]
+            roi[:] = cv2.filter2D(roi, -1, kernel, borderType=cv2.BORDER_REPLICATE)
+        if window:
+            k, off = window
+            pos, neg = self._bg.noise_pos[k, off:off + h], self._bg.noise_neg[k, off:off + h]
+            for x0, y0, x1, y1 in dirty:
+                roi = img[y0:y1, x0:x1]
+                cv2.add(roi, pos[y0:y1, x0:x1], dst=roi)
+                cv2.subtract(roi, neg[y0:y1, x0:x1], dst=roi)
         return Frame(img, spots)
 
-    def _noise(self, img: np.ndarray, rng: np.random.Generator) -> None:
+    def _noise_window(self, rng: np.random.Generator) -> tuple[int, int] | bool:
+        """The frame's sensor noise: which frame of the noise bank and the row its window starts
+        at (the frame's only draws from `rng`), or False: no noise."""
         if self.options.noise_sigma <= 0:
-            return
-        h = img.shape[0]
+            return False
         k = int(rng.integers(len(self._bg.noise_pos)))
-        off = int(rng.integers(self._bg.noise_pos.shape[1] - h + 1))
-        cv2.add(img, self._bg.noise_pos[k, off:off + h], dst=img)
-        cv2.subtract(img, self._bg.noise_neg[k, off:off + h], dst=img)
+        off = int(rng.integers(self._bg.noise_pos.shape[1] - self.size[1] + 1))
+        return k, off
+
+    def _noisy_background(self, out: np.ndarray | None, window: tuple[int, int] | bool) -> np.ndarray:
+        """The background with the noise of `window` over it, into `out` (None: a new array)."""
+        bg = self._bg.image
+        if not window:
+            if out is None:
+                return bg.copy()
+            np.copyto(out, bg)
+            return out
+        k, off = window
+        h = self.size[1]
+        out = cv2.add(bg, self._bg.noise_pos[k, off:off + h], dst=out)
+        return cv2.subtract(out, self._bg.noise_neg[k, off:off + h], dst=out)
 
 
 CHASSIS_TOP_M = PLATE_HEIGHT_M * 0.8  # the chassis's top face, as drawn (the plate sits above it)
@@ -348,11 +407,22 @@ MAX_SMEAR_PX = 61  # a longer smear is drawn this long (a ball at 6 m/s smears ~
 
 def _motion_blur(img: np.ndarray, centre, smear_px, radius: float) -> None:
     """Smear the pixels around `centre` along `smear_px` (the image distance moved over the
-    exposure). The kernel is sized from the smear's length, so every tap falls inside it."""
+    exposure): `_blur_plan`'s rectangle filtered with its kernel."""
+    job = _blur_plan(img.shape, centre, smear_px, radius)
+    if job is not None:
+        (x0, y0, x1, y1), kernel = job
+        roi = img[y0:y1, x0:x1]
+        roi[:] = cv2.filter2D(roi, -1, kernel, borderType=cv2.BORDER_REPLICATE)
+
+
+def _blur_plan(shape, centre, smear_px, radius: float) -> tuple[tuple[int, int, int, int], np.ndarray] | None:
+    """A motion blur's rectangle (x0, y0, x1, y1: all it reads and writes) and kernel, or None
+    (too short to see, or out of the frame). The kernel is sized from the smear's length, so
+    every tap falls inside it."""
     dx, dy = float(smear_px[0]), float(smear_px[1])
     length = math.hypot(dx, dy)
     if not 2.0 <= length < math.inf or not (math.isfinite(centre[0]) and math.isfinite(centre[1])):
-        return
+        return None
     if length > MAX_SMEAR_PX:
         dx, dy, length = dx * MAX_SMEAR_PX / length, dy * MAX_SMEAR_PX / length, float(MAX_SMEAR_PX)
     n = int(math.ceil(length / 2))  # the kernel's half size: the smear runs from -length/2 to +length/2
@@ -361,14 +431,44 @@ def _motion_blur(img: np.ndarray, centre, smear_px, radius: float) -> None:
     cells = np.rint(n + t * dy).astype(np.intp) * size + np.rint(n + t * dx).astype(np.intp)
     kernel = np.bincount(cells, minlength=size * size).astype(np.float32).reshape(size, size)  # points a cell
     kernel /= kernel.sum()
-    h, w = img.shape[:2]
+    h, w = shape[:2]
     r = int(radius + n + 2)
     x0, x1 = max(0, int(centre[0]) - r), min(w, int(centre[0]) + r + 1)
     y0, y1 = max(0, int(centre[1]) - r), min(h, int(centre[1]) + r + 1)
     if x1 - x0 < 2 or y1 - y0 < 2:
-        return
-    roi = img[y0:y1, x0:x1]
-    roi[:] = cv2.filter2D(roi, -1, kernel, borderType=cv2.BORDER_REPLICATE)
+        return None
+    return (x0, y0, x1, y1), kernel
+
+
+_REACH_PX = 3  # what an anti-aliased shape may touch beyond its outline's bounding box, and more
+
+
+def _dirty(lo: np.ndarray, hi: np.ndarray, rects: list[tuple[int, int, int, int]], w: int,
+           h: int) -> list[tuple[int, int, int, int]]:
+    """The rectangles (x0, y0, x1, y1) a frame's drawing touches, none overlapping another:
+    each shape's box (corners `lo`, `hi`: (N, 2) pixels) and _REACH_PX round it, and `rects`
+    as they are, within the frame; overlapping ones merged into the box of both. The whole
+    frame when a shape's box is not finite (a drawing call then says what is wrong)."""
+    if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+        return [(0, 0, w, h)]
+    a = np.clip(np.floor(lo) - _REACH_PX, 0, (w, h)).astype(int).tolist()
+    b = np.clip(np.ceil(hi) + _REACH_PX + 1, 0, (w, h)).astype(int).tolist()
+    out: list[list[int]] = []
+    for x0, y0, x1, y1 in [(*p, *q) for p, q in zip(a, b)] + list(rects):
+        if x1 <= x0 or y1 <= y0:
+            continue
+        r = [x0, y0, x1, y1]
+        merged = True
+        while merged:  # (a box grown by a merge may now overlap one merged before)
+            merged = False
+            for k, o in enumerate(out):
+                if r[0] < o[2] and o[0] < r[2] and r[1] < o[3] and o[1] < r[3]:
+                    r = [min(r[0], o[0]), min(r[1], o[1]), max(r[2], o[2]), max(r[3], o[3])]
+                    del out[k]
+                    merged = True
+                    break
+        out.append(r)
+    return [tuple(r) for r in out]
 
 
 # ---------------------------------------------------------------------- the background

@@ -98,7 +98,7 @@ class SimService:
         self.board_pubs = {rid: node.publisher(keys.SIM_BOARD, robot=rid) for rid in self.sim.robot_ids}
         node.subscribe(keys.SIM_CONTROL, lambda msg, key: self.controls.put(msg))
         self.camera_thread = CameraThread(self._shoot, self.frame_pub, opts.camera_id, self.pitch.camera.size,
-                                          node.counters, node.ratelog) if self.renderer is not None else None
+                                          node.counters, node.ratelog, prepare=self._prepare) if self.renderer is not None else None
         self._next_frame = 0.0  # simulated time of the next frame [s]
         self._next_ref = self._next_board = 0.0  # wall (monotonic) times
         self._board_state: dict[str, tuple] = {}
@@ -172,9 +172,14 @@ class SimService:
         """The frame's JPEG bytes (on the camera thread), None if it could not be encoded."""
         if self.camera is not None:  # a camera profile: its own JPEG
             return self.camera.shoot(truth, truth.sim_time_s).jpeg
-        frame = self.renderer.render(truth, self.rng)
+        frame = self.renderer.render(truth, self.rng, reuse=True)
         ok, jpeg = cv2.imencode(".jpg", frame.image, [cv2.IMWRITE_JPEG_QUALITY, self.opts.jpeg_quality])
         return jpeg.tobytes() if ok else None
+
+    def _prepare(self) -> None:
+        """The next frame's noisy background, made while the camera waits (on its thread)."""
+        if self.camera is None:
+            self.renderer.prepare(self.rng)
 
     def _publish_boards(self, now: float) -> None:
         periodic = now >= self._next_board
@@ -249,10 +254,13 @@ class CameraThread:
     while it draws and encodes, so the physics loop keeps its pace beside it. A frame it cannot
     make (the renderer raised) is skipped, logged (rate-limited) and counted
     (`sim.render_errors`): the physics, the truth and the referee go on, and the next frame is
-    tried afresh."""
+    tried afresh. `prepare()`, if given, readies the next frame (what it can before its capture)
+    once each frame is out, off the frames' latency (the first frame readies itself)."""
 
-    def __init__(self, shoot, publisher, camera_id: str, size: tuple[int, int], counters, ratelog=None) -> None:
+    def __init__(self, shoot, publisher, camera_id: str, size: tuple[int, int], counters, ratelog=None,
+                 prepare=None) -> None:
         self.shoot = shoot
+        self.prepare = prepare
         self.publisher = publisher
         self.camera_id = camera_id
         self.size = size
@@ -281,12 +289,16 @@ class CameraThread:
         log.debug("render traceback", exc_info=exc)
 
     def _make(self, truth) -> None:
-        data = self.shoot(truth)
-        if data is None:
-            self.counters.add("sim.jpeg_errors")
-            return
-        w, h = self.size
-        self.publisher.put(CameraFrame(stamp_ns=truth.stamp_ns, camera_id=self.camera_id, seq=self.seq, width_px=w,
-                                       height_px=h, encoding="jpeg", data=data,
-                                       hops=Hops(capture_ns=truth.stamp_ns, frame_published_ns=now_ns())))
-        self.seq += 1
+        try:
+            data = self.shoot(truth)
+            if data is None:
+                self.counters.add("sim.jpeg_errors")
+                return
+            w, h = self.size
+            self.publisher.put(CameraFrame(stamp_ns=truth.stamp_ns, camera_id=self.camera_id, seq=self.seq, width_px=w,
+                                           height_px=h, encoding="jpeg", data=data,
+                                           hops=Hops(capture_ns=truth.stamp_ns, frame_published_ns=now_ns())))
+            self.seq += 1
+        finally:
+            if self.prepare is not None:
+                self.prepare()

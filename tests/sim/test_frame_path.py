@@ -106,3 +106,51 @@ def test_frames_go_out_with_their_capture_and_publication_stamps_beside_their_tr
         h = f.hops
         assert h.capture_ns == f.stamp_ns and f.stamp_ns in truths  # the truth of the same instant
         assert f.stamp_ns < h.frame_published_ns <= got
+
+
+def _busy_truths(seed: int, count: int) -> list[GroundTruth]:
+    """Scenes that reach every case of the rectangles a frame redraws: robots and the ball all
+    over the frame and past its borders (cut by them, or outside it), robots overlapping each
+    other and the ball, a lifted robot, fast and spinning ones (blur), a ball too fast to smear
+    in full, one at rest."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(count):
+        t = random_truth(rng, half=(2.2, 1.8), robot_gap_m=0.05 if i % 3 == 0 else 0.3, ball_gap_m=0.0)
+        for r in t.robots:
+            r.vx, r.vy, r.omega = (float(v) for v in rng.normal(0, [1.5, 1.5, 6.0]))
+        t.robots[i % 4].ghost = i % 5 == 0
+        t.ball.vx, t.ball.vy = (float(v) for v in rng.normal(0, 4.0 if i % 2 else 0.0, 2))
+        out.append(t)
+    return out
+
+
+def test_a_frame_redrawn_only_where_its_shapes_reach_is_the_frame_drawn_all_over(monkeypatch):
+    """The renderer lays the noise over the background in one pass (for the simulator, before
+    the capture) and redraws only round the shapes and their blur; the same frames, to the bit,
+    as redrawing every pixel (the rectangles widened to the whole frame), fresh or into the
+    renderer's own buffer with each frame prepared ahead as the camera thread does."""
+    from services.sim import render as render_module
+
+    pitch = load_pitch(0)
+    truths = _busy_truths(5, 40)
+    for options in (RenderOptions(), RenderOptions(noise_sigma=0.0)):
+        live = Renderer(pitch, options=options)
+        rng = np.random.default_rng(11)
+        got = []
+        for i, t in enumerate(truths):
+            if i % 2:
+                live.prepare(rng)  # (and every other frame made ready by render itself)
+            f = live.render(t, rng, reuse=True)
+            got.append((f.image.copy(), f.spots))
+        fresh = [Renderer(pitch, options=options).render(t, np.random.default_rng(i)).image for i, t in enumerate(truths[:4])]
+        with monkeypatch.context() as m:
+            whole = Renderer(pitch, options=options)
+            m.setattr(render_module, "_dirty", lambda lo, hi, rects, w, h: [(0, 0, w, h)])
+            rng = np.random.default_rng(11)
+            for (image, spots), t in zip(got, truths):
+                f = whole.render(t, rng)
+                assert spots == f.spots
+                assert np.array_equal(image, f.image)
+            for i, t in enumerate(truths[:4]):
+                assert np.array_equal(fresh[i], whole.render(t, np.random.default_rng(i)).image)

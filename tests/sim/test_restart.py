@@ -29,11 +29,11 @@ def test_a_frame_the_renderer_cannot_draw_never_stops_the_physics(router):
         calls = {"n": 0}
         draw = svc.renderer.render
 
-        def flaky(truth, rng):
+        def flaky(truth, rng, **kw):
             calls["n"] += 1
             if calls["n"] % 2:
                 raise IndexError("index 63 is out of bounds for axis 0 with size 63")
-            return draw(truth, rng)
+            return draw(truth, rng, **kw)
 
         svc.renderer.render = flaky
         svc.sim.start_match()

@@ -10,7 +10,8 @@ What every instance does, whichever behaviour set it runs (`venus`: Table 2 over
 `chaser`: the simple opponent):
 - the input: a world older than `stale_frames` at its nominal rate, a world that says it is
   not valid, or our robot not visible: no command at all (the lease lapses and the gateway
-  stops the motors), the status says why, and it resumes by itself with good data;
+  stops the motors), the status says why, and it resumes by itself with good data; the
+  behaviour in hand is dropped only when bad input lasts FORGET_AFTER_S (a late world is a blip);
 - the referee: `play` plays; `kickoff` takes the kick-off place; `pre_game`, `goal`, `paused`
   and `ended` stop the robot;
 - the sides and the pitch: `defend: left|right`, or `auto`: the referee's `yellow_attacks` /
@@ -38,6 +39,7 @@ UNDISTORT_EVERY_S = 5.0  # asking vision for undistortion, at most this often
 GRAB_RETRY_S = 0.5
 PROGRESS_M = 0.05  # a plan with no satisfactory potential that moves the robot less than this in
 # local_minimum_s is stuck in a local minimum (see VenusBrain._progress)
+FORGET_AFTER_S = 0.5  # bad input this long (15 worlds) is an outage: the behaviour in hand is dropped
 SENSOR_SEES_M = 0.08  # the light sensor's "ball" is believed with the seen ball this close to the mouth  # after a missed grab, the field drives this long before the next try
 
 
@@ -96,6 +98,7 @@ class Strategy:
         self.state_since = 0.0
         self._next_status = -1e9
         self._last_undistort = -1e9
+        self._bad_since: float | None = None  # since when the input has been bad (None: it is good)
         self.ticks = 0
 
     # ------------------------------------------------------------------ the update
@@ -112,12 +115,20 @@ class Strategy:
         why = self._bad_input(inp, now)
         vision = None
         if why is not None:
-            self.brain.reset()
+            # no command on bad input; the plan in hand (a grab, a kick, the local-minimum timers) is
+            # forgotten only when the bad input lasts: a late world or two on a busy machine (one in
+            # ten, 150 ms old, ended every grab and kick half done: 0 goals in 4 minutes, 11 without)
+            if self._bad_since is None:
+                self._bad_since = now
+            if now - self._bad_since >= FORGET_AFTER_S:
+                self.brain.reset()
             decision = Decision("STOPPED", f"stopped: {why}")
         elif phase != "play":
+            self._bad_since = None
             self.brain.reset()
             decision = self._referee(inp, phase, now)
         else:
+            self._bad_since = None
             scene = S.build(world, self.cfg, self.geometry, self.side, self._sensor(inp.robot_status, now, world))
             decision, precise = self.brain.decide(scene, inp, now)
             if precise and not world.undistorted and now - self._last_undistort >= UNDISTORT_EVERY_S:

@@ -243,3 +243,24 @@ def test_the_shield_never_turns_the_ball_into_a_wall():
         h = P.shield_heading(scene)
         mouth = (me[0] + 0.25 * math.cos(h), me[1] + 0.25 * math.sin(h))
         assert abs(mouth[0]) < GEOMETRY.half_length - 0.05 and abs(mouth[1]) < GEOMETRY.half_width - 0.05, (me, h)
+
+
+def test_a_late_world_skips_a_tick_but_keeps_the_behaviour_in_hand_and_an_outage_drops_it():
+    """One world past the stale limit: no command and STOPPED in the status, but the grab the
+    robot was in the middle of goes on with the next good world; bad input for FORGET_AFTER_S
+    (an outage) drops it, as before."""
+    from services.strategy.core import FORGET_AFTER_S
+    c = core(grab="drive")
+    near = dict(ball=(0.3, 0.0), yellow_green=(0.0, 0.0, 0.0))  # the ball 30 cm ahead: a drive-grab
+    t = STAMP
+    play(c, world(**near, stamp_ns=t), now_ns=t)
+    behaviour = c.brain.behaviour
+    assert behaviour is not None and behaviour.name == "drive_grab"
+    out = c.tick(inputs(world(**near, stamp_ns=t + 33 * MS), now_ns=t + 183 * MS))  # 150 ms late
+    assert out.commands == [] and out.status.state == "STOPPED" and "old" in out.status.action
+    out = play(c, world(**near, stamp_ns=t + 200 * MS), now_ns=t + 210 * MS)
+    assert c.brain.behaviour is behaviour and out.commands  # the same grab, going on
+    late_for = int((FORGET_AFTER_S + 0.1) * 1e9)
+    for k in range(0, late_for, 33 * MS):  # every world late for longer than FORGET_AFTER_S
+        c.tick(inputs(world(**near, stamp_ns=t + 210 * MS + k), now_ns=t + 360 * MS + k))
+    assert c.brain.behaviour is None

@@ -167,3 +167,32 @@ def test_the_spin_kick_leaves_at_the_configured_release_angle():
         angle = (angle + 180) % 360 - 180
         assert angle == pytest.approx(sign * cfg.kick_release_deg, abs=6.0)
         assert math.hypot(b.vx, b.vy) == pytest.approx(cfg.kick_speed_mps, rel=0.15)
+
+
+def late_inputs(every: int, late_ms: float):
+    """strategy_inputs with every `every`-th world reaching each strategy `late_ms` after its
+    capture (past the 100 ms stale limit): a busy machine's late worlds, scattered."""
+    n = [0]
+
+    def inputs(rid, world, referee, status, statuses, now_ns):
+        inp = strategy_inputs(rid, world, referee, status, statuses, now_ns)
+        n[0] += 1
+        if n[0] % (every * 4) < 4:  # the same world late for all four strategies
+            inp.now_ns = now_ns + int(late_ms * 1e6)
+        return inp
+    return inputs
+
+
+@pytest.mark.timeout(400)
+def test_scattered_late_worlds_do_not_stop_play():
+    """Issue #17's goalless stretches: bench/match.py on a loaded machine (capture -> world p99
+    157 ms) went 6 minutes without a goal in both runs. A world older than the stale limit stops
+    the commands, and each one also made every strategy forget the grab or kick in hand, so with
+    one world in ten late nobody finished one (0-0 in 4 simulated minutes, 11-0 with none late).
+    A blip is now only a tick without commands: the pair scores as before."""
+    sim = new_sim(seed=2, match_s=120.0)
+    sim.start_match()
+    ref = sim.referee
+    res = Match(sim, players("venus", "chaser"), late_inputs(10, 150.0)).run(
+        120.0, until=lambda m: ref.score_yellow >= 2)
+    assert res.goals["yellow"] >= 2, (res.goals, res.events)

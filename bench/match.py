@@ -17,6 +17,9 @@ and last one JSON line: match_goals_for, match_goals_against (our pair against t
 10 minutes of match), teammate_goals_for, teammate_goals_against (with the keeper),
 match_cpu_cores (the whole match deployment's own CPU time over the window, in cores),
 match_rss_mb (its sum of PSS), and bench/e2e.py's keys measured during the match run.
+Also, per run: the longest stretch of match time without a goal (`match_longest_goalless_s`,
+`teammate_longest_goalless_s`) and how often the strategies stopped commanding, by their
+StrategyStatus's reason (`*_stale_stops`: on a world older than their stale limit).
 Targets (issue #17): our pair ahead by >= 5 goals per 10 minutes; match_cpu_cores <= 1.2; the
 efficiency issue's (#13) latency, rate and memory targets during the match.
 
@@ -51,8 +54,28 @@ class Score:
         self.lock = threading.Lock()
         self.goals: list[tuple[float, str]] = []
 
+        self.stopped: dict[str, int] = {}  # why a strategy stopped commanding in play -> times (entering STOPPED)
+        self._state: dict[str, str] = {}
+
     def watch(self, node) -> None:
         node.subscribe(keys.REFEREE, self.on_referee)
+        node.subscribe(keys.STRATEGY_STATUS, self.on_strategy)
+
+    def on_strategy(self, msg, key) -> None:
+        """Each time a strategy enters STOPPED (bad input: a stale world, an invalid one, its robot
+        out of sight), counted by why: the strategies' own word on what stopped them."""
+        with self.lock:
+            was, self._state[msg.robot] = self._state.get(msg.robot), msg.state
+            if msg.state == "STOPPED" and was != "STOPPED":
+                why = msg.action.removeprefix("stopped: ")
+                why = "the world state is stale" if why.endswith("frames)") else why
+                self.stopped[why] = self.stopped.get(why, 0) + 1
+
+    def longest_goalless_s(self, played: float) -> float:
+        """The longest stretch of match time without a goal (from the start, between goals, to the end)."""
+        with self.lock:
+            times = [0.0] + [t for t, _ in self.goals] + [played]
+        return max(b - a for a, b in zip(times, times[1:]))
 
     def on_referee(self, msg, key) -> None:
         with self.lock:
@@ -93,6 +116,12 @@ def main(argv: list[str] | None = None) -> int:
         played = ref.match_time_s
         print(f"score ({name}): yellow {ref.score_yellow} - {ref.score_blue} blue after {played:.0f} s of match time "
               f"({ref.phase}); goals at " + ", ".join(f"{t:.0f} s {team}" for t, team in score.goals))
+        longest = score.longest_goalless_s(played)
+        print(f"longest goalless stretch ({name}): {longest:.0f} s of match time; the strategies stopped commanding "
+              + (", ".join(f"{n} times: {why}" for why, n in sorted(score.stopped.items(), key=lambda kv: -kv[1]))
+                 or "never"))
+        out[f"{name}_longest_goalless_s"] = round(longest, 1)
+        out[f"{name}_stale_stops"] = sum(n for why, n in score.stopped.items() if why == "the world state is stale")
         scale = 600.0 / max(played, 1.0)  # per 10 minutes of match time
         out[f"{name}_goals_for"] = round(ref.score_yellow * scale, 1)
         out[f"{name}_goals_against"] = round(ref.score_blue * scale, 1)

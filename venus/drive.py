@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from functools import cached_property
 from pathlib import Path
 
 import yaml
@@ -62,10 +63,16 @@ class DriveSpec:
         return cls()
 
     # -- geometry
-    @property
+    @cached_property
     def wheel_dirs(self) -> tuple[tuple[float, float], ...]:
-        """Unit vectors (forward, left) along which each wheel pushes the robot at positive power."""
+        """Unit vectors (forward, left) along which each wheel pushes the robot at positive power
+        (computed once: the gateway's mixer asks for them about twenty times a command)."""
         return tuple((-math.sin(math.radians(a)), math.cos(math.radians(a))) for a in self.wheel_angles_deg)
+
+    @cached_property
+    def _twist_norms(self) -> tuple[float, float]:
+        dirs = self.wheel_dirs
+        return sum(ux * ux for ux, _ in dirs), sum(uy * uy for _, uy in dirs)
 
     @property
     def counts_per_m(self) -> float:
@@ -80,8 +87,7 @@ class DriveSpec:
         """Robot-frame (vx, vy, omega) from four wheel surface speeds: the least-squares inverse of
         wheel_speeds (exact when the four agree; omni wheels slip when they do not)."""
         dirs = self.wheel_dirs
-        sxx = sum(ux * ux for ux, _ in dirs)
-        syy = sum(uy * uy for _, uy in dirs)
+        sxx, syy = self._twist_norms
         vx = sum(s * ux for s, (ux, _) in zip(wheel_speeds, dirs)) / sxx
         vy = sum(s * uy for s, (_, uy) in zip(wheel_speeds, dirs)) / syy
         return vx, vy, sum(wheel_speeds) / (len(dirs) * self.wheel_base_m)

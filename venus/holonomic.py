@@ -111,8 +111,9 @@ def _nearest_powers(drive: DriveSpec, wanted: list[float]) -> list[int]:
     vx, vy, om = drive.twist(wanted)
     b = drive.wheel_base_m
     best, best_err = None, math.inf
+    speeds = [{q: drive.speed_of(q) for q in opts} for opts in options]  # (each power's speed once)
     for combo in itertools.product(*options):
-        tx, ty, tw = drive.twist([drive.speed_of(q) for q in combo])
+        tx, ty, tw = drive.twist([s[q] for s, q in zip(speeds, combo)])
         err = (tx - vx) ** 2 + (ty - vy) ** 2 + ((tw - om) * b) ** 2
         if err < best_err - 1e-15:  # ties: the first, each wheel's own rounding
             best, best_err = combo, err

@@ -143,8 +143,9 @@ class SerialDriver:
 
     def act_now(self) -> None:
         """Run the core and write what it has to say now, on this thread, if the serial thread is
-        waiting (else it is woken to: this never blocks the caller). The serial thread is woken
-        either way, to wait afresh for the line's reply and its deadline."""
+        waiting (else it is woken to: this never blocks the caller). The serial thread, which
+        waits at most tick_s between turns and on the port's bytes (the line's reply), is woken
+        only when the line's deadline comes sooner than that."""
         if self._turn_lock.acquire(blocking=False):
             try:
                 if self.port is not None and not self._closed:
@@ -158,6 +159,9 @@ class SerialDriver:
                         self.close(time.monotonic(), str(exc))
                     if self.after is not None:
                         self.after(now)
+                deadline = self.link.next_deadline()
+                if deadline is None or deadline - time.monotonic() >= self.tick_s:
+                    return
             finally:
                 self._turn_lock.release()
         self.wake()

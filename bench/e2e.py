@@ -27,7 +27,9 @@ for `--seconds` of wall time after a warm-up, and prints:
 - where the time goes: the median and p99 of each hop (simulator, vision, client, gateway)
   when the messages carry their hops; and, after the run, the path's own work per frame, stage
   by stage (CPU time on one thread: waiting for a core does not count, so other work on a shared
-  machine inflates it far less than the latencies: `path_cpu_ms`, its sum, in the JSON; `path_cpu_ms()`).
+  machine inflates it far less than the latencies), paced at the camera's rate as deployed
+  (`path_cpu_ms`, its sum, in the JSON) and back to back (`path_cpu_ms_back_to_back`: the
+  stages' code and data still in the caches, up to half the paced figure; `path_cpu_ms()`).
 
     .venv/bin/python bench/e2e.py [--seconds 60] [--root DIR] [--label NAME]
 
@@ -220,16 +222,22 @@ def hop_breakdown(worlds, writes, q: float = 50) -> dict[str, float | None]:
 PATH_STAGES = ("sim_render", "sim_jpeg", "frame_codec", "vision_decode", "vision_pipeline", "world_codec")
 
 
-def path_cpu_ms(seconds: float = 4.0, seed: int = 3) -> dict[str, float]:
+def path_cpu_ms(seconds: float = 4.0, seed: int = 3, period_s: float = 1 / 30) -> dict[str, float]:
     """The work of the path itself, CPU milliseconds per frame on one thread (time.thread_time:
     waiting for a core does not count, but work beside it on the machine still slows it through
     the caches, by 40 % on this shared 2-core host at load 17): each stage as the deployment runs it, with
-    its defaults (the simulator's renderer and JPEG quality, vision's decode scale, calibration
-    and pipeline), over `seconds` of simulated play at 30 fps (four robots roaming and chasing:
-    vision tracks them as it does live). Their sum is the least capture -> world can take on
-    an idle machine, before the transfers between processes and their wake-ups. Medians;
-    `vision_after` (the work vision does after publishing, for later frames: not in the sum)
-    a mean."""
+    its defaults (the simulator's renderer into its own buffer and JPEG quality, vision's decode
+    scale, calibration and pipeline), over `seconds` of simulated play at 30 fps (four robots
+    roaming and chasing: vision tracks them as it does live). Their sum is the least capture ->
+    world can take on an idle machine, before the transfers between processes and their
+    wake-ups. Medians; `vision_after` (the work vision does after publishing, for later frames)
+    and `sim_prepare` (the simulator's next frame's noise, laid over its background once this
+    one is out) are not in the sum (off the latency; `vision_after` a mean).
+
+    Paced as deployed: a frame every `period_s` of wall time (the camera's period), the thread
+    asleep in between, as the services wait between frames while other processes run; the
+    stages then find their code and data out of the caches and take up to twice as long as
+    back to back (`period_s=0`: every frame at once, the figure this benchmark gave before)."""
     import cv2
 
     from schemas import codec
@@ -251,11 +259,18 @@ def path_cpu_ms(seconds: float = 4.0, seed: int = 3) -> dict[str, float]:
     scale = 2  # services.vision's --decode-scale default
     cpu: dict[str, list[float]] = {k: [] for k in PATH_STAGES}
     clock = time.thread_time_ns
+    due = time.monotonic()
     for i, truth in enumerate(truths):
+        if period_s > 0:
+            due += period_s
+            time.sleep(max(0.0, due - time.monotonic()))
         t0 = clock()
-        image = renderer.render(truth, rng).image
+        image = renderer.render(truth, rng, reuse=True).image
         t1 = clock()
         data = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, opts.jpeg_quality])[1].tobytes()
+        t2 = clock()
+        renderer.prepare(rng)  # (the camera thread's, once the frame is out: off the latency)
+        cpu.setdefault("sim_prepare", []).append((clock() - t2) / 1e6)
         t2 = clock()
         msg = codec.decode(codec.encode(CameraFrame(stamp_ns=i + 1, camera_id=opts.camera_id, seq=i,
                                                     width_px=image.shape[1], height_px=image.shape[0],
@@ -273,6 +288,7 @@ def path_cpu_ms(seconds: float = 4.0, seed: int = 3) -> dict[str, float]:
             cpu.setdefault(k, []).append((b - a) / 1e6)
     out = {k: round(float(np.median(v[15:])), 3) for k, v in cpu.items()}  # (the first frames: tracks starting)
     out["vision_after"] = round(float(np.mean(cpu["vision_after"][15:])), 3)  # (every few frames: the mean)
+    out["paced_ms"] = round(period_s * 1e3, 1)
     out["sum"] = round(sum(out[k] for k in PATH_STAGES), 3)
     return out
 
@@ -459,12 +475,16 @@ def main(argv: list[str] | None = None) -> int:
     report(r)
     out = summary(r)
     if args.path_cpu and Path(args.root).resolve() == ROOT:
-        stages = path_cpu_ms(4.0)
-        print("the path's own work per frame (CPU ms on one thread, waits for a core not counted; medians): "
-              + ", ".join(f"{k} {stages[k]}" for k in PATH_STAGES)
-              + f"; {stages['sum']} in all: the least capture -> world takes here before the hops between "
-              f"processes (and after publishing, vision's work for later frames: {stages['vision_after']})")
-        out["path_cpu_ms"] = stages["sum"]
+        paced, b2b = path_cpu_ms(4.0, period_s=1 / args.fps), path_cpu_ms(4.0, period_s=0.0)
+        print(f"the path's own work per frame (CPU ms on one thread, waits for a core not counted; medians), paced "
+              f"a frame every {paced['paced_ms']} ms as deployed [back to back]: "
+              + ", ".join(f"{k} {paced[k]} [{b2b[k]}]" for k in PATH_STAGES)
+              + f"; {paced['sum']} [{b2b['sum']}] in all: the least capture -> world takes here before the hops "
+              f"between processes (and after publishing, off the latency: the simulator's next noisy background "
+              f"{paced['sim_prepare']} [{b2b['sim_prepare']}], vision's work for later frames {paced['vision_after']} "
+              f"[{b2b['vision_after']}])")
+        out["path_cpu_ms"] = paced["sum"]
+        out["path_cpu_ms_back_to_back"] = b2b["sum"]
     print(json.dumps(out))
     return 0
 

@@ -139,12 +139,28 @@ class Camera:
 
     @property
     def rotation(self) -> np.ndarray:
-        return cv2.Rodrigues(self.rvec)[0]
+        """The rotation matrix of `rvec` (read-only; kept while the pose is the same)."""
+        return self._pose()[2]
 
     @property
     def centre_m(self) -> np.ndarray:
-        """The camera's optical centre in the pitch frame (x, y, z), metres."""
-        return -self.rotation.T @ self.tvec
+        """The camera's optical centre in the pitch frame (x, y, z), metres (read-only)."""
+        return self._pose()[3]
+
+    def _pose(self) -> tuple:
+        """(rvec bytes, tvec bytes, rotation, centre), computed once per pose: every frame's
+        pixel_to_pitch needs them, and a Rodrigues and a product each call cost vision a few
+        hundred microseconds a frame as deployed (code out of the caches between frames)."""
+        key = (self.rvec.tobytes(), self.tvec.tobytes())
+        got = self.__dict__.get("_pose_cache")
+        if got is None or got[0] != key[0] or got[1] != key[1]:
+            r = cv2.Rodrigues(self.rvec)[0]
+            c = -r.T @ self.tvec
+            r.setflags(write=False)
+            c.setflags(write=False)
+            got = (*key, r, c)
+            object.__setattr__(self, "_pose_cache", got)  # (not a field: equality and replace() ignore it)
+        return got
 
     @property
     def height_m(self) -> float:

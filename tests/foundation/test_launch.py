@@ -228,10 +228,12 @@ def test_the_launcher_gives_each_process_its_scheduling_class(procs, tmp_path, m
 
 
 def test_a_refused_scheduling_class_falls_back_and_says_so_once(procs, tmp_path):
-    """Without CAP_SYS_NICE (setpriv drops it from the launcher, as an ordinary user runs it),
+    """Without CAP_SYS_NICE (setpriv drops it from the launcher: as an ordinary user runs it),
     SCHED_RR and a negative nice are refused: the frame processes run as they are, the launcher
     says so once, and the background class (only raising nice) still applies."""
-    launcher, got, log_path = _start_classes(procs, tmp_path, ["setpriv", "--bounding-set", "-sys_nice"])
+    # root: CAP_SYS_NICE dropped; another user: no real-time or lower nice by its limits either
+    refuse = ["setpriv", "--bounding-set", "-sys_nice"] if os.geteuid() == 0 else ["prlimit", "--rtprio=0", "--nice=0"]
+    launcher, got, log_path = _start_classes(procs, tmp_path, refuse)
     try:
         base = os.getpriority(os.PRIO_PROCESS, 0)
         for name in ("frame", "frame2", "normal"):

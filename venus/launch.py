@@ -41,7 +41,9 @@ still arrive is killed (SIGKILL: a stopped or deadlocked process cannot stop its
 restarted like one that died. Judging against the others keeps a network cut (when nobody's
 heartbeat arrives) from looking like every process hung at once. A process with `session: true`
 that has sent no heartbeat at all `--first-beat-s` seconds (default 30; 0: never) after it
-started, while the others' heartbeats arrive, is hung too (stuck in its start-up: a lock, a
+started, not counting the time its main thread waited for a core (/proc/<pid>/schedstat: a
+starved start-up on a loaded machine is slow, not hung), while the others' heartbeats arrive, is
+hung too (stuck in its start-up: a lock, a
 device that never answers, a bus it cannot join) and is killed and restarted the same way.
 
 Scheduling classes: an entry may say `priority: frame` or `priority: background` (default
@@ -56,7 +58,9 @@ the class to each child as it starts it (and to every restart):
   boards); where that is refused (no CAP_SYS_NICE, a zero RLIMIT_RTPRIO), nice -10 and its
   session's autogroup nice -10; where that is refused too, nothing. Either fallback is said once
   in the log (`priority frame: SCHED_RR refused (...); nice -10 instead`).
-- `background`: nice 10, its autogroup's nice 10 (always permitted: only raising it).
+- `background`: nice 5, its autogroup's nice 5 (always permitted: only raising it): a third of
+  an ordinary process's share when the cores are contended (the frame class preempts it anyway),
+  not so little that a loaded machine starves its start-up or its heartbeat.
 - `normal`: left as the launcher's.
 
 Each child runs in a session of its own, so (with the kernel's autogroups, on by default) the
@@ -93,7 +97,7 @@ LISTEN_S = 3.0  # the hang watch judges no silence until it has listened this lo
 PRIORITIES = ("frame", "normal", "background")
 RT_PRIORITY = 10  # SCHED_RR priority of the frame path (1-99; the kernel's irq threads run at 50)
 FRAME_NICE = -10  # the frame path's nice where real time is refused
-BACKGROUND_NICE = 10
+BACKGROUND_NICE = 5  # weight 335 against an ordinary 1024
 
 
 @dataclass
@@ -321,6 +325,16 @@ class Supervised:
         self.next_start = now + self.backoff
         self.backoff = min(self.backoff * 2, 10.0)
 
+    def running_s(self, now: float) -> float:
+        """Seconds since it started, less the time its main thread waited for a core (its
+        runqueue delay, /proc/<pid>/schedstat; all of it since the start of a fresh process)."""
+        elapsed = now - self.started
+        try:
+            waited_ns = int(Path(f"/proc/{self.proc.pid}/schedstat").read_text().split()[1])
+        except (OSError, ValueError, IndexError, AttributeError):
+            return elapsed
+        return elapsed - waited_ns / 1e9
+
     def kill_hung(self, silent_s: float, first: bool = False) -> None:
         """Its heartbeat stopped (or never came, `first`) while the process is still there:
         SIGKILL, then `poll` restarts it."""
@@ -328,7 +342,7 @@ class Supervised:
         if proc is None or proc.poll() is not None:
             return
         if first:
-            log.warning("%s (pid %d) sent no heartbeat in the %.1f s since it started: hung, killing it",
+            log.warning("%s (pid %d) sent no heartbeat in the %.1f s it has run since it started: hung, killing it",
                         self.spec.name, proc.pid, silent_s)
         else:
             log.warning("%s (pid %d) sent no heartbeat for %.1f s: hung, killing it", self.spec.name, proc.pid,
@@ -419,8 +433,9 @@ class HangWatch:
         return out
 
     def never_beat(self, pids: dict[int, "Supervised"], now: float) -> list[tuple["Supervised", float]]:
-        """(child, seconds since it started) of each session child that has sent no heartbeat at
-        all `first_beat_s` after it started, while the others' heartbeats arrive."""
+        """(child, seconds it has run) of each session child that has sent no heartbeat at all in
+        `first_beat_s` of running (not waiting for a core) since it started, while the others'
+        heartbeats arrive."""
         if self.first_beat_s <= 0:
             return []
         with self.lock:
@@ -429,8 +444,8 @@ class HangWatch:
             newest = max((t for p, t in self.last.items() if p in pids), default=None)
         if since is None or now - since < LISTEN_S or newest is None or now - newest > (self.hang_s or HANG_S):
             return []  # not listening long enough to say, or nobody heard lately (a network cut)
-        return [(c, now - c.started) for pid, c in pids.items()
-                if c.spec.session and pid not in heard and now - c.started > self.first_beat_s]
+        return [(c, ran) for pid, c in pids.items()
+                if c.spec.session and pid not in heard and (ran := c.running_s(now)) > self.first_beat_s]
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

@@ -208,7 +208,7 @@ def _stop(launcher) -> None:
 @pytest.mark.parametrize("mode", ["on", "nice"])
 def test_the_launcher_gives_each_process_its_scheduling_class(procs, tmp_path, mode):
     """`priority: frame` runs the process, and the threads it starts, at SCHED_RR 10 where that is
-    permitted (else, or with VENUS_PRIORITIES=nice, at nice -10), `background` at nice 10 with its
+    permitted (else, or with VENUS_PRIORITIES=nice, at nice -10), `background` at nice 5 with its
     autogroup, `normal` as it was."""
     launcher, got, log_path = _start_classes(procs, tmp_path, [], mode)
     try:
@@ -288,6 +288,10 @@ def test_no_first_heartbeat_is_judged_until_the_bus_is_heard():
     class Child:
         def __init__(self, started, session=True):
             self.started, self.spec = started, launch.ProcessSpec("x", [], session=session)
+            self.waited = 0.0  # its runqueue delay
+
+        def running_s(self, now):
+            return now - self.started - self.waited
 
     silent, beating, plain = Child(100.0), Child(100.0), Child(100.0, session=False)
     children = {1: silent, 2: beating, 3: plain}
@@ -303,3 +307,5 @@ def test_no_first_heartbeat_is_judged_until_the_bus_is_heard():
     assert watch.never_beat(children, 200.0) == []         # the others went quiet too: a cut, not a hang
     watch.last, silent.started = {2: 199.0}, 191.0
     assert watch.never_beat(children, 200.0) == []         # a fresh start gets its first_beat_s
+    silent.started, silent.waited = 100.0, 95.0
+    assert watch.never_beat(children, 200.0) == []         # ... of running: waiting for a core is not hanging

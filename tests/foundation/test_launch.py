@@ -187,13 +187,14 @@ def _rt_permitted() -> bool:
     return probe.returncode == 0
 
 
-def _start_classes(procs, tmp_path: Path, prefix: list[str]):
+def _start_classes(procs, tmp_path: Path, prefix: list[str], mode: str = "on"):
     """The launcher (behind `prefix`) on _classes_compose; (launcher, {name: [pid, main tid,
     later thread's tid]}, its log's path) once every child has started its thread."""
     compose = _classes_compose(tmp_path)
     log_path = tmp_path / "launch.log"
     launcher = procs.start([*prefix, PY, "-m", "venus", "launch", str(compose), "--hang-s", "0"], cwd=ROOT,
-                           stdout=open(log_path, "w"), stderr=subprocess.STDOUT)
+                           stdout=open(log_path, "w"), stderr=subprocess.STDOUT,
+                           env=dict(os.environ, VENUS_PRIORITIES=mode))
     names = ("frame", "normal", "background", "frame2")
     wait_for(lambda: all(_pids(tmp_path / n) for n in names), timeout_s=60)
     return launcher, {n: _pids(tmp_path / n)[0] for n in names}, log_path
@@ -204,12 +205,14 @@ def _stop(launcher) -> None:
     launcher.wait(20)
 
 
-def test_the_launcher_gives_each_process_its_scheduling_class(procs, tmp_path):
+@pytest.mark.parametrize("mode", ["on", "nice"])
+def test_the_launcher_gives_each_process_its_scheduling_class(procs, tmp_path, mode):
     """`priority: frame` runs the process, and the threads it starts, at SCHED_RR 10 where that is
-    permitted (else nice -10), `background` at nice 10 with its autogroup, `normal` as it was."""
-    launcher, got, log_path = _start_classes(procs, tmp_path, [])
+    permitted (else, or with VENUS_PRIORITIES=nice, at nice -10), `background` at nice 5 with its
+    autogroup, `normal` as it was."""
+    launcher, got, log_path = _start_classes(procs, tmp_path, [], mode)
     try:
-        rt = _rt_permitted()
+        rt = mode == "on" and _rt_permitted()
         for name in ("frame", "frame2"):
             for tid in got[name][1:]:  # the main thread and the one it started after the class was set
                 assert _sched(tid) == ((os.SCHED_RR, launch.RT_PRIORITY, 0) if rt else (0, 0, launch.FRAME_NICE))
@@ -225,10 +228,12 @@ def test_the_launcher_gives_each_process_its_scheduling_class(procs, tmp_path):
 
 
 def test_a_refused_scheduling_class_falls_back_and_says_so_once(procs, tmp_path):
-    """Without CAP_SYS_NICE (setpriv drops it from the launcher, as an ordinary user runs it),
+    """Without CAP_SYS_NICE (setpriv drops it from the launcher: as an ordinary user runs it),
     SCHED_RR and a negative nice are refused: the frame processes run as they are, the launcher
     says so once, and the background class (only raising nice) still applies."""
-    launcher, got, log_path = _start_classes(procs, tmp_path, ["setpriv", "--bounding-set", "-sys_nice"])
+    # root: CAP_SYS_NICE dropped; another user: no real-time or lower nice by its limits either
+    refuse = ["setpriv", "--bounding-set", "-sys_nice"] if os.geteuid() == 0 else ["prlimit", "--rtprio=0", "--nice=0"]
+    launcher, got, log_path = _start_classes(procs, tmp_path, refuse)
     try:
         base = os.getpriority(os.PRIO_PROCESS, 0)
         for name in ("frame", "frame2", "normal"):
@@ -283,6 +288,10 @@ def test_no_first_heartbeat_is_judged_until_the_bus_is_heard():
     class Child:
         def __init__(self, started, session=True):
             self.started, self.spec = started, launch.ProcessSpec("x", [], session=session)
+            self.waited = 0.0  # its runqueue delay
+
+        def running_s(self, now):
+            return now - self.started - self.waited
 
     silent, beating, plain = Child(100.0), Child(100.0), Child(100.0, session=False)
     children = {1: silent, 2: beating, 3: plain}
@@ -298,3 +307,5 @@ def test_no_first_heartbeat_is_judged_until_the_bus_is_heard():
     assert watch.never_beat(children, 200.0) == []         # the others went quiet too: a cut, not a hang
     watch.last, silent.started = {2: 199.0}, 191.0
     assert watch.never_beat(children, 200.0) == []         # a fresh start gets its first_beat_s
+    silent.started, silent.waited = 100.0, 95.0
+    assert watch.never_beat(children, 200.0) == []         # ... of running: waiting for a core is not hanging

@@ -427,10 +427,17 @@ def _blur_plan(shape, centre, smear_px, radius: float) -> tuple[tuple[int, int, 
         dx, dy, length = dx * MAX_SMEAR_PX / length, dy * MAX_SMEAR_PX / length, float(MAX_SMEAR_PX)
     n = int(math.ceil(length / 2))  # the kernel's half size: the smear runs from -length/2 to +length/2
     size = 2 * n + 1
-    t = np.linspace(-0.5, 0.5, 2 * int(math.ceil(length)) + 1)  # the path's points, rounded to the kernel's cells
-    cells = np.rint(n + t * dy).astype(np.intp) * size + np.rint(n + t * dx).astype(np.intp)
-    kernel = np.bincount(cells, minlength=size * size).astype(np.float32).reshape(size, size)  # points a cell
-    kernel /= kernel.sum()
+    # the path's points (numpy's linspace from -0.5 to 0.5, to the bit), rounded to the kernel's
+    # cells (half to even, as numpy's rint), counted a cell; in plain Python: as deployed,
+    # between frames, each small numpy call costs ten times what it does back to back
+    m = 2 * int(math.ceil(length)) + 1
+    step = 1.0 / (m - 1)
+    counts = [0] * (size * size)
+    for i in range(m):
+        t = 0.5 if i == m - 1 else i * step + -0.5
+        counts[round(n + t * dy) * size + round(n + t * dx)] += 1
+    kernel = np.array(counts, np.float32).reshape(size, size)
+    kernel /= np.float32(m)  # (the points' count: what the cells' sum is, exactly)
     h, w = shape[:2]
     r = int(radius + n + 2)
     x0, x1 = max(0, int(centre[0]) - r), min(w, int(centre[0]) + r + 1)

@@ -154,3 +154,34 @@ def test_a_frame_redrawn_only_where_its_shapes_reach_is_the_frame_drawn_all_over
                 assert np.array_equal(image, f.image)
             for i, t in enumerate(truths[:4]):
                 assert np.array_equal(fresh[i], whole.render(t, np.random.default_rng(i)).image)
+
+
+def test_a_blur_kernel_counted_in_plain_python_is_numpys_to_the_bit():
+    """The motion blur's kernel is counted in plain Python (cheaper between frames); the same
+    float32 kernel as numpy's linspace, rint and bincount made it, for every kind of smear."""
+    import math
+
+    from services.sim.render import MAX_SMEAR_PX, _blur_plan
+
+    def numpy_kernel(dx: float, dy: float) -> np.ndarray:
+        length = math.hypot(dx, dy)
+        if length > MAX_SMEAR_PX:
+            dx, dy, length = dx * MAX_SMEAR_PX / length, dy * MAX_SMEAR_PX / length, float(MAX_SMEAR_PX)
+        n = int(math.ceil(length / 2))
+        size = 2 * n + 1
+        t = np.linspace(-0.5, 0.5, 2 * int(math.ceil(length)) + 1)
+        cells = np.rint(n + t * dy).astype(np.intp) * size + np.rint(n + t * dx).astype(np.intp)
+        k = np.bincount(cells, minlength=size * size).astype(np.float32).reshape(size, size)
+        return k / k.sum()
+
+    rng = np.random.default_rng(4)
+    tried = 0
+    for i in range(3000):
+        dx, dy = (float(v) for v in rng.normal(0, (40.0, 3.0)[i % 2], 2))
+        if i % 5 == 0:  # whole and half pixels: the rounding's ties
+            dx, dy = float(round(dx)), round(dy * 2) / 2
+        job = _blur_plan((480, 640, 3), (320.0, 240.0), (dx, dy), 8.0)
+        if job is not None:
+            tried += 1
+            assert job[1].dtype == np.float32 and np.array_equal(job[1], numpy_kernel(dx, dy)), (dx, dy)
+    assert tried > 2000

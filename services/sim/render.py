@@ -160,11 +160,16 @@ class Renderer:
         fx = np.rint(px * _ONE)  # every point in the drawing calls' fixed point (1/16 px)
         n = len(robots)
 
-        # radii of the discs (ball, then each robot's five spots) and of the robots' blur regions
-        ball_rad = float(_radii(px[0:3])[0])
-        spot_rad = _radii(px[geo.spots]).reshape(n, 5)
+        # radii of the discs (ball, then each robot's five spots) and of the robots' blur regions,
+        # in one call (as deployed, between frames, each small numpy call costs ten times what it
+        # does back to back: the fewer the better)
+        radii = _radii(px[geo.discs])
+        ball_rad = float(radii[0])
+        spot_rad = radii[1:1 + 5 * n].reshape(n, 5)
+        size_rad = radii[1 + 5 * n:].tolist() if geo.sizes is not None else None
+        spot_at = px[geo.spot_centres]  # (5n, 2)
         # lighting: the gain at the ball, at each robot's centre and at each spot
-        lit_at = np.concatenate((px[0:1], px[geo.centres], px[geo.spots][0::3]))
+        lit_at = np.concatenate((px[0:1], px[geo.centres], spot_at))
         xi = np.clip(np.trunc(lit_at[:, 0]), 0, w - 1).astype(np.intp)
         yi = np.clip(np.trunc(lit_at[:, 1]), 0, h - 1).astype(np.intp)
         gains = self._bg.gain[yi, xi].astype(np.float64).tolist()
@@ -179,10 +184,9 @@ class Renderer:
             q = px[geo.ball_blur]
             blurs.append(_blur_plan(img.shape, q[0], q[1] - q[0], ball_rad + 2))
         polys = np.round(px[geo.polys] * _ONE).astype(np.int32).reshape(n, 4, 4, 1, 2)
-        spot_fx = fx[geo.spots][0::3].reshape(n, 5, 2)
-        spot_px = px[geo.spots][0::3].reshape(n, 5, 2).tolist()
+        spot_fx = fx[geo.spot_centres].reshape(n, 5, 2)
+        spot_px = spot_at.reshape(n, 5, 2).tolist()
         spot_m = np.stack((geo.spot_x, geo.spot_y), -1).tolist()  # (n, 5, 2)
-        size_rad = _radii(px[geo.sizes]).tolist() if geo.sizes is not None else None
         for i in range(n):
             at = geo.robot_blur[i]
             if at is not None:
@@ -332,11 +336,8 @@ class _Geometry:
         self.ball_blur = (self._blur(pts, heights, ball.x, ball.y, ball.vx, ball.vy, BALL_CENTRE_HEIGHT_M)
                           if options.blur else None)
         off = len(pts)
-        base = off + _K * np.arange(n)[:, None]
-        self.polys = (base + np.arange(_K_FACES, _K_SPOTS)).ravel()
-        self.spots = (base + np.arange(_K_SPOTS, _K_CENTRE)).ravel()
-        self.centres = (base + _K_CENTRE).ravel()
-        self.sizes = (base + np.arange(_K_SIZE, _K)).ravel() if options.blur else None
+        (self.polys, self.spots, self.spot_centres, self.centres, self.sizes, self.discs,
+         robot_heights) = _indices(n, off, options.blur)
         self.robot_blur: list[int | None] = [None] * n
         tail: list = []
         tail_h: list = []
@@ -347,7 +348,7 @@ class _Geometry:
                 self.robot_blur[i] = None if at is None else off + _K * n + at.start
         self.xy = np.concatenate((np.array(pts, np.float64), np.stack((x, y), -1).reshape(-1, 2),
                                   np.array(tail, np.float64).reshape(-1, 2)))
-        self.heights = np.concatenate((heights, np.tile(_T_HEIGHT, n), tail_h))
+        self.heights = np.concatenate((heights, robot_heights, tail_h))
 
     def _blur(self, pts: list, heights: list, x: float, y: float, vx: float, vy: float, height: float,
               extra: float = 0.0) -> slice | None:
@@ -365,6 +366,30 @@ class _Geometry:
         pts += [[x, y], [x + vx * t, y + vy * t]]
         heights += [height, height]
         return slice(len(pts) - 2, len(pts))
+
+
+_INDICES: dict[tuple[int, int, bool], tuple] = {}
+
+
+def _indices(n: int, off: int, blur: bool) -> tuple:
+    """For n robots whose points start at row `off`: the rows of their faces, spots' discs, spot
+    centres, centres, blur regions' discs (None without blur), of every disc whose radius is
+    wanted (the ball's, then the spots', then the blur regions'), and the robots' points'
+    heights. The same for every frame with as many robots: made once."""
+    key = (n, off, blur)
+    got = _INDICES.get(key)
+    if got is None:
+        base = off + _K * np.arange(n)[:, None]
+        spots = (base + np.arange(_K_SPOTS, _K_CENTRE)).ravel()
+        sizes = (base + np.arange(_K_SIZE, _K)).ravel() if blur else None
+        discs = np.concatenate([np.arange(0, 3), spots] + ([sizes] if blur else []))
+        got = ((base + np.arange(_K_FACES, _K_SPOTS)).ravel(), spots, spots[0::3], (base + _K_CENTRE).ravel(),
+               sizes, discs, np.tile(_T_HEIGHT, n))
+        for a in got:
+            if a is not None:
+                a.setflags(write=False)  # (shared by every frame)
+        _INDICES[key] = got
+    return got
 
 
 def hidden_from(camera_m, x: float, y: float, height_m: float, poses) -> bool:

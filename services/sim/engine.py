@@ -80,9 +80,12 @@ class Simulation:
         """One physics step (dt defaults to the config's); returns the referee's event, if any."""
         dt = self.config.dt if dt is None else dt
         self.world.step(dt)
-        event = self.referee.update(dt, self.world.ball_in_goal())
+        b = self.world.ball
+        event = self.referee.update(dt, self.world.ball_in_goal(), (b.x, b.y))
         if event == "kickoff":
             self.place_kickoff(self.referee.kickoff_team)
+        elif event == "no_progress":
+            self.place_ball(*self.neutral_spot())
         return event
 
     def run(self, seconds: float, controller: Callable[["Simulation"], None] | None = None,
@@ -184,6 +187,21 @@ class Simulation:
     def place_ball(self, x: float, y: float, vx: float = 0.0, vy: float = 0.0) -> None:
         b = self.world.ball
         b.x, b.y, b.vx, b.vy, b.held_by = x, y, vx, vy, None
+
+    def neutral_spots(self) -> list[tuple[float, float]]:
+        """Where a referee puts the ball after a lack of progress: the centre and a spot in the
+        middle of each quarter of the pitch."""
+        f = self.world.field
+        x, y = 0.5 * f.half_length, 0.5 * f.half_width
+        return [(0.0, 0.0), (-x, -y), (-x, y), (x, -y), (x, y)]
+
+    def neutral_spot(self) -> tuple[float, float]:
+        """The neutral spot nearest the ball that no robot stands on (the centre if all are)."""
+        b = self.world.ball
+        clear = ROBOT_HALF * math.sqrt(2) + 0.05
+        free = [p for p in self.neutral_spots()
+                if all(r.lifted or math.hypot(r.x - p[0], r.y - p[1]) > clear for r in self.world.robots)]
+        return min(free, key=lambda p: math.hypot(p[0] - b.x, p[1] - b.y)) if free else (0.0, 0.0)
 
     def kickoff_poses(self, kickoff_team: str) -> dict[str, tuple[float, float, float]]:
         """Kick-off places: each team in its own half, the kicking team's first robot at the

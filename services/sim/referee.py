@@ -4,6 +4,12 @@ Phases (schemas.messages.Referee): pre_game -> kickoff -> play -> goal -> kickof
 `paused` stops the clock. After a goal the team that conceded kicks off. The caller (engine.py)
 places the ball and robots when `update` reports "kickoff". `state()` / `take_up()` carry a match
 across a restart of the simulator (services/sim/matchstate.py keeps it per namespace).
+
+Lack of progress (as a lab's human referee calls it, after RoboCup Junior Soccer's rule): when
+the ball has stayed within PROGRESS_M of one place for NO_PROGRESS_S of play (pinned between
+robots, stuck on a wall, or resting where the camera does not see it and no strategy can find
+it), `update` reports "no_progress" and the caller moves the ball to the nearest unoccupied
+neutral spot (engine.py); play goes on and the clock keeps running.
 """
 from __future__ import annotations
 
@@ -14,6 +20,8 @@ from schemas.messages import Pitch, Referee as RefereeMsg
 MATCH_S = 600.0  # ten minutes: about what one battery pack lasted
 GOAL_PAUSE_S = 2.0  # the ball sits in the net this long before the kick-off
 KICKOFF_S = 1.0  # robots stand at their kick-off places this long before play
+NO_PROGRESS_S = 10.0  # the ball this long within PROGRESS_M of one place in play: lack of progress
+PROGRESS_M = 0.10
 
 
 @dataclass
@@ -29,7 +37,11 @@ class Referee:
     kickoff_team: str = "yellow"
     last_goal_team: str | None = None
     resumes: int = 0  # times this match was taken back up by a restarted simulator
+    no_progress_s: float = NO_PROGRESS_S
+    no_progress_calls: int = 0  # lack of progress called in this match
     _phase_s: float = 0.0
+    _still_at: tuple[float, float] | None = None  # where the ball has stayed, and for how long
+    _still_s: float = 0.0
     _before_pause: str = "play"
 
     @property
@@ -67,11 +79,13 @@ class Referee:
     def _enter(self, phase: str) -> None:
         self.phase = phase
         self._phase_s = 0.0
+        self._still_at, self._still_s = None, 0.0
 
-    def update(self, dt: float, ball_in_goal: str | None) -> str | None:
-        """Advance the clock by dt; `ball_in_goal` is 'left', 'right' or None.
+    def update(self, dt: float, ball_in_goal: str | None, ball_xy: tuple[float, float] | None = None) -> str | None:
+        """Advance the clock by dt; `ball_in_goal` is 'left', 'right' or None; `ball_xy` the
+        ball's position [m] (without it, lack of progress is never called).
 
-        Returns the event of this step: 'goal', 'kickoff', 'play', 'ended' or None."""
+        Returns the event of this step: 'goal', 'kickoff', 'play', 'ended', 'no_progress' or None."""
         if self.phase in ("pre_game", "paused", "ended"):
             return None
         self._phase_s += dt
@@ -96,7 +110,21 @@ class Referee:
         if self.phase == "goal" and self._phase_s >= self.goal_pause_s:
             self._enter("kickoff")
             return "kickoff"
+        if self.phase == "play" and ball_xy is not None:
+            return self._progress(dt, ball_xy)
         return None
+
+    def _progress(self, dt: float, ball_xy: tuple[float, float]) -> str | None:
+        at = self._still_at
+        if at is None or (ball_xy[0] - at[0]) ** 2 + (ball_xy[1] - at[1]) ** 2 > PROGRESS_M ** 2:
+            self._still_at, self._still_s = (float(ball_xy[0]), float(ball_xy[1])), 0.0
+            return None
+        self._still_s += dt
+        if self._still_s < self.no_progress_s:
+            return None
+        self._still_at, self._still_s = None, 0.0
+        self.no_progress_calls += 1
+        return "no_progress"
 
     # ------------------------------------------------------------------ surviving a restart
 

@@ -206,3 +206,50 @@ def test_the_truth_and_the_frame_agree_on_whether_the_ball_is_seen():
         seen += t.ball.visible
         hidden += not t.ball.visible
     assert seen > 20 and hidden > 20
+
+
+def test_lack_of_progress_moves_a_ball_the_camera_cannot_see_to_the_nearest_free_neutral_spot():
+    """bench/match.py played 0-0 for ten minutes: the ball came to rest against the top wall
+    near the centre line, just outside the camera's view, and no strategy could find it. A
+    lab's referee calls lack of progress there; the simulator's does too, after NO_PROGRESS_S."""
+    from services.sim.referee import NO_PROGRESS_S, PROGRESS_M
+
+    pitch = load_pitch(0)
+    sim = Simulation(SimConfig(motors=MotorParams.ideal_motors()), pitch=pitch)
+    sim.start_match("yellow")
+    sim.run(1.5)  # the kick-off over: play
+    f = sim.world.field
+    for i, rid in enumerate(ROBOT_IDS):  # the robots stand still, off every neutral spot
+        sim.place_robot(rid, -1.0 + 0.65 * i, -0.85)
+    stuck = (-0.13, f.half_width - 0.025)  # where the match's ball sat, 2.5 cm from the wall
+    sim.place_ball(*stuck)
+    truth = sim.truth(1)
+    assert not render(truth, pitch, np.random.default_rng(0)).spots[0].visible  # out of the camera's view
+    events = [e for _, e in sim.run(NO_PROGRESS_S - 0.5)]
+    assert "no_progress" not in events and math.hypot(sim.world.ball.x - stuck[0], sim.world.ball.y - stuck[1]) < PROGRESS_M
+    events = [(t, e) for t, e in sim.run(1.0)]
+    assert [e for _, e in events] == ["no_progress"] and sim.referee.no_progress_calls == 1
+    spot = (sim.world.ball.x, sim.world.ball.y)
+    spots = sim.neutral_spots()
+    assert spot in spots and spot == min(spots, key=lambda p: math.hypot(p[0] - stuck[0], p[1] - stuck[1]))
+    assert sim.referee.phase == "play" and (sim.referee.score_yellow, sim.referee.score_blue) == (0, 0)
+    # a robot standing on the nearest spot: the next nearest free one instead
+    sim.place_robot("blue-pink", *spot)
+    sim.place_ball(*stuck)
+    sim.run(NO_PROGRESS_S + 0.5)
+    now = (sim.world.ball.x, sim.world.ball.y)
+    assert now in spots and now != spot and sim.referee.no_progress_calls == 2
+
+
+def test_a_ball_in_play_moving_about_is_never_called_for_lack_of_progress():
+    from services.sim.referee import NO_PROGRESS_S, Referee
+
+    ref = Referee()
+    ref.start()
+    ref.update(1.5, None, (0.0, 0.0))  # kick-off -> play
+    events = [ref.update(0.005, None, (0.5 * math.sin(i * 0.005), 0.0)) for i in range(int(3 * NO_PROGRESS_S / 0.005))]
+    assert "no_progress" not in events and ref.phase == "play"
+    events = [ref.update(0.005, None, (0.3, 0.2)) for _ in range(int(NO_PROGRESS_S / 0.005) + 2)]
+    assert events.count("no_progress") == 1
+    ref.pause()  # a paused match is never called
+    assert all(ref.update(0.005, None, (0.3, 0.2)) is None for _ in range(int(2 * NO_PROGRESS_S / 0.005)))

@@ -22,6 +22,18 @@ other directly: the probe prints who is linked to whom).
     .venv/bin/python bench/hops.py [--seconds 10] [--rounds 2] [--variants latest,callback,ring]
 
 Prints each variant's hop medians and p99 (ms) and ends with one JSON line of them.
+
+Measured here (2 x 6 s a variant, load 2.1 -> 1.1; frame / world / command hop, median and p99,
+ms): latest 1.22/2.44, 0.85/2.43, 0.54/1.74; callback 1.07/2.17, 0.76/1.98, 0.46/2.30; ring
+1.05/2.01, 0.69/1.50, 0.44/1.08. A bare RingChannel saves 0.1-0.17 ms a hop over Latest (one
+thread woken, by Rust, with no GIL to hand over), but zenoh-python 1.10.2's `recv()` has no
+timeout, holds off signal handlers until a sample comes, and its subscriber cannot be undeclared
+from another thread while it blocks ("Already borrowed"): Latest.wait(timeout) cannot use it as
+it is. A switch interval of 5 ms instead of venus.bus's 0.5 ms cost nothing visible here (the
+receivers idle between frames); client mode (every sample through the router) 0.05-0.1 ms a hop
+more than peers, which link to each other directly. Bare zenoh put -> callback between two
+processes at 30 Hz took 0.9-1.2 ms round trip on this machine (a pipe's: 0.09 ms): most of
+each hop is Zenoh's own threads and wake-ups, not the Python side.
 """
 from __future__ import annotations
 

@@ -22,7 +22,7 @@ from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
-from venus.child import close_pipes, end
+from venus.child import close_pipes, end, ordinary
 from venus.logs import RateLimitedLog
 from venus.sidechannel import Event, check_event
 
@@ -123,6 +123,7 @@ class Board:
         self.proc = subprocess.Popen(self.spec.argv(self.link), stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=subprocess.DEVNULL, text=True, bufsize=1, errors="replace",
                                      start_new_session=True)
+        ordinary(self.proc.pid)  # simulated hardware: not the frame path's real-time class
         self._started_at = time.monotonic()
         threading.Thread(target=self._read, args=(self.proc,), name=f"board-{self.robot_id}", daemon=True).start()
         log.info("%s: started %s board (pid %d)", self.robot_id, self.spec.kind, self.proc.pid)

@@ -34,6 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
+from venus.child import ordinary
+
 log = logging.getLogger("venus.vision")
 
 
@@ -48,6 +50,7 @@ class Done:
 def _serve(conn: Connection, frame_fd: int) -> None:
     """The child: search what arrives until the socket closes."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent ends it (Ctrl-C reaches both)
+    ordinary()  # (a real-time vision's child would inherit its class)
     try:
         os.nice(5)  # the frame loop comes first where both share a core
     except OSError:

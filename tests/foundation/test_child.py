@@ -35,3 +35,35 @@ def test_a_child_already_gone_is_left_be():
     proc.wait()
     assert child.end(proc) == 3
     child.close_pipes(proc)  # no pipes: nothing to close
+
+
+def test_ordinary_takes_a_child_out_of_the_real_time_class_it_inherited():
+    """A real-time parent (the launcher's `frame` class) starts a child: the child inherits
+    SCHED_RR; `ordinary` puts it back in SCHED_OTHER (as the simulator does to its boards).
+    Where this user may not use real time, a child is ordinary already and nothing changes."""
+    import os
+
+    code = "\n".join([
+        "import os, subprocess, sys",
+        "from venus import child",
+        "try:",
+        "    os.sched_setscheduler(0, os.SCHED_RR, os.sched_param(10)); rt = True",
+        "except OSError:",
+        "    rt = False",
+        "kid = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(30)'])",
+        "before = os.sched_getscheduler(kid.pid)",
+        "changed = child.ordinary(kid.pid)",
+        "after = os.sched_getscheduler(kid.pid)",
+        "again = child.ordinary(kid.pid)",
+        "kid.kill(); kid.wait()",
+        "gone = child.ordinary(kid.pid)",
+        "print(rt, before, changed, after, again, gone)",
+    ])
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    rt, before, changed, after, again, gone = out.stdout.split()
+    if rt == "True":
+        assert (int(before), changed) == (os.SCHED_RR, "True")
+    else:
+        assert (int(before), changed) == (os.SCHED_OTHER, "False")
+    assert int(after) == os.SCHED_OTHER and again == "False" and gone == "False"

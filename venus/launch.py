@@ -54,8 +54,8 @@ only show or keep it (the field map's drawing, the dashboard, a recorder). The l
 the class to each child as it starts it (and to every restart):
 
 - `frame`: SCHED_RR at real-time priority 10 (low: above every ordinary process, below the
-  kernel's own threads at 50), which its threads and child processes inherit (the simulator's
-  boards); where that is refused (no CAP_SYS_NICE, a zero RLIMIT_RTPRIO), nice -10 and its
+  kernel's own threads at 50), which its threads inherit (the simulator's boards and vision's
+  calibration worker go back to the ordinary class: venus.child.ordinary); where that is refused (no CAP_SYS_NICE, a zero RLIMIT_RTPRIO), nice -10 and its
   session's autogroup nice -10; where that is refused too, nothing. Either fallback is said once
   in the log (`priority frame: SCHED_RR refused (...); nice -10 instead`).
 - `background`: nice 5, its autogroup's nice 5 (always permitted: only raising it): a third of
